@@ -1,0 +1,66 @@
+#include "core/provenance.h"
+
+#include <ctime>
+
+#include "robus_version.h"
+
+namespace robus {
+namespace {
+Provenance g_provenance{"robus", ROBUS_VERSION, "", ""};
+}
+
+nlohmann::json Provenance::to_json() const {
+  return {{"tool", tool}, {"version", version}, {"command_line", command_line},
+          {"created_utc", created_utc}};
+}
+
+Provenance Provenance::from_json(const nlohmann::json& j) {
+  Provenance p;
+  p.tool = j.value("tool", "");
+  p.version = j.value("version", "");
+  p.command_line = j.value("command_line", "");
+  p.created_utc = j.value("created_utc", "");
+  return p;
+}
+
+const Provenance& provenance() {
+  if (g_provenance.created_utc.empty()) g_provenance.created_utc = utc_now_iso8601();
+  return g_provenance;
+}
+
+void set_provenance(const std::string& tool, const std::vector<std::string>& argv) {
+  g_provenance.tool = tool;
+  g_provenance.version = ROBUS_VERSION;
+  std::string cmd;
+  for (std::size_t i = 0; i < argv.size(); ++i) {
+    if (i) cmd += ' ';
+    cmd += shell_quote(argv[i]);
+  }
+  g_provenance.command_line = cmd;
+  g_provenance.created_utc = utc_now_iso8601();
+}
+
+std::string shell_quote(const std::string& arg) {
+  if (!arg.empty() && arg.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                            "0123456789-_./=:,+@%") == std::string::npos)
+    return arg;
+  std::string out = "'";
+  for (char c : arg) {
+    if (c == '\'')
+      out += "'\\''";
+    else
+      out += c;
+  }
+  return out + "'";
+}
+
+std::string utc_now_iso8601() {
+  std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+}  // namespace robus

@@ -1,0 +1,21 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Every tests/**/test_*.cpp is one GoogleTest suite linked into robus_tests.
+file(GLOB_RECURSE ROBUS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+add_executable(robus_tests ${ROBUS_TEST_SOURCES})
+target_link_libraries(robus_tests PRIVATE robus GTest::gtest GTest::gtest_main)
+target_compile_definitions(robus_tests PRIVATE
+  ROBUS_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  ROBUS_EXAMPLES_DIR="${CMAKE_SOURCE_DIR}/examples"
+  ROBUS_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+gtest_discover_tests(robus_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+# CLI tests: each tests/cli/*.sh is run with the bin and data directories.
+file(GLOB ROBUS_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.sh)
+foreach(script ${ROBUS_CLI_TESTS})
+  get_filename_component(name ${script} NAME_WE)
+  add_test(NAME cli.${name}
+    COMMAND bash ${script} ${CMAKE_BINARY_DIR}/bin ${CMAKE_SOURCE_DIR})
+  set_tests_properties(cli.${name} PROPERTIES TIMEOUT 600)
+endforeach()
