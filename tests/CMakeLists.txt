@@ -13,6 +13,7 @@ gtest_discover_tests(robus_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
 # CLI tests: each tests/cli/*.sh is run with the bin and data directories.
 file(GLOB ROBUS_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.sh)
+list(FILTER ROBUS_CLI_TESTS EXCLUDE REGEX "/lib\\.sh$")
 foreach(script ${ROBUS_CLI_TESTS})
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME cli.${name}

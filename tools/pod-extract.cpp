@@ -38,7 +38,7 @@ int main(int argc, char** argv) {
     if (!summary_path.empty()) {
       auto summary = robus::force::summarize(pod);
       summary["input"] = input;
-      summary["force_frame"] = series.frame;
+      if (!series.frame.empty()) summary["force_frame"] = series.frame;
       summary["provenance"] = robus::provenance().to_json();
       robus::io::write_json_output(summary_path, summary, "pod-summary", cmd.force());
     }

@@ -59,7 +59,7 @@ void ContactDirectionEstimator::solve() {
   const Eigen::Vector3d& lambda = eig.eigenvalues();  // increasing
   const double inv_m = 1.0 / static_cast<double>(count_);
   for (int i = 0; i < 3; ++i)
-    estimate_.sigma[i] = std::sqrt(std::max(0.0, lambda[2 - i]) * inv_m);
+    estimate_.sigma[i] = i < count_ ? std::sqrt(std::max(0.0, lambda[2 - i]) * inv_m) : 0.0;
   estimate_.columns = count_;
   if (estimate_.sigma[0] > 0.0) {
     Eigen::Vector3d n = eig.eigenvectors().col(2);

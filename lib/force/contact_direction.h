@@ -24,7 +24,9 @@ struct ContactDirectionEstimate {
   // the window points along +n. With an all-zero window it keeps the previous direction
   // (+z before any force was seen).
   Eigen::Vector3d n = Eigen::Vector3d::UnitZ();
-  // Singular values of S, decreasing, normalised by 1/sqrt(m) (N).
+  // Singular values of S, decreasing, normalised by 1/sqrt(m) (N). With m < 3 columns the
+  // trailing ones are exactly 0. Going through the Gram matrix resolves singular values down
+  // to about 1e-7 of sigma1 (the square root of the double precision), 2 uN at 20 N.
   Eigen::Vector3d sigma = Eigen::Vector3d::Zero();
   // Number of columns m of S for this estimate.
   int columns = 0;

@@ -72,11 +72,13 @@ nlohmann::json summarize(const PodSeries& pod) {
   std::size_t n12 = 0, n13 = 0;
   for (const auto& s : pod.sigma) {
     mean += s;
-    if (s[1] > 0.0) {
+    // Ratios only where the smaller value is resolved (see ContactDirectionEstimate::sigma).
+    const double floor = 1e-6 * s[0];
+    if (s[1] > floor) {
       r12 += s[0] / s[1];
       ++n12;
     }
-    if (s[2] > 0.0) {
+    if (s[2] > floor) {
       r13 += s[0] / s[2];
       ++n13;
     }

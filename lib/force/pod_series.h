@@ -33,8 +33,10 @@ struct PodSeries {
 PodSeries extract_pod(const ForceSeries& series, const ContactDirectionOptions& options,
                       const std::function<void(std::size_t)>& on_progress = {});
 
-// Summary: samples, window, sigma_mean_N, ratio12_mean, ratio13_mean (means over the samples
-// whose denominator is non-zero, counted in ratio_samples), time span. Matches
+// Summary: samples, window, sigma_mean_N, ratio12_mean, ratio13_mean (means of sigma1/sigma2
+// and sigma1/sigma3 over the samples whose denominator is resolved, > 1e-6 sigma1, counted in
+// ratio_samples: this leaves out the first samples, whose snapshot has fewer than 3 columns),
+// time span. Matches
 // schemas/pod-summary.schema.json once provenance and input are added.
 nlohmann::json summarize(const PodSeries& pod);
 
