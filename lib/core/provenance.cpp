@@ -1,5 +1,6 @@
 #include "core/provenance.h"
 
+#include <cstdlib>
 #include <ctime>
 
 #include "robus_version.h"
@@ -55,7 +56,14 @@ std::string shell_quote(const std::string& arg) {
 }
 
 std::string utc_now_iso8601() {
+  // SOURCE_DATE_EPOCH (reproducible-builds.org) pins the time, so that runs with the same
+  // inputs and seed give byte-identical files.
   std::time_t now = std::time(nullptr);
+  if (const char* sde = std::getenv("SOURCE_DATE_EPOCH")) {
+    char* end = nullptr;
+    const long long v = std::strtoll(sde, &end, 10);
+    if (end && *end == '\0' && v >= 0) now = static_cast<std::time_t>(v);
+  }
   std::tm tm{};
   gmtime_r(&now, &tm);
   char buf[32];

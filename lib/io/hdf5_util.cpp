@@ -30,6 +30,17 @@ H5::H5File open_read(const std::string& path) {
   }
 }
 
+H5::Group create_group(H5::Group& parent, const std::string& name) {
+  hid_t gcpl = H5Pcreate(H5P_GROUP_CREATE);
+  H5Pset_obj_track_times(gcpl, false);
+  hid_t id = H5Gcreate2(parent.getId(), name.c_str(), H5P_DEFAULT, gcpl, H5P_DEFAULT);
+  H5Pclose(gcpl);
+  if (id < 0) throw H5::GroupIException("create_group", "cannot create group " + name);
+  H5::Group g(id);
+  H5Gclose(id);  // H5::Group(id) took its own reference
+  return g;
+}
+
 bool exists(const H5::Group& parent, const std::string& name) {
   // Walk the path one link at a time: H5Lexists fails on missing intermediate groups.
   std::string sofar;
@@ -62,6 +73,8 @@ void write_nd(H5::Group& g, const std::string& name, const T* data, std::size_t 
   props.setChunk(static_cast<int>(chunk.size()), chunk.data());
   props.setShuffle();
   props.setDeflate(4);
+  // No modification times in object headers: the same data gives byte-identical files.
+  H5Pset_obj_track_times(props.getId(), false);
   H5::DataSet ds = g.createDataSet(name, type, space, props);
   if (count) ds.write(data, type);
 }
@@ -83,7 +96,9 @@ void write_strings(H5::Group& g, const std::string& name, const std::vector<std:
   type.setCset(H5T_CSET_UTF8);
   hsize_t dims[1] = {data.size()};
   H5::DataSpace space(1, dims);
-  H5::DataSet ds = g.createDataSet(name, type, space);
+  H5::DSetCreatPropList props;
+  H5Pset_obj_track_times(props.getId(), false);
+  H5::DataSet ds = g.createDataSet(name, type, space, props);
   std::vector<const char*> ptrs;
   ptrs.reserve(data.size());
   for (const auto& s : data) ptrs.push_back(s.c_str());
@@ -93,7 +108,9 @@ void write_strings(H5::Group& g, const std::string& name, const std::vector<std:
 void write_string(H5::Group& g, const std::string& name, const std::string& text) {
   H5::StrType type(H5::PredType::C_S1, H5T_VARIABLE);
   type.setCset(H5T_CSET_UTF8);
-  H5::DataSet ds = g.createDataSet(name, type, H5::DataSpace(H5S_SCALAR));
+  H5::DSetCreatPropList props;
+  H5Pset_obj_track_times(props.getId(), false);
+  H5::DataSet ds = g.createDataSet(name, type, H5::DataSpace(H5S_SCALAR), props);
   const char* p = text.c_str();
   ds.write(&p, type);
 }

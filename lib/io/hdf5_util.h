@@ -15,6 +15,9 @@ H5::H5File open_read(const std::string& path);
 
 bool exists(const H5::Group& parent, const std::string& name);
 
+// Create a group without modification times (reproducible files).
+H5::Group create_group(H5::Group& parent, const std::string& name);
+
 // Datasets are written chunked and deflate-compressed, with an unlimited first dimension so a
 // recorder can append. `chunk_rows` is the number of leading-dimension rows per chunk.
 void write_f64(H5::Group& g, const std::string& name, const std::vector<double>& data,

@@ -161,13 +161,14 @@ void write_session(const std::string& path, const Session& s, bool force) {
     h5::set_attr(root, "format_version", version_string());
     h5::set_attr(root, "provenance", provenance().to_json().dump());
 
-    H5::Group meta = file.createGroup("metadata");
+    H5::Group root_g = file.openGroup("/");
+    H5::Group meta = h5::create_group(root_g, "metadata");
     for (const auto& [name, doc] : s.metadata) h5::write_string(meta, name, doc.dump());
 
-    H5::Group streams = file.createGroup("streams");
+    H5::Group streams = h5::create_group(root_g, "streams");
     if (s.probe_pose) {
       const auto& p = *s.probe_pose;
-      H5::Group g = streams.createGroup("probe_pose");
+      H5::Group g = h5::create_group(streams, "probe_pose");
       h5::set_attr(g, "frame", p.frame);
       h5::set_attr(g, "body", p.body);
       write_time(g, p.t);
@@ -190,7 +191,7 @@ void write_session(const std::string& path, const Session& s, bool force) {
     }
     if (s.wrench) {
       const auto& w = *s.wrench;
-      H5::Group g = streams.createGroup("wrench");
+      H5::Group g = h5::create_group(streams, "wrench");
       h5::set_attr(g, "frame", w.frame);
       h5::set_attr(g, "convention", "force applied by the probe on the tissue");
       write_time(g, w.t);
@@ -201,7 +202,7 @@ void write_session(const std::string& path, const Session& s, bool force) {
     }
     if (s.ultrasound) {
       const auto& u = *s.ultrasound;
-      H5::Group g = streams.createGroup("ultrasound");
+      H5::Group g = h5::create_group(streams, "ultrasound");
       write_time(g, u.t);
       const auto h = static_cast<hsize_t>(u.height), w = static_cast<hsize_t>(u.width);
       h5::write_u8(g, "frames", u.pixels, {u.size(), h, w}, /*chunk_rows=*/1);
@@ -213,7 +214,7 @@ void write_session(const std::string& path, const Session& s, bool force) {
     }
     if (s.joint_state) {
       const auto& j = *s.joint_state;
-      H5::Group g = streams.createGroup("joint_state");
+      H5::Group g = h5::create_group(streams, "joint_state");
       write_time(g, j.t);
       const hsize_t n = j.size(), dof = static_cast<hsize_t>(j.q.cols());
       h5::write_f64(g, "q", row_major(j.q), {n, dof});
@@ -225,7 +226,7 @@ void write_session(const std::string& path, const Session& s, bool force) {
     }
     if (s.commands) {
       const auto& c = *s.commands;
-      H5::Group g = streams.createGroup("commands");
+      H5::Group g = h5::create_group(streams, "commands");
       write_time(g, c.t);
       for (const auto& [name, m] : c.channels) {
         h5::write_f64(g, name, row_major(m), {c.size(), static_cast<hsize_t>(m.cols())});
@@ -234,7 +235,7 @@ void write_session(const std::string& path, const Session& s, bool force) {
       }
     }
     if (!s.annotations.empty()) {
-      H5::Group g = file.createGroup("annotations");
+      H5::Group g = h5::create_group(root_g, "annotations");
       std::vector<double> t0, t1;
       std::vector<std::string> organ, plane, text;
       for (const auto& a : s.annotations) {
