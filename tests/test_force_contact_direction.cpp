@@ -4,6 +4,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "force/contact_direction.h"
@@ -64,6 +65,7 @@ TEST(ContactDirection, MatchesBatchSvdOfSnapshotMatrixIncludingStartup) {
     }
     worst_angle = std::max(worst_angle, angle_deg(e.n, ref.n));
   }
+  std::printf("streaming vs batch SVD: worst sigma rel. error %.3g, worst angle %.3g deg\n", worst_sigma_rel, worst_angle);
   EXPECT_LT(worst_sigma_rel, 1e-6);
   EXPECT_LT(worst_angle, 1e-6);
 }
@@ -87,6 +89,8 @@ TEST(ContactDirection, RecoversTurningDirectionWithin1DegAndSingularValuesWithin
     worst_angle = std::max(worst_angle, angle_deg(e.n, mean_dir));
     worst_sigma1 = std::max(worst_sigma1, std::abs(e.sigma[0] - sigma1_true) / sigma1_true);
   }
+  std::printf("POD on a turning force series: worst direction error %.4f deg, worst sigma1 error %.3f %%\n",
+              worst_angle, 100.0 * worst_sigma1);
   EXPECT_LT(worst_angle, 1.0);
   EXPECT_LT(worst_sigma1, 0.02);
 }
@@ -107,6 +111,8 @@ TEST(ContactDirection, MinorSingularValuesMeasureTheOffAxisNoise) {
     s3 += e.sigma[2] * e.sigma[2];
     ++count;
   }
+  std::printf("POD minor singular values: sigma1 mean %.4f N (13.9), rms sigma2 %.5f N (0.12), rms sigma3 %.5f N (0.03)\n",
+              s1 / count, std::sqrt(s2 / count), std::sqrt(s3 / count));
   EXPECT_NEAR(s1 / count, 13.9, 13.9 * 0.02);
   EXPECT_NEAR(std::sqrt(s2 / count), 0.12, 0.12 * 0.02);
   EXPECT_NEAR(std::sqrt(s3 / count), 0.03, 0.03 * 0.02);

@@ -74,7 +74,7 @@ Phantom::Phantom(const PhantomOptions& options) : o_(options) {
   // Organs (centres, semi-axes in m). The liver fills the right upper quadrant, partly under
   // the ribs; the kidneys lie posteriorly either side of the spine.
   organs_ = {
-      {"gallbladder", Tissue::kGallbladder, V(0.045, 0.105, 0.020), V(0.014, 0.013, 0.034), 0.35},
+      {"gallbladder", Tissue::kGallbladder, V(0.040, 0.108, -0.008), V(0.014, 0.013, 0.034), 0.35},
       {"liver", Tissue::kLiver, V(0.055, 0.088, 0.075), V(0.078, 0.046, 0.078), -0.15},
       {"pancreas", Tissue::kPancreas, V(-0.012, 0.078, 0.008), V(0.068, 0.012, 0.017), -0.20},
       {"right_kidney", Tissue::kKidney, V(0.078, 0.055, -0.012), V(0.026, 0.022, 0.054), 0.15},
@@ -85,7 +85,7 @@ Phantom::Phantom(const PhantomOptions& options) : o_(options) {
       {"ivc", Tissue::kIvc, 0.020, 0.062, 0.012, -o_.half_length, 0.11},
   };
   lesions_ = {
-      {"hepatic_metastasis", "echogenic", "liver", Tissue::kLesionEchogenic, V(0.060, 0.090, 0.068), 0.020},
+      {"hepatic_metastasis", "echogenic", "liver", Tissue::kLesionEchogenic, V(0.068, 0.088, 0.026), 0.020},
       {"hepatic_cyst", "cyst", "liver", Tissue::kCyst, V(0.095, 0.100, 0.105), 0.012},
       {"renal_cyst", "cyst", "left_kidney", Tissue::kCyst, V(-0.078, 0.060, 0.018), 0.014},
       {"hepatic_hypoechoic", "hypoechoic", "liver", Tissue::kLesionHypoechoic, V(0.020, 0.080, 0.110), 0.015},
@@ -174,7 +174,16 @@ std::optional<RayHit> Phantom::raycast(const Eigen::Vector3d& origin, const Eige
   }
   constexpr double kStep = 0.0015;
   double prev = t0;
-  if (inside_body(origin + t0 * dir)) return std::nullopt;  // starts inside
+  if (inside_body(origin + t0 * dir)) {
+    // The ray enters the bounding box where the box and the body share a face: the end
+    // faces z = +-L (a ray starting inside the body is refused by the caller's tmax logic).
+    if (t0 <= 0.0) return std::nullopt;
+    RayHit hit;
+    hit.t = t0;
+    hit.point = origin + t0 * dir;
+    hit.normal = Eigen::Vector3d(0.0, 0.0, hit.point.z() > 0 ? 1.0 : -1.0);
+    return hit;
+  }
   for (double t = t0 + kStep;; t += kStep) {
     const double tt = std::min(t, t1);
     if (inside_body(origin + tt * dir)) {
@@ -219,8 +228,8 @@ SkinMesh Phantom::skin_mesh(int n_theta, int n_z) const {
     for (int i = 0; i < n_theta; ++i) {
       const int a = j * row + i, b = a + 1, c = a + row, d = c + 1;
       // Counter-clockwise seen from outside (normals up/out).
-      m.triangles.emplace_back(a, d, b);
-      m.triangles.emplace_back(a, c, d);
+      m.triangles.emplace_back(a, b, d);
+      m.triangles.emplace_back(a, d, c);
     }
   }
   m.normals.assign(m.vertices.size(), Eigen::Vector3d::Zero());

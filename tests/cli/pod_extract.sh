@@ -33,11 +33,15 @@ printf 't,fx,fy,fz\n0,1,2,3\n1,2,3\n' > "$WORK/ragged.csv"
 printf 't,fx,fy\n0,1,2\n' > "$WORK/cols.csv"
 printf 'hello, I am not a session\n' > "$WORK/text.h5"
 head -c 4000 "$EX/session_small.h5" > "$WORK/truncated.h5"
-/usr/bin/python3 - "$EX/session_small.h5" "$WORK/v2.h5" "$WORK/nowrench.h5" <<'PY'
-import h5py, shutil, sys
-shutil.copy(sys.argv[1], sys.argv[2]); shutil.copy(sys.argv[1], sys.argv[3])
+/usr/bin/python3 - "$EX/session_small.h5" "$WORK/v2.h5" "$WORK/nowrench.h5" "$WORK/badjson.h5" "$WORK/nan.h5" <<'PY'
+import h5py, shutil, sys, numpy as np
+for p in sys.argv[2:]: shutil.copy(sys.argv[1], p)
 with h5py.File(sys.argv[2], "a") as h: h.attrs["format_version"] = "2.0"
 with h5py.File(sys.argv[3], "a") as h: del h["streams/wrench"]
+with h5py.File(sys.argv[4], "a") as h:
+    del h["metadata/calibration"]
+    h["metadata"].create_dataset("calibration", data='{"image_to_probe": [1, 2,', dtype=h5py.string_dtype())
+with h5py.File(sys.argv[5], "a") as h: h["streams/wrench/force"][5, 1] = np.nan
 PY
 expect_exit 2 "$WORK/o1.csv" "empty.csv: empty CSV" -- "$P" "$WORK/empty.csv" -o "$WORK/o1.csv"
 expect_exit 2 "$WORK/o2.csv" "ragged.csv: line 3: 3 fields" -- "$P" "$WORK/ragged.csv" -o "$WORK/o2.csv"
@@ -46,6 +50,8 @@ expect_exit 2 "$WORK/o4.csv" "text.h5: not an HDF5 file" -- "$P" "$WORK/text.h5"
 expect_exit 2 "$WORK/o5.h5" "truncated.h5:" -- "$P" "$WORK/truncated.h5" -o "$WORK/o5.h5"
 expect_exit 2 "$WORK/o6.h5" "v2.h5: session format version 2.0 is not supported" -- "$P" "$WORK/v2.h5" -o "$WORK/o6.h5"
 expect_exit 2 "$WORK/o7.h5" "nowrench.h5: /streams/wrench: missing" -- "$P" "$WORK/nowrench.h5" -o "$WORK/o7.h5"
+expect_exit 2 "$WORK/o11.csv" "badjson.h5: /metadata/calibration: not valid JSON" -- "$P" "$WORK/badjson.h5" -o "$WORK/o11.csv"
+expect_exit 2 "$WORK/o12.csv" "nan.h5: /streams/wrench/force: sample 5 is not finite" -- "$P" "$WORK/nan.h5" -o "$WORK/o12.csv"
 expect_exit 2 "$WORK/o8.csv" "absent.csv: cannot open" -- "$P" "$WORK/absent.csv" -o "$WORK/o8.csv"
 expect_exit 2 "$WORK/o9.csv" "--window" -- "$P" "$EX/expert_forces.csv" -o "$WORK/o9.csv" --window 0
 expect_exit 2 "$WORK/o10.txt" "output must end in" -- "$P" "$EX/expert_forces.csv" -o "$WORK/o10.txt"

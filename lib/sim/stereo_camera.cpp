@@ -1,0 +1,451 @@
+#include "sim/stereo_camera.h"
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <thread>
+
+#include "core/errors.h"
+
+namespace robus::sim {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kNoHit = std::numeric_limits<double>::infinity();
+
+using Rgb = std::array<double, 3>;
+
+// ----- counter-based random numbers: one independent stream per pixel -------------------------
+
+inline std::uint64_t mix64(std::uint64_t z) {
+  z += 0x9e3779b97f4a7c15ULL;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+
+class PixelRng {
+ public:
+  PixelRng(std::uint64_t seed, std::uint64_t pixel) : key_(mix64(mix64(seed) ^ (pixel * 0xd1b54a32d192ed03ULL))) {}
+  // Uniform in [0, 1).
+  double uniform() { return static_cast<double>(mix64(key_ + 0x9e3779b97f4a7c15ULL * ++counter_) >> 11) * 0x1.0p-53; }
+  double normal() {
+    const double u1 = 1.0 - uniform();  // (0, 1]
+    const double u2 = uniform();
+    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
+  }
+
+ private:
+  std::uint64_t key_;
+  std::uint64_t counter_ = 0;
+};
+
+// ----- analytic scene objects -----------------------------------------------------------------
+
+struct SceneHit {
+  double t = kNoHit;
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitY();
+  SurfaceLabel label = SurfaceLabel::kCount;
+  Rgb color{0, 0, 0};
+};
+
+// A box rotated about +y by `yaw`.
+struct Box {
+  Eigen::Vector3d center, half;
+  double yaw;
+  SurfaceLabel label;
+  Rgb color;
+
+  void intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, SceneHit& best) const {
+    const double c = std::cos(yaw), s = std::sin(yaw);
+    // World -> local: rotate by -yaw about y.
+    auto to_local = [&](const Eigen::Vector3d& v) { return Eigen::Vector3d(c * v.x() - s * v.z(), v.y(), s * v.x() + c * v.z()); };
+    const Eigen::Vector3d lo = to_local(o - center), ld = to_local(d);
+    double t0 = -kNoHit, t1 = kNoHit;
+    int axis = -1;
+    double sign = 1.0;
+    for (int k = 0; k < 3; ++k) {
+      if (std::abs(ld[k]) < 1e-15) {
+        if (std::abs(lo[k]) > half[k]) return;
+        continue;
+      }
+      double a = (-half[k] - lo[k]) / ld[k], b = (half[k] - lo[k]) / ld[k];
+      const double sg = ld[k] > 0 ? -1.0 : 1.0;  // the face entered first faces the ray
+      if (a > b) std::swap(a, b);
+      if (a > t0) {
+        t0 = a;
+        axis = k;
+        sign = sg;
+      }
+      t1 = std::min(t1, b);
+      if (t0 > t1) return;
+    }
+    if (axis < 0 || t0 <= 1e-9 || t0 >= best.t) return;
+    Eigen::Vector3d ln = Eigen::Vector3d::Zero();
+    ln[axis] = sign;
+    best.t = t0;
+    best.normal = Eigen::Vector3d(c * ln.x() + s * ln.z(), ln.y(), -s * ln.x() + c * ln.z());  // local -> world
+    best.label = label;
+    best.color = color;
+  }
+};
+
+// A vertical cylinder (axis parallel to y) with flat caps.
+struct Cylinder {
+  double x, z, radius, y0, y1;
+  SurfaceLabel label;
+  Rgb color;
+
+  void intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, SceneHit& best) const {
+    const double ox = o.x() - x, oz = o.z() - z;
+    const double a = d.x() * d.x() + d.z() * d.z();
+    if (a > 1e-15) {
+      const double b = ox * d.x() + oz * d.z(), cc = ox * ox + oz * oz - radius * radius;
+      const double disc = b * b - a * cc;
+      if (disc >= 0.0) {
+        const double t = (-b - std::sqrt(disc)) / a;  // entering the side
+        const double y = o.y() + t * d.y();
+        if (t > 1e-9 && t < best.t && y >= y0 && y <= y1) {
+          best.t = t;
+          best.normal = Eigen::Vector3d(ox + t * d.x(), 0.0, oz + t * d.z()) / radius;
+          best.label = label;
+          best.color = color;
+        }
+      }
+    }
+    if (std::abs(d.y()) > 1e-15) {
+      for (double yc : {y1, y0}) {
+        const double t = (yc - o.y()) / d.y();
+        if (t <= 1e-9 || t >= best.t) continue;
+        const double px = ox + t * d.x(), pz = oz + t * d.z();
+        if (px * px + pz * pz > radius * radius) continue;
+        // Only the cap facing the ray can be entered.
+        const double ny = yc == y1 ? 1.0 : -1.0;
+        if (ny * d.y() >= 0.0) continue;
+        best.t = t;
+        best.normal = Eigen::Vector3d(0.0, ny, 0.0);
+        best.label = label;
+        best.color = color;
+      }
+    }
+  }
+};
+
+struct Scene {
+  std::vector<Box> boxes;
+  std::vector<Cylinder> cylinders;
+  bool floor = false;
+  double floor_y = 0.0;
+  Rgb floor_color{96, 90, 84};
+
+  SceneHit intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d) const {
+    SceneHit best;
+    for (const auto& b : boxes) b.intersect(o, d, best);
+    for (const auto& c : cylinders) c.intersect(o, d, best);
+    if (floor && d.y() < -1e-15) {
+      const double t = (floor_y - o.y()) / d.y();
+      if (t > 1e-9 && t < best.t) {
+        best.t = t;
+        best.normal = Eigen::Vector3d::UnitY();
+        best.label = SurfaceLabel::kFloor;
+        best.color = floor_color;
+      }
+    }
+    return best;
+  }
+};
+
+Scene build_scene(const StereoCameraOptions& o) {
+  Scene s;
+  if (o.table) {
+    s.boxes.push_back({Eigen::Vector3d(0.0, -0.5 * o.table_thickness_m, 0.5 * (o.table_z_min_m + o.table_z_max_m)),
+                       Eigen::Vector3d(o.table_half_width_m, 0.5 * o.table_thickness_m,
+                                       0.5 * (o.table_z_max_m - o.table_z_min_m)),
+                       0.0, SurfaceLabel::kTable, {158, 160, 166}});
+  }
+  if (o.clutter) {
+    // A cardboard box on the patient's right, a gel bottle and a folded towel on the left.
+    s.boxes.push_back({Eigen::Vector3d(0.275, 0.045, 0.06), Eigen::Vector3d(0.05, 0.045, 0.07), 0.30,
+                       SurfaceLabel::kBox, {186, 146, 96}});
+    s.boxes.push_back({Eigen::Vector3d(-0.27, 0.006, -0.14), Eigen::Vector3d(0.08, 0.006, 0.11), -0.15,
+                       SurfaceLabel::kTowel, {122, 186, 162}});
+    s.cylinders.push_back({-0.26, 0.11, 0.028, 0.0, 0.17, SurfaceLabel::kBottle, {46, 112, 200}});
+    s.cylinders.push_back({-0.26, 0.11, 0.012, 0.17, 0.195, SurfaceLabel::kBottle, {236, 236, 232}});
+  }
+  s.floor = o.floor;
+  s.floor_y = o.floor_y_m;
+  return s;
+}
+
+const Rgb kSkin{228, 178, 152};
+
+// Range at which the ray enters the body through one of its vertical end faces z = +-L (from
+// outside the phantom's z range), or infinity.
+double end_face_entry(const Phantom& ph, const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
+  const double L = ph.options().half_length;
+  for (double zf : {-L, L}) {
+    const bool outside = zf < 0 ? o.z() < zf : o.z() > zf;
+    const bool toward = zf < 0 ? d.z() > 1e-12 : d.z() < -1e-12;
+    if (!outside || !toward) continue;
+    const double t = (zf - o.z()) / d.z();
+    const Eigen::Vector3d p = o + t * d;
+    if (p.y() < 0.0) continue;
+    const double s = ph.skin_height(p.x(), zf);
+    if (s > 0.0 && p.y() < s) return t;
+  }
+  return kNoHit;
+}
+
+void check_options(const StereoCameraOptions& o) {
+  auto bad = [](const std::string& why) { throw UsageError("stereo camera: " + why); };
+  if (o.width < 1 || o.height < 1 || o.width > 16384 || o.height > 16384) bad("image size must be 1..16384 pixels");
+  if (!(o.fov_h_rad > 0.0 && o.fov_h_rad < kPi)) bad("horizontal field of view must be in (0, 180) degrees");
+  if (!(o.baseline_m > 0.0)) bad("baseline must be positive");
+  if (!(o.disparity_sigma_px >= 0.0)) bad("disparity sigma must be >= 0");
+  if (!(o.min_range_m >= 0.0 && o.max_range_m > o.min_range_m)) bad("need 0 <= min range < max range");
+  if (!(o.grazing_cut_deg > 0.0 && o.grazing_cut_deg <= 90.0)) bad("grazing cut must be in (0, 90] degrees");
+  if (!(o.grazing_onset_deg >= 0.0 && o.grazing_onset_deg < o.grazing_cut_deg)) bad("grazing onset must be below the cut");
+  for (double p : {o.dropout_probability, o.flying_pixel_probability, o.outlier_probability})
+    if (!(p >= 0.0 && p <= 1.0)) bad("probabilities must be in [0, 1]");
+  if (!(o.color_noise >= 0.0)) bad("colour noise must be >= 0");
+  if (!o.position.allFinite() || !o.look_at.allFinite() || !o.up.allFinite()) bad("pose must be finite");
+  if ((o.look_at - o.position).norm() < 1e-9) bad("look_at equals the camera position");
+  const Eigen::Vector3d f = (o.look_at - o.position).normalized();
+  if (o.up.norm() < 1e-12 || f.cross(o.up.normalized()).norm() < 1e-6) bad("up vector is parallel to the viewing direction");
+}
+
+// Per-pixel result of the geometric pass.
+struct RawHit {
+  double t = kNoHit;       // range along the unit ray
+  double z = kNoHit;       // depth along the optical axis
+  Eigen::Vector3f normal{0, 1, 0};
+  SurfaceLabel label = SurfaceLabel::kCount;
+  Rgb color{0, 0, 0};
+  bool valid() const { return label != SurfaceLabel::kCount; }
+};
+
+struct OutPixel {
+  bool keep = false;
+  Eigen::Vector3f point;
+  std::array<std::uint8_t, 3> color;
+  SurfaceLabel label;
+};
+
+struct Counters {
+  std::size_t misses = 0, grazing = 0, random = 0, flying = 0, outliers = 0;
+};
+
+template <typename F>
+void parallel_rows(int rows, int threads, F&& body) {
+  std::atomic<int> next{0};
+  auto worker = [&]() {
+    for (int r; (r = next.fetch_add(1)) < rows;) body(r);
+  };
+  std::vector<std::thread> pool;
+  for (int i = 1; i < threads; ++i) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+}
+
+}  // namespace
+
+const char* surface_label_name(SurfaceLabel l) {
+  static const char* const names[] = {"phantom_skin", "phantom_end_face", "table", "floor", "box",
+                                      "bottle", "towel", "flying_pixel", "outlier"};
+  const int i = static_cast<int>(l);
+  return i >= 0 && i < static_cast<int>(SurfaceLabel::kCount) ? names[i] : "unknown";
+}
+
+double focal_length_px(const StereoCameraOptions& o) {
+  return o.focal_px > 0.0 ? o.focal_px : 0.5 * o.width / std::tan(0.5 * o.fov_h_rad);
+}
+
+Eigen::Matrix3d camera_rotation(const StereoCameraOptions& o) {
+  const Eigen::Vector3d f = (o.look_at - o.position).normalized();
+  const Eigen::Vector3d u = o.up.normalized();
+  const Eigen::Vector3d down = -(u - u.dot(f) * f).normalized();
+  const Eigen::Vector3d right = down.cross(f);
+  Eigen::Matrix3d R;
+  R.col(0) = right;
+  R.col(1) = down;
+  R.col(2) = f;
+  return R;
+}
+
+double depth_sigma_m(const StereoCameraOptions& o, double z) {
+  return z * z / (focal_length_px(o) * o.baseline_m) * o.disparity_sigma_px;
+}
+
+io::PointCloud render_cloud(const Phantom& phantom, const StereoCameraOptions& o, StereoRenderInfo* info) {
+  const auto start = std::chrono::steady_clock::now();
+  check_options(o);
+  const int W = o.width, H = o.height;
+  const std::size_t npix = static_cast<std::size_t>(W) * static_cast<std::size_t>(H);
+  const double f = focal_length_px(o), cx = 0.5 * W, cy = 0.5 * H;
+  const Eigen::Matrix3d R = camera_rotation(o);
+  const Eigen::Vector3d fwd = R.col(2), cam = o.position;
+  const Scene scene = build_scene(o);
+  const double half_length = phantom.options().half_length;
+  int threads = o.threads > 0 ? o.threads : static_cast<int>(std::thread::hardware_concurrency());
+  threads = std::clamp(threads, 1, 64);
+
+  auto ray_dir = [&](int u, int v) {
+    return (R * Eigen::Vector3d((u + 0.5 - cx) / f, (v + 0.5 - cy) / f, 1.0)).normalized();
+  };
+
+  // Pass 1: the true first surface along every pixel ray.
+  std::vector<RawHit> raw(npix);
+  parallel_rows(H, threads, [&](int v) {
+    for (int u = 0; u < W; ++u) {
+      const Eigen::Vector3d d = ray_dir(u, v);
+      SceneHit best = scene.intersect(cam, d);
+      const double tmax = std::isfinite(best.t) ? best.t : o.max_range_m / std::max(1e-6, d.dot(fwd));
+      if (const double te = end_face_entry(phantom, cam, d); te < best.t) {
+        // The vertical end faces are planes: intersected exactly here (Phantom::raycast at
+        // commit 6daa420 reported no hit for rays entering the body through them).
+        best.t = te;
+        best.normal = Eigen::Vector3d(0.0, 0.0, d.z() > 0.0 ? -1.0 : 1.0);
+        best.label = SurfaceLabel::kPhantomEndFace;
+        best.color = kSkin;
+      } else if (auto h = phantom.raycast(cam, d, tmax); h && h->t < best.t) {
+        best.t = h->t;
+        best.normal = h->normal;
+        const bool end_face = std::abs(h->normal.z()) > 0.999 && std::abs(h->point.z()) > half_length - 1e-3;
+        best.label = end_face ? SurfaceLabel::kPhantomEndFace : SurfaceLabel::kPhantomSkin;
+        best.color = kSkin;
+      }
+      RawHit& r = raw[static_cast<std::size_t>(v) * W + u];
+      if (best.label == SurfaceLabel::kCount) continue;
+      const double z = best.t * d.dot(fwd);
+      if (z < o.min_range_m || z > o.max_range_m) continue;
+      r.t = best.t;
+      r.z = z;
+      r.normal = best.normal.cast<float>();
+      r.label = best.label;
+      r.color = best.color;
+    }
+  });
+
+  // Pass 2: the sensor's errors, from each pixel's own random stream and its neighbours' truth.
+  const double cos_cut = std::cos(o.grazing_cut_deg * kPi / 180.0);
+  const double onset = o.grazing_onset_deg * kPi / 180.0, cut = o.grazing_cut_deg * kPi / 180.0;
+  const Eigen::Vector3d light = cam + R * Eigen::Vector3d(0.03, -0.06, 0.0);  // ring light above the lens
+  std::vector<OutPixel> out(npix);
+  std::vector<Counters> counters(static_cast<std::size_t>(H));
+  parallel_rows(H, threads, [&](int v) {
+    Counters& cnt = counters[static_cast<std::size_t>(v)];
+    for (int u = 0; u < W; ++u) {
+      const std::size_t idx = static_cast<std::size_t>(v) * W + u;
+      const RawHit& r = raw[idx];
+      if (!r.valid()) {
+        ++cnt.misses;
+        continue;
+      }
+      PixelRng rng(o.seed, idx);
+      const Eigen::Vector3d d = ray_dir(u, v);
+      const double dz = d.dot(fwd);
+      double z = r.z;
+      SurfaceLabel label = r.label;
+      // Flying pixels: a foreground pixel next to a much deeper one takes an intermediate depth.
+      double z_bg = -1.0;
+      const int nb[4][2] = {{-1, 0}, {1, 0}, {0, -1}, {0, 1}};
+      for (const auto& k : nb) {
+        const int uu = u + k[0], vv = v + k[1];
+        if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
+        const RawHit& q = raw[static_cast<std::size_t>(vv) * W + uu];
+        if (q.valid() && q.z - z > o.edge_jump_m) z_bg = std::max(z_bg, q.z);
+      }
+      const double u_fly = rng.uniform();
+      const double u_out = rng.uniform();
+      const double u_drop = rng.uniform();
+      const double u_graze = rng.uniform();
+      if (z_bg > 0.0 && u_fly < o.flying_pixel_probability) {
+        z += (0.15 + 0.7 * rng.uniform()) * (z_bg - z);
+        label = SurfaceLabel::kFlyingPixel;
+        ++cnt.flying;
+      } else if (u_out < o.outlier_probability) {
+        z = o.min_range_m + 0.05 + rng.uniform() * std::max(0.0, z - o.min_range_m - 0.05);
+        label = SurfaceLabel::kOutlier;
+        ++cnt.outliers;
+      } else {
+        const double cos_t = -d.dot(r.normal.cast<double>());
+        if (cos_t <= cos_cut) {
+          ++cnt.grazing;
+          continue;
+        }
+        const double theta = std::acos(std::min(1.0, cos_t));
+        if (theta > onset) {
+          const double s = (theta - onset) / (cut - onset);
+          if (u_graze < s * s) {
+            ++cnt.grazing;
+            continue;
+          }
+        }
+        if (u_drop < o.dropout_probability) {
+          ++cnt.random;
+          continue;
+        }
+      }
+      z += depth_sigma_m(o, z) * rng.normal();
+      const Eigen::Vector3d p = cam + d * (z / dz);
+      // Colour: Lambertian from the light near the camera, from the true surface point.
+      const Eigen::Vector3d ps = cam + d * r.t;
+      const Eigen::Vector3d l = (light - ps).normalized();
+      const double shade = 0.32 + 0.68 * std::max(0.0, l.dot(r.normal.cast<double>()));
+      OutPixel& op = out[idx];
+      for (int k = 0; k < 3; ++k) {
+        const double c = r.color[static_cast<std::size_t>(k)] * shade + o.color_noise * rng.normal();
+        op.color[static_cast<std::size_t>(k)] = static_cast<std::uint8_t>(std::clamp(std::lround(c), 0L, 255L));
+      }
+      op.point = p.cast<float>();
+      op.label = label;
+      op.keep = true;
+    }
+  });
+
+  io::PointCloud cloud;
+  std::size_t kept = 0;
+  for (const auto& op : out) kept += op.keep ? 1 : 0;
+  cloud.points.reserve(kept);
+  cloud.colors.reserve(kept);
+  if (info) {
+    *info = StereoRenderInfo{};
+    info->labels.reserve(kept);
+    info->pixel.reserve(kept);
+  }
+  for (std::size_t i = 0; i < npix; ++i) {
+    if (!out[i].keep) continue;
+    cloud.points.push_back(out[i].point);
+    cloud.colors.push_back(out[i].color);
+    if (info) {
+      info->labels.push_back(out[i].label);
+      info->pixel.push_back(static_cast<std::int32_t>(i));
+      ++info->label_counts[static_cast<int>(out[i].label)];
+    }
+  }
+  cloud.has_viewpoint = true;
+  cloud.viewpoint_position = cam;
+  cloud.viewpoint_orientation = Eigen::Quaterniond(R).normalized();
+  std::ostringstream c;
+  c << "robus simulated stereo camera, frame phantom (RAS, m), " << W << "x" << H << " px, f " << f
+    << " px, baseline " << o.baseline_m << " m, disparity sigma " << o.disparity_sigma_px << " px, seed " << o.seed;
+  cloud.comment = c.str();
+  if (info) {
+    info->pixels = npix;
+    for (const auto& k : counters) {
+      info->misses += k.misses;
+      info->dropped_grazing += k.grazing;
+      info->dropped_random += k.random;
+      info->flying_pixels += k.flying;
+      info->outliers += k.outliers;
+    }
+    info->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+  return cloud;
+}
+
+}  // namespace robus::sim

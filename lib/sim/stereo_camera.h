@@ -1,0 +1,105 @@
+#pragma once
+// A simulated active-stereo depth camera (RealSense-like) looking down at the phantom on its
+// table: one ray per pixel against the phantom (Phantom::raycast), the table top, the floor
+// and a few objects beside the phantom (a box, a gel bottle, a folded towel), with the error
+// model of a stereo camera:
+//   - depth noise along the optical axis, sigma_z = z^2 / (f * baseline) * sigma_disparity
+//     (about 1.2 mm at 0.6 m with the defaults),
+//   - holes at grazing angles: a return is dropped with a probability that rises from 0 at
+//     `grazing_onset_deg` to 1 at `grazing_cut_deg` (angle between the viewing ray and the
+//     surface normal), and always beyond the cut,
+//   - a small random dropout everywhere,
+//   - flying pixels at depth edges (depths between the foreground and the background) and a
+//     few isolated outliers,
+//   - Lambertian colour from a light near the camera, with colour noise.
+// Everything is a pure function of the options and the seed (a counter-based hash per pixel),
+// so the same seed gives a bit-identical cloud whatever the number of threads.
+//
+// Camera frame (the viewpoint recorded in the cloud): the optical frame, x to the image right,
+// y to the image bottom, z forward along the optical axis; `viewpoint_orientation` rotates
+// optical-frame vectors into the phantom frame and `viewpoint_position` is the optical centre.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <vector>
+
+#include "io/point_cloud.h"
+#include "sim/phantom.h"
+
+namespace robus::sim {
+
+struct StereoCameraOptions {
+  // Pose (phantom frame, m): above the phantom and a bit toward the feet, looking at the belly.
+  Eigen::Vector3d position{0.0, 0.62, -0.30};
+  Eigen::Vector3d look_at{0.0, 0.08, 0.0};
+  Eigen::Vector3d up{0.0, 1.0, 0.0};      // world direction that appears toward the image top
+  // Intrinsics.
+  int width = 640;
+  int height = 480;
+  double fov_h_rad = 69.0 * 3.14159265358979323846 / 180.0;
+  double focal_px = 0.0;                  // <= 0: derived from fov_h_rad and width
+  // Stereo error model.
+  double baseline_m = 0.05;
+  double disparity_sigma_px = 0.08;
+  double min_range_m = 0.10;              // depth (z in the camera) limits
+  double max_range_m = 2.0;
+  double grazing_onset_deg = 50.0;        // drop probability starts rising here
+  double grazing_cut_deg = 80.0;          // and is 1 from here on
+  double dropout_probability = 0.002;     // random holes anywhere
+  double edge_jump_m = 0.015;             // a depth step larger than this is a depth edge
+  double flying_pixel_probability = 0.25; // per foreground pixel at a depth edge
+  double outlier_probability = 5e-5;      // isolated returns at a random depth
+  double color_noise = 3.0;               // standard deviation per 8-bit channel
+  // Scene.
+  bool table = true;                      // the table top (a box under the phantom)
+  double table_half_width_m = 0.45;       // x extent +-
+  double table_z_min_m = -0.80;
+  double table_z_max_m = 1.00;
+  double table_thickness_m = 0.04;
+  bool floor = true;                      // the room floor below the table
+  double floor_y_m = -0.76;
+  bool clutter = true;                    // box, gel bottle and towel beside the phantom
+  std::uint64_t seed = 1;
+  int threads = 0;                        // 0: hardware concurrency
+};
+
+// What a point of the simulated cloud is (ground truth for tests and figures).
+enum class SurfaceLabel : std::uint8_t {
+  kPhantomSkin = 0,
+  kPhantomEndFace,
+  kTable,
+  kFloor,
+  kBox,
+  kBottle,
+  kTowel,
+  kFlyingPixel,  // interpolated between a foreground and a background surface
+  kOutlier,      // a random depth on the ray
+  kCount
+};
+const char* surface_label_name(SurfaceLabel label);
+
+struct StereoRenderInfo {
+  std::vector<SurfaceLabel> labels;       // one per output point
+  std::vector<std::int32_t> pixel;        // row * width + column of each output point
+  std::size_t pixels = 0;
+  std::size_t misses = 0;                 // no surface within range
+  std::size_t dropped_grazing = 0;
+  std::size_t dropped_random = 0;
+  std::size_t flying_pixels = 0;
+  std::size_t outliers = 0;
+  std::size_t label_counts[static_cast<int>(SurfaceLabel::kCount)] = {};
+  double seconds = 0.0;                   // wall time of render_cloud
+};
+
+double focal_length_px(const StereoCameraOptions& o);
+// Columns: the optical frame's x (image right), y (image down), z (forward) in the phantom frame.
+Eigen::Matrix3d camera_rotation(const StereoCameraOptions& o);
+// Standard deviation of the depth noise at depth z (m, along the optical axis).
+double depth_sigma_m(const StereoCameraOptions& o, double z);
+
+// Renders the cloud: points in the PHANTOM frame, in pixel order (row-major), colours, no
+// normals, the camera viewpoint recorded. Throws UsageError for nonsensical options.
+io::PointCloud render_cloud(const Phantom& phantom, const StereoCameraOptions& options = {},
+                            StereoRenderInfo* info = nullptr);
+
+}  // namespace robus::sim

@@ -1,0 +1,63 @@
+# phantom-sim: every subcommand runs, outputs are byte-identical for the same seed (with
+# SOURCE_DATE_EPOCH pinning the provenance time), and bad usage exits 2.
+source "$(dirname "$0")/lib.sh"
+S="$BIN/phantom-sim"
+export SOURCE_DATE_EPOCH=1765584000
+mkdir -p "$WORK/a" "$WORK/b" "$WORK/c"
+
+run_in() {  # run_in DIR args... : same relative command line in each directory
+  local d=$1; shift
+  (cd "$d" && "$S" "$@" -q)
+}
+
+for d in a b; do
+  run_in "$WORK/$d" truth -o truth.json --mesh skin.ply && pass || fail "truth in $d"
+  run_in "$WORK/$d" cloud -o cloud.pcd --width 200 --height 150 --seed 3 && pass || fail "cloud in $d"
+  run_in "$WORK/$d" freehand -o exam.h5 --time-scale 0.04 --image-width 64 --image-height 64 --seed 3 && pass || fail "freehand in $d"
+  run_in "$WORK/$d" image --at 0.03,-0.05 -o soft.png && pass || fail "image in $d"
+done
+for f in truth.json skin.ply cloud.pcd exam.h5 soft.png; do
+  cmp -s "$WORK/a/$f" "$WORK/b/$f" && pass || fail "$f differs between two runs with the same seed"
+done
+run_in "$WORK/c" cloud -o cloud.pcd --width 200 --height 150 --seed 4 && pass || fail "cloud seed 4"
+cmp -s "$WORK/a/cloud.pcd" "$WORK/c/cloud.pcd" && fail "different seeds gave the same cloud" || pass
+run_in "$WORK/c" freehand -o exam.h5 --time-scale 0.04 --image-width 64 --image-height 64 --seed 4 && pass || fail "freehand seed 4"
+cmp -s "$WORK/a/exam.h5" "$WORK/c/exam.h5" && fail "different seeds gave the same exam" || pass
+
+/usr/bin/python3 - "$WORK/a/truth.json" "$WORK/a/exam.h5" <<'PY' && pass || fail "truth and session figures"
+import json, sys, h5py, numpy as np
+t = json.load(open(sys.argv[1]))
+les = {l["name"]: l for l in t["lesions"]}
+m = les["hepatic_metastasis"]
+assert m["kind"] == "echogenic" and abs(m["diameter_m"] - 0.02) < 1e-12
+assert abs(m["volume_m3"] * 1e6 - 4.18879) < 1e-4
+assert len(t["rib_boundary"]["left"]) > 20 and len(t["rib_boundary"]["right"]) > 20
+assert t["provenance"]["created_utc"] == "2025-12-13T00:00:00Z"
+with h5py.File(sys.argv[2], "r") as h:
+    assert h.attrs["format"] == "robus-session"
+    u = h["streams/ultrasound/frames"]
+    assert u.shape[1:] == (64, 64) and u.shape[0] >= 5
+    f = h["streams/wrench/force"][:]
+    assert f.shape[1] == 3 and np.isfinite(f).all()
+    assert len(h["annotations/organ"]) == 7
+PY
+# The session feeds pod-extract.
+"$BIN/pod-extract" "$WORK/a/exam.h5" -o "$WORK/pod.csv" --summary "$WORK/pod.json" -q && pass || fail "pod-extract on the exam"
+
+# Off the skin the frame is black; the preview is a PNG.
+run_in "$WORK/c" image --at 0.03,-0.05 --press -8 -o air.png && pass || fail "image in the air"
+/usr/bin/python3 -c "
+from PIL import Image; import sys
+a = Image.open('$WORK/c/air.png'); s = Image.open('$WORK/a/soft.png')
+import statistics
+ma = sum(a.getdata()) / (a.width * a.height); ms = sum(s.getdata()) / (s.width * s.height)
+assert ma < 1.0 and ms > 10.0, (ma, ms)" && pass || fail "black without contact"
+run_in "$WORK/c" preview -o preview.png && file "$WORK/c/preview.png" | grep -q PNG && pass || fail "preview"
+
+# Bad usage.
+expect_exit 2 "$WORK/x.txt" "must be .pcd or .ply" -- "$S" cloud -o "$WORK/x.txt"
+expect_exit 2 "$WORK/y.png" "not on the phantom" -- "$S" image --at 1,1 -o "$WORK/y.png"
+expect_exit 2 "" "give -o SESSION.h5" -- "$S" freehand -o -
+expect_exit 2 "" "subcommand" -- "$S" -o "$WORK/z.json"
+expect_exit 2 "$WORK/q.png" "--pose needs" -- "$S" image --pose 1,2,3 -o "$WORK/q.png"
+finish
