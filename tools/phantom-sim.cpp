@@ -131,6 +131,7 @@ int main(int argc, char** argv) {
   auto* preview = cli.add_subcommand("preview", "Picture of the phantom (ribs, margin, organs, lesions) and a B-mode frame (.png)");
   preview->add_option("--at", ia.at, "Skin position X,Z of the sample frame")->delimiter(',');
   preview->add_option("--plane", ia.plane, "Plane of the sample frame")->capture_default_str();
+  preview->add_option("--press", ia.press_mm, "Indentation of the sample frame (mm, default 10)");
 
   return cmd.main(argc, argv, [&] {
     const sim::Phantom phantom;
@@ -205,6 +206,7 @@ int main(int argc, char** argv) {
       write_png(cmd.output(), frame, cmd.force());
     } else if (preview->parsed()) {
       if (ia.at.empty()) ia.at = {0.068, phantom.rib_margin_z(0.068) - 0.004};
+      if (ia.press_mm == 3.0) ia.press_mm = 10.0;  // pressed like the expert: the face couples fully
       sim::BModeSimulator bmode(phantom, probe_geometry(256, 256), seed);
       const Eigen::Isometry3d pose = pose_from(phantom, ia);
       cv::Mat frame;
