@@ -19,6 +19,7 @@ find_package(CLI11 CONFIG QUIET)
 find_package(HDF5 REQUIRED COMPONENTS C CXX)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(ZLIB REQUIRED)
+find_package(Open3D REQUIRED)
 find_package(Threads REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
@@ -40,7 +41,7 @@ target_include_directories(robus PUBLIC ${CMAKE_SOURCE_DIR}/lib ${CMAKE_BINARY_D
 target_include_directories(robus SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(robus PUBLIC ${HDF5_DEFINITIONS})
 target_link_libraries(robus PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
-  ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES} ${OpenCV_LIBS} ZLIB::ZLIB Threads::Threads)
+  ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES} ${OpenCV_LIBS} ZLIB::ZLIB Threads::Threads Open3D::Open3D)
 if(TARGET CLI11::CLI11)
   target_link_libraries(robus PUBLIC CLI11::CLI11)
 endif()

@@ -11,6 +11,8 @@ PACKAGES=(
   # libraries
   libeigen3-dev libcli11-dev nlohmann-json3-dev libvalijson-dev
   libhdf5-dev hdf5-tools zlib1g-dev libopencv-dev
+  # meshing (screened Poisson with densities) and exact geodesics for the tests
+  libopen3d-dev libcgal-dev libgmp-dev libmpfr-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # reference implementations and fixture scripts (Debian's python3, not a virtualenv's)

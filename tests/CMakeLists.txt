@@ -5,6 +5,10 @@ include(GoogleTest)
 file(GLOB_RECURSE ROBUS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(robus_tests ${ROBUS_TEST_SOURCES})
 target_link_libraries(robus_tests PRIVATE robus GTest::gtest GTest::gtest_main)
+# CGAL (header-only) is the exact-geodesic reference of the geodesic tests; it needs GMP/MPFR.
+find_library(GMP_LIBRARY gmp REQUIRED)
+find_library(MPFR_LIBRARY mpfr REQUIRED)
+target_link_libraries(robus_tests PRIVATE ${MPFR_LIBRARY} ${GMP_LIBRARY})
 target_compile_definitions(robus_tests PRIVATE
   ROBUS_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   ROBUS_EXAMPLES_DIR="${CMAKE_SOURCE_DIR}/examples"
