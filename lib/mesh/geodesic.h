@@ -75,7 +75,10 @@ struct Network;  // intrinsic triangulation + paths (geodesic.cpp)
 // Several paths shortened on one shared intrinsic triangulation. Path edges are never flipped,
 // so every path stays valid while the others are shortened. A path whose FlipOut wedge contains
 // an edge of another path waits until that path has moved; if it never does, it stays
-// unshortened at that vertex and reports converged = false.
+// unshortened at that vertex and reports converged = false. Paths only meet at vertices, so
+// two paths whose geodesics cross (rather than touch at shared end points) block each other at
+// the crossing: put crossing paths in separate networks. The legs of a sweep do not cross.
+// Not thread-safe for concurrent mutation; path() is const and may run concurrently.
 class GeodesicNetwork {
  public:
   // Builds the halfedge connectivity and intrinsic triangulation. Throws std::invalid_argument

@@ -61,13 +61,28 @@ MeshSurface::MeshSurface(std::vector<Eigen::Vector3d> vertices, std::vector<Eige
     }
     for (auto& n : n_) n = n.norm() > 0 ? n.normalized() : Eigen::Vector3d::UnitZ();
   }
-  order_.resize(t_.size());
-  std::iota(order_.begin(), order_.end(), 0);
-  nodes_.reserve(2 * t_.size() / 4 + 1);
-  build(0, static_cast<int>(t_.size()));
 }
 
-int MeshSurface::build(int begin, int end) {
+void MeshSurface::ensure_hierarchy() const {
+  std::call_once(built_, [this] {
+    order_.resize(t_.size());
+    std::iota(order_.begin(), order_.end(), 0);
+    nodes_.reserve(2 * t_.size() / 4 + 1);
+    build(0, static_cast<int>(t_.size()));
+  });
+}
+
+Eigen::Vector3d MeshSurface::barycentric(int f, const Eigen::Vector3d& p) const {
+  const auto& t = t_[static_cast<std::size_t>(f)];
+  const Eigen::Vector3d a = v_[t[0]], e0 = v_[t[1]] - a, e1 = v_[t[2]] - a, d = p - a;
+  const double d00 = e0.dot(e0), d01 = e0.dot(e1), d11 = e1.dot(e1), d20 = d.dot(e0), d21 = d.dot(e1);
+  const double den = d00 * d11 - d01 * d01;
+  if (den <= 0) return {1.0, 0.0, 0.0};
+  const double v = (d11 * d20 - d01 * d21) / den, w = (d00 * d21 - d01 * d20) / den;
+  return {1.0 - v - w, v, w};
+}
+
+int MeshSurface::build(int begin, int end) const {
   Node node;
   node.lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
   node.hi = -node.lo;
@@ -103,7 +118,7 @@ double box_distance2(const Eigen::Vector3d& q, const Eigen::Vector3d& lo, const 
 }
 }  // namespace
 
-void MeshSurface::search(int id, const Eigen::Vector3d& q, SurfacePoint& best) const {
+void MeshSurface::search(int id, const Eigen::Vector3d& q, ClosestPoint& best) const {
   const Node& n = nodes_[static_cast<std::size_t>(id)];
   if (n.left < 0) {
     for (int i = n.begin; i < n.end; ++i) {
@@ -128,8 +143,9 @@ void MeshSurface::search(int id, const Eigen::Vector3d& q, SurfacePoint& best) c
   if (d_second < best.distance) search(second, q, best);
 }
 
-SurfacePoint MeshSurface::closest_point(const Eigen::Vector3d& q) const {
-  SurfacePoint best;
+ClosestPoint MeshSurface::closest_point(const Eigen::Vector3d& q) const {
+  ensure_hierarchy();
+  ClosestPoint best;
   best.distance = std::numeric_limits<double>::infinity();  // squared during the search
   search(0, q, best);
   best.distance = std::sqrt(best.distance);

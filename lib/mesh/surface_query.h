@@ -3,11 +3,12 @@
 // surface to a query point (through a bounding-volume hierarchy), and the position and normal
 // anywhere on a face interpolated from its vertices with barycentric coordinates.
 #include <Eigen/Core>
+#include <mutex>
 #include <vector>
 
 namespace robus::mesh {
 
-struct SurfacePoint {
+struct ClosestPoint {
   int face = -1;
   Eigen::Vector3d barycentric = Eigen::Vector3d::Zero();  // weights of the face's 3 vertices
   Eigen::Vector3d position = Eigen::Vector3d::Zero();
@@ -20,7 +21,7 @@ class MeshSurface {
   MeshSurface(std::vector<Eigen::Vector3d> vertices, std::vector<Eigen::Vector3i> triangles,
               std::vector<Eigen::Vector3d> normals = {});
 
-  SurfacePoint closest_point(const Eigen::Vector3d& query) const;
+  ClosestPoint closest_point(const Eigen::Vector3d& query) const;
   // Position and unit normal at barycentric coordinates of a face.
   Eigen::Vector3d position(int face, const Eigen::Vector3d& barycentric) const;
   Eigen::Vector3d normal(int face, const Eigen::Vector3d& barycentric) const;
@@ -30,6 +31,8 @@ class MeshSurface {
   const std::vector<Eigen::Vector3d>& normals() const { return n_; }
   double area() const;
   double face_area(int face) const;
+  // Barycentric coordinates of the projection of p onto the plane of a face.
+  Eigen::Vector3d barycentric(int face, const Eigen::Vector3d& p) const;
 
  private:
   struct Node {
@@ -37,14 +40,18 @@ class MeshSurface {
     int left = -1, right = -1;  // children, or -1 for a leaf
     int begin = 0, end = 0;     // range in order_ for leaves
   };
-  int build(int begin, int end);
-  void search(int node, const Eigen::Vector3d& q, SurfacePoint& best) const;
+  int build(int begin, int end) const;
+  void search(int node, const Eigen::Vector3d& q, ClosestPoint& best) const;
 
   std::vector<Eigen::Vector3d> v_;
   std::vector<Eigen::Vector3i> t_;
   std::vector<Eigen::Vector3d> n_;
-  std::vector<int> order_;
-  std::vector<Node> nodes_;
+  // The hierarchy is built on the first closest_point() call (planning from geodesic paths,
+  // whose faces are known, never needs it).
+  void ensure_hierarchy() const;
+  mutable std::once_flag built_;
+  mutable std::vector<int> order_;
+  mutable std::vector<Node> nodes_;
 };
 
 // Closest point on triangle (a, b, c) to p, with its barycentric coordinates.
