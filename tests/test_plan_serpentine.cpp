@@ -107,21 +107,24 @@ TEST(Serpentine, FootprintsCoverTheSurfaceAwayFromTheBorder) {
   const mesh::MeshSurface surface(s.surface.vertices, s.surface.triangles, s.normals);
   // Bands of w = 35 mm swept by the 45 mm face of the simulated probe (overlapping bands).
   const double w = 0.035, face = 0.045;
-  for (bool literal : {true, false}) {
+  for (int variant = 0; variant < 3; ++variant) {
+    const bool literal = variant == 0;
     for (const char* axis : {"sagittal", "transverse"}) {
       auto axes = std::string(axis) == "sagittal" ? plan::sagittal_axes(w) : plan::transverse_axes(w);
       axes.centre_slab_fraction = literal ? 0.0 : 0.1;
+      if (variant == 2) axes.band_metric = plan::SerpentineOptions::BandMetric::kSurface;
       const auto legs = plan::plan_serpentine(s.surface, axes);
       plan::PathOptions po;
       po.binormal_nominal = axes.u_lat;
       const auto path = plan::build_path(legs, surface, po);
       const double cov = plan::footprint_coverage(surface, path, face, face);
+      static const char* const kVariant[] = {"(paper's bands)", "(centre slab)", "(surface bands, centre slab)"};
       std::printf("coverage %s %s: %.2f %% of the area %.0f mm from the border (%zu legs)\n", axis,
-                  literal ? "(bands to the letter)" : "(centre slab)", 100 * cov, face * 1e3, legs.size());
-      // The sagittal sweep (the paper's planning sweep) covers >= 98 %. The transverse one
-      // does not: its bands are slabs of x, and on the steep flanks a slab of 35 mm in x is
-      // far more than 45 mm of skin, so neighbouring legs leave gaps there.
-      if (std::string(axis) == "sagittal") EXPECT_GE(cov, 0.98);
+                  kVariant[variant], 100 * cov, face * 1e3, legs.size());
+      // The sagittal sweep covers >= 98 % with the paper's bands. The transverse one needs
+      // surface bands: with the paper's, its bands are slabs of x, and on the steep flanks a
+      // slab of 35 mm in x is far more than 45 mm of skin, so neighbouring legs leave gaps.
+      if (std::string(axis) == "sagittal" || variant == 2) EXPECT_GE(cov, 0.98);
       else EXPECT_GE(cov, 0.75);
     }
   }

@@ -48,6 +48,11 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1e-4, 0.05));
   serp->add_option("--preview", preview, "PNG picture of the mesh with the path");
   double slab = 0.0;
+  std::string bands = "ambient";
+  serp->add_option("--bands", bands,
+                   "ambient: bands are slabs of the longitudinal coordinate (the paper); surface: bands w wide "
+                   "along the skin (better coverage on steep flanks)")
+      ->capture_default_str()->check(CLI::IsMember({"ambient", "surface"}));
   serp->add_option("--centre-slab", slab,
                    "Take each band's lateral extremes within this fraction of w around the band centre "
                    "(0 = anywhere in the band, the paper's listing to the letter)")
@@ -78,6 +83,8 @@ int main(int argc, char** argv) {
       }
       auto axes = axis == "sagittal" ? plan::sagittal_axes(width) : plan::transverse_axes(width);
       axes.centre_slab_fraction = slab;
+      axes.band_metric = bands == "surface" ? plan::SerpentineOptions::BandMetric::kSurface
+                                            : plan::SerpentineOptions::BandMetric::kAmbient;
       po.binormal_nominal = axes.u_lat;
       const auto legs = plan::plan_serpentine(pm.surface, axes);
       const mesh::MeshSurface surface(pm.mesh.vertices, pm.mesh.triangles, pm.mesh.normals);
@@ -85,7 +92,7 @@ int main(int argc, char** argv) {
       const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       nlohmann::json inputs = {{"mesh", mesh_path}, {"mesh_vertices", nv}, {"axis", axis}, {"width_m", width},
                                {"speed_m_per_s", po.speed_m_per_s}, {"force_N", po.force_N},
-                               {"spacing_m", po.spacing_m}, {"centre_slab_fraction", slab},
+                               {"spacing_m", po.spacing_m}, {"centre_slab_fraction", slab}, {"bands", bands},
                                {"u_long", {axes.u_long.x(), axes.u_long.y(), axes.u_long.z()}},
                                {"u_lat", {axes.u_lat.x(), axes.u_lat.y(), axes.u_lat.z()}},
                                {"binormal_nominal", {po.binormal_nominal.x(), po.binormal_nominal.y(), po.binormal_nominal.z()}}};

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <queue>
 #include <stdexcept>
 
 namespace robus::plan {
@@ -30,12 +31,58 @@ std::vector<Leg> plan_serpentine(const mesh::SurfaceMesh& m, const SerpentineOpt
   // Only vertices that belong to a triangle take part.
   std::vector<char> used(m.vertices.size(), 0);
   for (const auto& t : m.triangles) used[t[0]] = used[t[1]] = used[t[2]] = 1;
+  // The longitudinal coordinate of every vertex: ambient v . u_long, or (surface bands) the
+  // maximum minus the graph distance over mesh edges from the start edge.
+  std::vector<double> coord(m.vertices.size(), 0.0);
+  for (std::size_t i = 0; i < m.vertices.size(); ++i) coord[i] = m.vertices[i].dot(ul);
   double lmin = std::numeric_limits<double>::infinity(), lmax = -lmin;
   for (std::size_t i = 0; i < m.vertices.size(); ++i) {
     if (!used[i]) continue;
-    const double s = m.vertices[i].dot(ul);
-    lmin = std::min(lmin, s);
-    lmax = std::max(lmax, s);
+    lmin = std::min(lmin, coord[i]);
+    lmax = std::max(lmax, coord[i]);
+  }
+  if (o.band_metric == SerpentineOptions::BandMetric::kSurface) {
+    std::vector<std::vector<std::pair<int, double>>> adj(m.vertices.size());
+    for (const auto& t : m.triangles)
+      for (int k = 0; k < 3; ++k) {
+        const int a = t[k], b = t[(k + 1) % 3];
+        const double len = (m.vertices[a] - m.vertices[b]).norm();
+        adj[a].push_back({b, len});
+        adj[b].push_back({a, len});
+      }
+    std::vector<double> dist(m.vertices.size(), std::numeric_limits<double>::infinity());
+    using Item = std::pair<double, int>;
+    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
+    // Start edge: along the whole start side, the vertex of maximum coordinate in every 5 mm
+    // bin of the lateral coordinate, starting at its ambient offset from the maximum.
+    std::map<long, int> side;
+    for (std::size_t i = 0; i < m.vertices.size(); ++i) {
+      if (!used[i]) continue;
+      const long bin = static_cast<long>(std::floor(m.vertices[i].dot(ut) / 0.005));
+      auto it = side.find(bin);
+      if (it == side.end() || coord[i] > coord[static_cast<std::size_t>(it->second)]) side[bin] = static_cast<int>(i);
+    }
+    for (const auto& [bin, i] : side) {
+      dist[static_cast<std::size_t>(i)] = lmax - coord[static_cast<std::size_t>(i)];
+      heap.push({dist[static_cast<std::size_t>(i)], i});
+    }
+    while (!heap.empty()) {
+      const auto [d, u] = heap.top();
+      heap.pop();
+      if (d > dist[u]) continue;
+      for (const auto& [v, len] : adj[u])
+        if (d + len < dist[v]) {
+          dist[v] = d + len;
+          heap.push({dist[v], v});
+        }
+    }
+    lmin = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < m.vertices.size(); ++i) {
+      if (!used[i]) continue;
+      if (!std::isfinite(dist[i])) throw std::invalid_argument("mesh is not connected: surface bands need one component");
+      coord[i] = lmax - dist[i];
+      lmin = std::min(lmin, coord[i]);
+    }
   }
   if (!(lmax - o.width_m > lmin))
     throw std::invalid_argument("sweep width " + std::to_string(o.width_m) + " m is wider than the mesh along the longitudinal axis");
@@ -55,7 +102,7 @@ std::vector<Leg> plan_serpentine(const mesh::SurfaceMesh& m, const SerpentineOpt
       double smin = std::numeric_limits<double>::infinity(), smax = -smin;
       for (std::size_t i = 0; i < m.vertices.size(); ++i) {
         if (!used[i]) continue;
-        const double s = m.vertices[i].dot(ul);
+        const double s = coord[i];
         if (s < v_long - o.width_m || s >= v_long) continue;  // R
         if (!whole_band && std::abs(s - centre) > half_slab) continue;
         const double lat = m.vertices[i].dot(d_lat);

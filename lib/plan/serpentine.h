@@ -23,6 +23,14 @@ struct SerpentineOptions {
   // fraction takes them among the vertices of R within +-fraction*w/2 of the band's centre
   // line instead, so legs are w apart (coverage of both: tests/test_plan_serpentine.cpp).
   double centre_slab_fraction = 0.0;
+  // How bands are measured along u_long. kAmbient (default) is the paper's listing: slabs of
+  // the coordinate v . u_long. On steep parts (the flanks, for a transverse sweep) a slab of
+  // width w holds much more than w of skin, so neighbouring legs leave gaps. kSurface
+  // (beyond the paper) measures the distance along the surface from the start side (graph
+  // distance over mesh edges from the outermost vertex of every 5 mm lateral bin), so bands
+  // are w wide on the skin itself.
+  enum class BandMetric { kAmbient, kSurface };
+  BandMetric band_metric = BandMetric::kAmbient;
   mesh::GeodesicOptions geodesic;
 };
 
