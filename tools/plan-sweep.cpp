@@ -47,6 +47,9 @@ int main(int argc, char** argv) {
   serp->add_option("--spacing", po.spacing_m, "Waypoint spacing along the path (m)")->capture_default_str()
       ->check(CLI::Range(1e-4, 0.05));
   serp->add_option("--preview", preview, "PNG picture of the mesh with the path");
+  std::vector<double> u_long, u_lat;
+  serp->add_option("--u-long", u_long, "Override the longitudinal axis X,Y,Z (phantom frame)")->delimiter(',');
+  serp->add_option("--u-lat", u_lat, "Override the lateral axis X,Y,Z")->delimiter(',');
   double slab = 0.0;
   std::string bands = "ambient";
   serp->add_option("--bands", bands,
@@ -83,6 +86,13 @@ int main(int argc, char** argv) {
       }
       auto axes = axis == "sagittal" ? plan::sagittal_axes(width) : plan::transverse_axes(width);
       axes.centre_slab_fraction = slab;
+      for (auto* v : {&u_long, &u_lat}) {
+        if (v->empty()) continue;
+        if (v->size() != 3 || !(Eigen::Vector3d((*v)[0], (*v)[1], (*v)[2]).norm() > 0))
+          throw UsageError("--u-long/--u-lat need a non-zero X,Y,Z");
+      }
+      if (!u_long.empty()) axes.u_long = Eigen::Vector3d(u_long[0], u_long[1], u_long[2]).normalized();
+      if (!u_lat.empty()) axes.u_lat = Eigen::Vector3d(u_lat[0], u_lat[1], u_lat[2]).normalized();
       axes.band_metric = bands == "surface" ? plan::SerpentineOptions::BandMetric::kSurface
                                             : plan::SerpentineOptions::BandMetric::kAmbient;
       po.binormal_nominal = axes.u_lat;
