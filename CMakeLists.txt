@@ -20,6 +20,10 @@ find_package(HDF5 REQUIRED COMPONENTS C CXX)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(ZLIB REQUIRED)
 find_package(Open3D REQUIRED)
+# Debian's mujoco::mujoco target names a missing include directory (/usr/include/libqhull_r):
+# link the library directly; its headers are in /usr/include/mujoco.
+find_library(MUJOCO_LIBRARY mujoco REQUIRED)
+find_library(URDFDOM_MODEL_LIBRARY urdfdom_model REQUIRED)  # URDF parsing of the robot model
 find_package(Threads REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
@@ -41,7 +45,7 @@ target_include_directories(robus PUBLIC ${CMAKE_SOURCE_DIR}/lib ${CMAKE_BINARY_D
 target_include_directories(robus SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(robus PUBLIC ${HDF5_DEFINITIONS})
 target_link_libraries(robus PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
-  ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES} ${OpenCV_LIBS} ZLIB::ZLIB Threads::Threads Open3D::Open3D)
+  ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES} ${OpenCV_LIBS} ZLIB::ZLIB Threads::Threads Open3D::Open3D ${MUJOCO_LIBRARY} ${URDFDOM_MODEL_LIBRARY})
 if(TARGET CLI11::CLI11)
   target_link_libraries(robus PUBLIC CLI11::CLI11)
 endif()

@@ -13,6 +13,8 @@ PACKAGES=(
   libhdf5-dev hdf5-tools zlib1g-dev libopencv-dev
   # meshing (screened Poisson with densities) and exact geodesics for the tests
   libopen3d-dev libcgal-dev libgmp-dev libmpfr-dev
+  # the arm: MuJoCo plant and model functions, KDL as the second dynamics implementation
+  libmujoco-dev libqhull-dev liborocos-kdl-dev libkdl-parser-dev liburdfdom-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # reference implementations and fixture scripts (Debian's python3, not a virtualenv's)

@@ -9,6 +9,13 @@ target_link_libraries(robus_tests PRIVATE robus GTest::gtest GTest::gtest_main)
 find_library(GMP_LIBRARY gmp REQUIRED)
 find_library(MPFR_LIBRARY mpfr REQUIRED)
 target_link_libraries(robus_tests PRIVATE ${MPFR_LIBRARY} ${GMP_LIBRARY})
+# KDL is the second rigid-body implementation the robot-model tests compare against.
+find_package(orocos_kdl REQUIRED)
+# kdl_parser's own CMake config drags in ROS's ament: find the library directly.
+find_library(KDL_PARSER_LIBRARY kdl_parser REQUIRED)
+find_library(URDFDOM_MODEL_LIBRARY urdfdom_model REQUIRED)
+target_include_directories(robus_tests SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS} )
+target_link_libraries(robus_tests PRIVATE ${orocos_kdl_LIBRARIES} ${KDL_PARSER_LIBRARY} ${URDFDOM_MODEL_LIBRARY})
 target_compile_definitions(robus_tests PRIVATE
   ROBUS_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   ROBUS_EXAMPLES_DIR="${CMAKE_SOURCE_DIR}/examples"

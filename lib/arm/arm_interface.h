@@ -1,0 +1,43 @@
+#pragma once
+// The one interface through which robus drives an arm: joint state and F/T in, joint torques
+// out, on a cycle clock. The controller (lib/control) sees only this; the simulated arm
+// (lib/sim/simulated_arm) and real-driver transports implement it.
+#include <Eigen/Core>
+#include <cstdint>
+
+namespace robus::arm {
+
+using Vector7d = Eigen::Matrix<double, 7, 1>;
+
+struct JointState {
+  double t = 0.0;                         // s, the arm's clock
+  Vector7d q = Vector7d::Zero();          // rad
+  Vector7d dq = Vector7d::Zero();         // rad/s
+  Vector7d tau = Vector7d::Zero();        // measured joint torque, N m
+};
+
+// Wrist F/T reading: the wrench the tool applies on the environment, in the sensor frame,
+// about the sensor origin (the convention of the SAI F/T driver's negated readings).
+struct ForceTorque {
+  double t = 0.0;
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();   // N
+  Eigen::Vector3d torque = Eigen::Vector3d::Zero();  // N m
+  bool valid = false;
+};
+
+class Arm {
+ public:
+  virtual ~Arm() = default;
+  virtual double cycle_s() const = 0;            // control period (1 ms)
+  virtual JointState joint_state() const = 0;
+  virtual ForceTorque wrench() const = 0;
+  // Torque command for the next cycle, excluding gravity when gravity_compensated() (as a real
+  // Franka expects). Non-finite commands are refused by implementations (safety).
+  virtual void command(const Vector7d& tau) = 0;
+  virtual bool gravity_compensated() const = 0;
+  // Advance one cycle: a simulation steps its physics; a real transport waits for the next
+  // state from its driver.
+  virtual void wait_cycle() = 0;
+};
+
+}  // namespace robus::arm

@@ -1,0 +1,141 @@
+#include "sim/simulated_arm.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include <mujoco/mujoco.h>
+
+#include "core/errors.h"
+
+namespace robus::sim {
+
+Eigen::Isometry3d SimulatedArmOptions::default_phantom_placement() {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  // Columns: where the phantom's x, y, z axes point in the base frame.
+  T.linear().col(0) = Eigen::Vector3d(0, 1, 0);   // phantom right  -> base +y
+  T.linear().col(1) = Eigen::Vector3d(0, 0, 1);   // phantom up     -> base +z
+  T.linear().col(2) = Eigen::Vector3d(1, 0, 0);   // phantom head   -> base +x
+  T.translation() = Eigen::Vector3d(0.45, 0.0, -0.10);
+  return T;
+}
+
+SimulatedArm::SimulatedArm(const control::RobotModel& model, const Phantom& phantom, const SimulatedArmOptions& o)
+    : model_(model), phantom_(phantom), o_(o), contact_(phantom, o.contact), ft_(o.ft), rng_(o.seed) {
+  m_ = mj_copyModel(nullptr, model.mujoco());
+  nominal_ = mj_copyModel(nullptr, model.mujoco());
+  if (!m_ || !nominal_) throw RuntimeFailure("cannot copy the MuJoCo model of the arm");
+  if (m_->nv != 7 || m_->nq != 7) throw RuntimeFailure("the simulated arm needs a 7-DOF MuJoCo model");
+  m_->opt.timestep = o_.timestep_s;
+  m_->opt.disableflags |= mjDSBL_CONTACT;  // the tissue contact is applied as an external wrench
+  for (int i = 0; i < m_->nv; ++i) {
+    m_->dof_damping[i] = o_.joint_damping;
+    m_->dof_frictionloss[i] = o_.joint_friction;
+  }
+  body_ = mj_name2id(m_, mjOBJ_BODY, model.lastMovingLink().c_str());
+  if (body_ < 0) throw RuntimeFailure("MuJoCo model has no body " + model.lastMovingLink());
+  // Payload error: extra mass at an offset, folded into the body's mass and centre of mass.
+  const double m0 = m_->body_mass[body_], dm = o_.payload_error_kg;
+  if (dm > 0.0) {
+    Eigen::Map<Eigen::Vector3d> ipos(m_->body_ipos + 3 * body_);
+    ipos = (m0 * ipos + dm * o_.payload_offset_m) / (m0 + dm);
+    m_->body_mass[body_] = m0 + dm;
+  }
+  d_ = mj_makeData(m_);
+  nominal_d_ = mj_makeData(nominal_);
+  mj_setConst(m_, d_);
+  for (int i = 0; i < 7; ++i) d_->qpos[i] = o_.initial_q[i];
+  mj_forward(m_, d_);
+  phantom_from_base_ = o_.base_from_phantom.inverse();
+  if (o_.images) bmode_ = std::make_unique<BModeSimulator>(phantom_, o_.probe, o_.seed);
+  sense();
+}
+
+SimulatedArm::~SimulatedArm() {
+  if (d_) mj_deleteData(d_);
+  if (nominal_d_) mj_deleteData(nominal_d_);
+  if (m_) mj_deleteModel(m_);
+  if (nominal_) mj_deleteModel(nominal_);
+}
+
+Eigen::Isometry3d SimulatedArm::probe_in_base() const {
+  Eigen::Isometry3d body = Eigen::Isometry3d::Identity();
+  body.translation() = Eigen::Map<const Eigen::Vector3d>(d_->xpos + 3 * body_);
+  body.linear() = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(d_->xmat + 9 * body_);
+  return body * model_.flangeOffset() * model_.toolTransform();
+}
+
+Eigen::Isometry3d SimulatedArm::probe_in_phantom() const { return phantom_from_base_ * probe_in_base(); }
+
+void SimulatedArm::command(const arm::Vector7d& tau) {
+  if (!tau.allFinite()) {
+    command_.setZero();
+    throw SafetyStop("non-finite torque command refused by the simulated arm");
+  }
+  command_ = tau;
+}
+
+void SimulatedArm::sense() {
+  state_.t = d_->time;
+  for (int i = 0; i < 7; ++i) {
+    state_.q[i] = d_->qpos[i];
+    state_.dq[i] = d_->qvel[i];
+  }
+  // The wrist F/T sees the contact wrench: what the probe applies on the tissue, about the
+  // flange, in the flange frame.
+  Eigen::Isometry3d body = Eigen::Isometry3d::Identity();
+  body.translation() = Eigen::Map<const Eigen::Vector3d>(d_->xpos + 3 * body_);
+  body.linear() = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(d_->xmat + 9 * body_);
+  const Eigen::Isometry3d flange = body * model_.flangeOffset();
+  const Eigen::Isometry3d probe = flange * model_.toolTransform();
+  const ContactState& c = contact_.state();
+  const Eigen::Matrix3d R_bp = o_.base_from_phantom.linear();
+  const Eigen::Vector3d f_env = -(R_bp * c.force_on_probe);
+  const Eigen::Vector3d t_env_face = -(R_bp * c.torque_on_probe);
+  const Eigen::Vector3d t_env_flange = t_env_face + (probe.translation() - flange.translation()).cross(f_env);
+  Wrench w{flange.linear().transpose() * f_env, flange.linear().transpose() * t_env_flange};
+  const Wrench m = ft_.measure(w);
+  wrench_.t = d_->time;
+  wrench_.force = m.force;
+  wrench_.torque = m.torque;
+  wrench_.valid = true;
+}
+
+void SimulatedArm::wait_cycle() {
+  const double dt = o_.timestep_s;
+  // Contact wrench from the probe pose, applied at the last body's centre of mass.
+  const Eigen::Isometry3d probe_b = probe_in_base();
+  const ContactState& c = contact_.step(phantom_from_base_ * probe_b, dt);
+  const Eigen::Matrix3d R_bp = o_.base_from_phantom.linear();
+  const Eigen::Vector3d F = R_bp * c.force_on_probe;
+  const Eigen::Vector3d tau_face = R_bp * c.torque_on_probe;
+  const Eigen::Vector3d com = Eigen::Map<const Eigen::Vector3d>(d_->xipos + 3 * body_);
+  const Eigen::Vector3d tau_com = tau_face + (probe_b.translation() - com).cross(F);
+  for (int k = 0; k < 6 * m_->nbody; ++k) d_->xfrc_applied[k] = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    d_->xfrc_applied[6 * body_ + k] = F[k];
+    d_->xfrc_applied[6 * body_ + 3 + k] = tau_com[k];
+  }
+  // The arm's own gravity compensation with its nominal model (no payload error).
+  for (int i = 0; i < nominal_->nq; ++i) nominal_d_->qpos[i] = d_->qpos[i];
+  for (int i = 0; i < nominal_->nv; ++i) nominal_d_->qvel[i] = 0.0;
+  mj_kinematics(nominal_, nominal_d_);
+  mj_comPos(nominal_, nominal_d_);
+  mj_rne(nominal_, nominal_d_, 0, gravity_);  // qvel = 0, no acceleration: gravity alone
+  for (int i = 0; i < 7; ++i) {
+    const double applied = command_[i] + gravity_[i] + o_.torque_noise_Nm * gauss_(rng_);
+    d_->qfrc_applied[i] = applied;
+    state_.tau[i] = applied;
+  }
+  mj_step(m_, d_);
+  sense();
+  if (bmode_ && d_->time + 1e-12 >= next_image_t_) {
+    if (!image_) image_.emplace();
+    image_->probe_in_phantom = probe_in_phantom();
+    image_->index = frames_++;
+    bmode_->render(image_->probe_in_phantom, image_->index, image_->pixels);
+    image_->t = d_->time;
+    next_image_t_ += 1.0 / o_.image_rate_hz;
+  }
+}
+
+}  // namespace robus::sim

@@ -1,0 +1,106 @@
+#pragma once
+// The simulated arm (`--arm sim`): a MuJoCo plant built from the same URDF as the controller's
+// model but deliberately different from it — joint damping and friction, a payload error, torque
+// noise — stepped at 1 kHz, carrying the probe and pressing on the digital phantom through the
+// tissue-contact model, with a wrist F/T sensor (noise, bias) and B-mode images from the probe
+// pose. Like a real Franka it compensates gravity itself, with its own nominal model (which does
+// not know the payload error).
+#include <Eigen/Geometry>
+#include <memory>
+#include <optional>
+#include <random>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "arm/arm_interface.h"
+#include "control/robot_model.h"
+#include "sim/bmode.h"
+#include "sim/phantom.h"
+#include "sim/sensors.h"
+#include "sim/tissue_contact.h"
+
+struct mjModel_;
+struct mjData_;
+
+namespace robus::sim {
+
+struct SimulatedArmOptions {
+  double timestep_s = 0.001;
+  arm::Vector7d initial_q = (arm::Vector7d() << 0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785).finished();
+  double joint_damping = 0.4;        // N m s / rad, every joint (the controller's model has none)
+  double joint_friction = 0.15;      // N m, Coulomb friction loss
+  double payload_error_kg = 0.25;    // extra mass on the last link the controller does not know
+  Eigen::Vector3d payload_offset_m{0.0, 0.0, 0.05};  // its centre of mass in the last link's frame
+  double torque_noise_Nm = 0.02;     // per joint, per cycle
+  std::uint64_t seed = 1;
+  // Pose of the phantom frame in the robot base frame (phantom RAS -> base). Default: phantom
+  // y (anterior) up along base z, head along base +x, origin 0.45 m in front of the base,
+  // 0.10 m below it.
+  Eigen::Isometry3d base_from_phantom = default_phantom_placement();
+  bool images = true;
+  double image_rate_hz = 7.0;
+  ProbeGeometry probe;
+  TissueContactOptions contact;
+  ForceTorqueSensorOptions ft;
+  static Eigen::Isometry3d default_phantom_placement();
+};
+
+struct SimulatedImage {
+  double t = -1.0;
+  std::uint64_t index = 0;
+  cv::Mat pixels;
+  Eigen::Isometry3d probe_in_phantom = Eigen::Isometry3d::Identity();
+};
+
+class SimulatedArm : public arm::Arm {
+ public:
+  SimulatedArm(const control::RobotModel& model, const Phantom& phantom, const SimulatedArmOptions& options = {});
+  ~SimulatedArm() override;
+  SimulatedArm(const SimulatedArm&) = delete;
+  SimulatedArm& operator=(const SimulatedArm&) = delete;
+
+  double cycle_s() const override { return o_.timestep_s; }
+  arm::JointState joint_state() const override { return state_; }
+  arm::ForceTorque wrench() const override { return wrench_; }
+  // Throws SafetyStop on a non-finite command (the arm keeps its last safe command: zero).
+  void command(const arm::Vector7d& tau) override;
+  bool gravity_compensated() const override { return true; }
+  void wait_cycle() override;
+
+  // Ground truth for tests and figures.
+  double time() const { return state_.t; }
+  const ContactState& contact() const { return contact_.state(); }
+  Eigen::Isometry3d probe_in_base() const;     // probe face frame in the base frame
+  Eigen::Isometry3d probe_in_phantom() const;  // ... in the phantom frame
+  const std::optional<SimulatedImage>& latest_image() const { return image_; }
+  const SimulatedArmOptions& options() const { return o_; }
+  const BModeSimulator* bmode() const { return bmode_.get(); }
+
+ private:
+  void sense();
+
+  const control::RobotModel& model_;
+  const Phantom& phantom_;
+  SimulatedArmOptions o_;
+  mjModel_* m_ = nullptr;     // the plant (with damping, friction, payload)
+  mjData_* d_ = nullptr;
+  mjModel_* nominal_ = nullptr;  // for the arm's own gravity compensation
+  mjData_* nominal_d_ = nullptr;
+  int body_ = -1;             // MuJoCo body of the last moving link
+  TissueContact contact_;
+  ForceTorqueSensor ft_;
+  std::unique_ptr<BModeSimulator> bmode_;
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> gauss_{0.0, 1.0};
+  arm::Vector7d command_ = arm::Vector7d::Zero();
+  arm::JointState state_;
+  arm::ForceTorque wrench_;
+  std::optional<SimulatedImage> image_;
+  double next_image_t_ = 0.0;
+  std::uint64_t frames_ = 0;
+  double gravity_[64] = {};  // nominal gravity torques (nv <= 64)
+  Eigen::Isometry3d phantom_from_base_;
+};
+
+}  // namespace robus::sim

@@ -1,0 +1,336 @@
+// Robot model of the operational-space controller: MuJoCo-based quantities against finite
+// differences, their definitions and KDL (a second, independent implementation).
+#include "control/robot_model.h"
+
+#include <gtest/gtest.h>
+#include <kdl/chain.hpp>
+#include <kdl/chaindynparam.hpp>
+#include <kdl/chainfksolverpos_recursive.hpp>
+#include <kdl/chainjnttojacdotsolver.hpp>
+#include <kdl/chainjnttojacsolver.hpp>
+#include <kdl/tree.hpp>
+#include <kdl_parser/kdl_parser.hpp>
+
+#include <Eigen/Eigenvalues>
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <new>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+
+// No allocation-counting test here: tests/test_control_trajectory_generator.cpp already replaces
+// the global operator new in this binary (a second replacement would not link). update() is
+// allocation-free by construction (fixed-size Eigen types, MuJoCo's mjData arena).
+
+namespace {
+
+using namespace robus::control;
+
+const std::string kPanda = ROBUS_TEST_DATA_DIR "/robots/panda_arm.urdf";
+
+std::string readFile(const std::string& path) {
+  std::ifstream in(path);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+Eigen::Isometry3d testTool() {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.linear() = (Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()) *
+                Eigen::AngleAxisd(-0.2, Eigen::Vector3d::UnitY()) *
+                Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitX()))
+                   .toRotationMatrix();
+  t.translation() = Eigen::Vector3d(0.01, -0.02, 0.12);
+  return t;
+}
+
+// Random joint states inside the limits (deterministic).
+std::vector<std::pair<Vector7d, Vector7d>> states(const RobotModel& model, int n) {
+  std::mt19937 rng(1234);
+  std::vector<std::pair<Vector7d, Vector7d>> out;
+  for (int k = 0; k < n; ++k) {
+    Vector7d q, dq;
+    for (int i = 0; i < kDof; ++i) {
+      const auto& l = model.jointLimits()[i];
+      std::uniform_real_distribution<double> u(l.lower + 0.05, l.upper - 0.05);
+      std::uniform_real_distribution<double> v(-l.velocity, l.velocity);
+      q[i] = u(rng);
+      dq[i] = v(rng);
+    }
+    out.emplace_back(q, dq);
+  }
+  return out;
+}
+
+// Rotation vector of R (log map).
+Eigen::Vector3d logRot(const Eigen::Matrix3d& r) {
+  const Eigen::AngleAxisd aa(r);
+  return aa.angle() * aa.axis();
+}
+
+struct Kdl {
+  KDL::Chain chain;
+  std::unique_ptr<KDL::ChainDynParam> dyn;
+  std::unique_ptr<KDL::ChainJntToJacSolver> jac;
+  std::unique_ptr<KDL::ChainFkSolverPos_recursive> fk;
+  std::unique_ptr<KDL::ChainJntToJacDotSolver> jacdot;
+
+  Kdl(const std::string& path, const std::string& base, const std::string& tip,
+      const Eigen::Isometry3d& tool) {
+    KDL::Tree tree;
+    if (!kdl_parser::treeFromFile(path, tree)) throw std::runtime_error("kdl_parser failed");
+    if (!tree.getChain(base, tip, chain)) throw std::runtime_error("KDL getChain failed");
+    const Eigen::Matrix3d& r = tool.linear();
+    KDL::Frame f(KDL::Rotation(r(0, 0), r(0, 1), r(0, 2), r(1, 0), r(1, 1), r(1, 2), r(2, 0),
+                               r(2, 1), r(2, 2)),
+                 KDL::Vector(tool.translation().x(), tool.translation().y(),
+                             tool.translation().z()));
+    chain.addSegment(KDL::Segment("probe", KDL::Joint(KDL::Joint::None), f));
+    dyn = std::make_unique<KDL::ChainDynParam>(chain, KDL::Vector(0, 0, -9.81));
+    jac = std::make_unique<KDL::ChainJntToJacSolver>(chain);
+    fk = std::make_unique<KDL::ChainFkSolverPos_recursive>(chain);
+    jacdot = std::make_unique<KDL::ChainJntToJacDotSolver>(chain);
+  }
+};
+
+KDL::JntArray toKdl(const Vector7d& v) {
+  KDL::JntArray a(kDof);
+  a.data = v;
+  return a;
+}
+
+class RobotModelPanda : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    model_ = new RobotModel(RobotModel::fromUrdfFile(kPanda, testTool()));
+  }
+  static void TearDownTestSuite() {
+    delete model_;
+    model_ = nullptr;
+  }
+  static RobotModel* model_;
+};
+RobotModel* RobotModelPanda::model_ = nullptr;
+
+TEST_F(RobotModelPanda, ChainAndLimitsMatchThePublishedPanda) {
+  const RobotModel& m = *model_;
+  EXPECT_EQ(m.baseLink(), "panda_link0");
+  EXPECT_EQ(m.tipLink(), "panda_link8");
+  EXPECT_EQ(m.lastMovingLink(), "panda_link7");
+  EXPECT_NEAR(m.flangeOffset().translation().z(), 0.107, 1e-15);
+  const double qmax[7] = {2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973};
+  const double qmin[7] = {-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973};
+  const double vmax[7] = {2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61};
+  const double emax[7] = {87, 87, 87, 87, 12, 12, 12};
+  for (int i = 0; i < kDof; ++i) {
+    const auto& l = m.jointLimits()[i];
+    EXPECT_EQ(l.name, "panda_joint" + std::to_string(i + 1));
+    EXPECT_FALSE(l.continuous);
+    EXPECT_DOUBLE_EQ(l.lower, qmin[i]);
+    EXPECT_DOUBLE_EQ(l.upper, qmax[i]);
+    EXPECT_DOUBLE_EQ(l.velocity, vmax[i]);
+    EXPECT_DOUBLE_EQ(l.effort, emax[i]);
+  }
+}
+
+TEST_F(RobotModelPanda, JacobianMatchesFiniteDifferencesOfThePose) {
+  RobotData d = model_->makeData(), dp = model_->makeData(), dm = model_->makeData();
+  const double h = 1e-6;
+  double max_err = 0;
+  for (const auto& [q, dq] : states(*model_, 20)) {
+    update(*model_, d, q, dq);
+    for (int i = 0; i < kDof; ++i) {
+      Vector7d qp = q, qm = q;
+      qp[i] += h;
+      qm[i] -= h;
+      update(*model_, dp, qp, dq);
+      update(*model_, dm, qm, dq);
+      const Eigen::Vector3d v = (dp.position - dm.position) / (2 * h);
+      const Eigen::Vector3d w = logRot(dp.rotation * dm.rotation.transpose()) / (2 * h);
+      max_err = std::max(max_err, (v - d.J.col(i).head<3>()).cwiseAbs().maxCoeff());
+      max_err = std::max(max_err, (w - d.J.col(i).tail<3>()).cwiseAbs().maxCoeff());
+    }
+  }
+  RecordProperty("max_err", std::to_string(max_err));
+  std::printf("J vs finite differences: max error %.3g\n", max_err);
+  EXPECT_LT(max_err, 1e-6);
+}
+
+TEST_F(RobotModelPanda, JdotDqMatchesFiniteDifferencesAlongTheMotion) {
+  RobotData d = model_->makeData(), dp = model_->makeData(), dm = model_->makeData();
+  const double h = 1e-6;
+  double max_err = 0;
+  for (const auto& [q, dq] : states(*model_, 20)) {
+    update(*model_, d, q, dq);
+    update(*model_, dp, q + h * dq, dq);
+    update(*model_, dm, q - h * dq, dq);
+    const Vector6d fd = (dp.J * dq - dm.J * dq) / (2 * h);
+    max_err = std::max(max_err, (fd - d.Jdot_dq).cwiseAbs().maxCoeff());
+  }
+  std::printf("Jdot dq vs finite differences: max error %.3g\n", max_err);
+  EXPECT_LT(max_err, 1e-6);
+}
+
+TEST_F(RobotModelPanda, DynamicsAndKinematicsMatchKdl) {
+  Kdl kdl(kPanda, "panda_link0", "panda_link8", testTool());
+  ASSERT_EQ(kdl.chain.getNrOfJoints(), 7u);
+  RobotData d = model_->makeData();
+  double e_a = 0, e_b = 0, e_g = 0, e_j = 0, e_x = 0, e_r = 0, e_jd = 0;
+  for (const auto& [q, dq] : states(*model_, 30)) {
+    update(*model_, d, q, dq);
+    // A symmetric positive definite.
+    EXPECT_LT((d.A - d.A.transpose()).cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_GT(Eigen::SelfAdjointEigenSolver<Matrix7d>(d.A).eigenvalues().minCoeff(), 0.0);
+
+    const KDL::JntArray kq = toKdl(q), kdq = toKdl(dq);
+    KDL::JntSpaceInertiaMatrix ka(kDof);
+    KDL::JntArray kc(kDof), kg(kDof);
+    kdl.dyn->JntToMass(kq, ka);
+    kdl.dyn->JntToCoriolis(kq, kdq, kc);
+    kdl.dyn->JntToGravity(kq, kg);
+    KDL::Jacobian kj(kDof);
+    kdl.jac->JntToJac(kq, kj);
+    KDL::Frame kf;
+    kdl.fk->JntToCart(kq, kf);
+    KDL::Twist kjd;
+    kdl.jacdot->JntToJacDot(KDL::JntArrayVel(kq, kdq), kjd);
+
+    e_a = std::max(e_a, (d.A - ka.data).cwiseAbs().maxCoeff());
+    e_b = std::max(e_b, (d.b - kc.data).cwiseAbs().maxCoeff());
+    e_g = std::max(e_g, (d.g - kg.data).cwiseAbs().maxCoeff());
+    e_j = std::max(e_j, (d.J - kj.data).cwiseAbs().maxCoeff());
+    const Eigen::Vector3d kp(kf.p.x(), kf.p.y(), kf.p.z());
+    Eigen::Matrix3d kr;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) kr(r, c) = kf.M(r, c);
+    e_x = std::max(e_x, (d.position - kp).cwiseAbs().maxCoeff());
+    e_r = std::max(e_r, (d.rotation - kr).cwiseAbs().maxCoeff());
+    Vector6d kjdv;
+    kjdv << kjd.vel.x(), kjd.vel.y(), kjd.vel.z(), kjd.rot.x(), kjd.rot.y(), kjd.rot.z();
+    e_jd = std::max(e_jd, (d.Jdot_dq - kjdv).cwiseAbs().maxCoeff());
+  }
+  std::printf("vs KDL max errors: A %.3g  b %.3g  g %.3g  J %.3g  pos %.3g  rot %.3g  "
+              "Jdot dq %.3g\n", e_a, e_b, e_g, e_j, e_x, e_r, e_jd);
+  EXPECT_LT(e_a, 1e-6);
+  EXPECT_LT(e_b, 1e-6);
+  EXPECT_LT(e_g, 1e-6);
+  EXPECT_LT(e_j, 1e-9);
+  EXPECT_LT(e_x, 1e-9);
+  EXPECT_LT(e_r, 1e-9);
+  EXPECT_LT(e_jd, 1e-6);
+}
+
+TEST_F(RobotModelPanda, OperationalSpaceQuantitiesSatisfyTheirDefinitions) {
+  RobotData d = model_->makeData();
+  double e_lam = 0, e_jn = 0, e_dyn = 0, e_idem = 0, e_mu = 0, e_p = 0;
+  for (const auto& [q, dq] : states(*model_, 30)) {
+    update(*model_, d, q, dq);
+    ASSERT_FALSE(d.lambda_damped) << "rcond " << d.lambda_rcond;
+    const Matrix7d Ainv = d.A.inverse();
+    const Matrix6d lam_inv = d.J * Ainv * d.J.transpose();
+    const Matrix6d lam = lam_inv.inverse();
+    e_lam = std::max(e_lam, (d.Lambda * lam_inv - Matrix6d::Identity()).cwiseAbs().maxCoeff());
+    const Matrix7x6d jbar = Ainv * d.J.transpose() * lam;
+    e_mu = std::max(e_mu, (d.mu - (jbar.transpose() * d.b - lam * d.Jdot_dq)).norm() /
+                              (1.0 + d.mu.norm()));
+    e_p = std::max(e_p, (d.p - jbar.transpose() * d.g).norm() / (1.0 + d.p.norm()));
+    e_jn = std::max(e_jn, (d.J * d.N).cwiseAbs().maxCoeff());
+    // Null-space torques N^T tau produce no task acceleration: J A^-1 N^T = 0.
+    e_dyn = std::max(e_dyn, (d.J * Ainv * d.N.transpose()).cwiseAbs().maxCoeff());
+    e_idem = std::max(e_idem, (d.N * d.N - d.N).cwiseAbs().maxCoeff());
+    // Jbar is a generalised inverse of J.
+    EXPECT_LT((d.J * d.Jbar - Matrix6d::Identity()).cwiseAbs().maxCoeff(), 1e-9);
+  }
+  std::printf("op space: |Lambda Lambda^-1 - I| %.3g  |J N| %.3g  |J A^-1 N^T| %.3g  "
+              "|N N - N| %.3g  mu rel %.3g  p rel %.3g\n",
+              e_lam, e_jn, e_dyn, e_idem, e_mu, e_p);
+  EXPECT_LT(e_lam, 1e-9);
+  EXPECT_LT(e_jn, 1e-9);
+  EXPECT_LT(e_dyn, 1e-9);
+  EXPECT_LT(e_idem, 1e-9);
+  EXPECT_LT(e_mu, 1e-9);
+  EXPECT_LT(e_p, 1e-9);
+}
+
+TEST_F(RobotModelPanda, SingularConfigurationUsesTheDampedInverse) {
+  RobotData d = model_->makeData();
+  // Arm stretched straight up: joints 2, 4, 6 aligned -> J loses rank.
+  Vector7d q = Vector7d::Zero();
+  q[3] = -0.0698;  // joint 4 upper limit, nearly straight
+  q[5] = 0.0;
+  update(*model_, d, q, Vector7d::Zero());
+  Vector7d qs = Vector7d::Zero();  // exactly straight (outside joint 4's range, fine for math)
+  update(*model_, d, qs, Vector7d::Zero());
+  EXPECT_TRUE(d.lambda_damped) << "rcond " << d.lambda_rcond;
+  EXPECT_TRUE(d.Lambda.allFinite());
+  EXPECT_TRUE(d.N.allFinite());
+  EXPECT_TRUE(d.mu.allFinite());
+}
+
+TEST(RobotModelRefusals, SixJointsIsRefused) {
+  std::string text = readFile(kPanda);
+  const std::string from = "<joint name=\"panda_joint7\" type=\"revolute\">";
+  const size_t pos = text.find(from);
+  ASSERT_NE(pos, std::string::npos);
+  text.replace(pos, from.size(), "<joint name=\"panda_joint7\" type=\"fixed\">");
+  try {
+    RobotModel::fromUrdfString(text);
+    FAIL() << "accepted a 6-joint URDF";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("has 6 revolute/continuous joints"), std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(RobotModelRefusals, MissingInertialIsRefused) {
+  std::string text = readFile(kPanda);
+  const size_t link = text.find("<link name=\"panda_link5\">");
+  ASSERT_NE(link, std::string::npos);
+  const size_t a = text.find("<inertial>", link);
+  const size_t b = text.find("</inertial>", a);
+  text.erase(a, b + std::strlen("</inertial>") - a);
+  try {
+    RobotModel::fromUrdfString(text);
+    FAIL() << "accepted a link without inertial";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("panda_link5"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("no <inertial>"), std::string::npos) << e.what();
+  }
+}
+
+TEST(RobotModelRefusals, NonFiniteMassIsRefused) {
+  std::string text = readFile(kPanda);
+  const std::string from = "<mass value=\"2.74\" />";
+  const size_t pos = text.find(from);
+  ASSERT_NE(pos, std::string::npos);
+  text.replace(pos, from.size(), "<mass value=\"nan\" />");
+  EXPECT_THROW(RobotModel::fromUrdfString(text), std::invalid_argument);
+}
+
+TEST(RobotModelRefusals, GarbageIsRefused) {
+  EXPECT_THROW(RobotModel::fromUrdfString("this is not <xml at all"), std::invalid_argument);
+  EXPECT_THROW(RobotModel::fromUrdfString(""), std::invalid_argument);
+  EXPECT_THROW(RobotModel::fromUrdfFile("/nonexistent/robot.urdf"), std::invalid_argument);
+}
+
+TEST(RobotModelRefusals, NonFiniteToolIsRefused) {
+  Eigen::Isometry3d tool = Eigen::Isometry3d::Identity();
+  tool.translation().x() = std::nan("");
+  EXPECT_THROW(RobotModel::fromUrdfFile(kPanda, tool), std::invalid_argument);
+}
+
+TEST(RobotModelStrip, RemovesVisualAndCollisionOnly) {
+  const std::string in =
+      "<robot name=\"r\"><!-- <visual> --><link name=\"a\"><visual><geometry><mesh "
+      "filename=\"package://x/y.obj\"/></geometry></visual><collision/><inertial/></link>"
+      "<visualization/></robot>";
+  const std::string out = RobotModel::stripGeometry(in);
+  EXPECT_EQ(out, "<robot name=\"r\"><link name=\"a\"><inertial/></link><visualization/></robot>");
+}
+
+}  // namespace
