@@ -5,6 +5,7 @@
 #include <fstream>
 
 #include "core/errors.h"
+#include "test_support.h"
 #include "io/csv.h"
 #include "io/json_schema.h"
 
@@ -13,11 +14,7 @@ using namespace robus;
 
 namespace {
 std::string write_file(const std::string& name, const std::string& text) {
-  const fs::path d = fs::temp_directory_path() / ("robus_test_csv_" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  const auto p = (d / name).string();
-  std::ofstream(p, std::ios::binary) << text;
-  return p;
+  return test::write_file(test::scratch_dir("csv"), name, text);
 }
 
 std::string error_of(const std::string& path, const std::vector<std::string>& req) {

@@ -9,6 +9,7 @@
 #include <random>
 
 #include "core/errors.h"
+#include "test_support.h"
 #include "core/provenance.h"
 #include "io/mesh_io.h"
 #include "sim/phantom.h"
@@ -19,28 +20,15 @@ using io::TriangleMesh;
 
 namespace {
 
-fs::path test_dir() {
-  static const fs::path d = [] {
-    const fs::path p = fs::temp_directory_path() / ("robus_test_meshply_" + std::to_string(::getpid()));
-    fs::remove_all(p);
-    fs::create_directories(p);
-    return p;
-  }();
-  return d;
-}
+const fs::path& test_dir() { return test::scratch_dir("meshply"); }
 
 std::string path_of(const std::string& name) { return (test_dir() / name).string(); }
 
 std::string write_file(const std::string& name, const std::string& bytes) {
-  const auto p = path_of(name);
-  std::ofstream(p, std::ios::binary | std::ios::trunc) << bytes;
-  return p;
+  return test::write_file(test_dir(), name, bytes);
 }
 
-std::string slurp(const std::string& p) {
-  std::ifstream f(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
+std::string slurp(const std::string& p) { return test::read_file(p); }
 
 template <typename T>
 std::string bin(T v) {

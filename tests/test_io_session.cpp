@@ -8,6 +8,7 @@
 #include <random>
 
 #include "core/errors.h"
+#include "test_support.h"
 #include "io/hdf5_util.h"
 #include "io/session.h"
 
@@ -16,14 +17,7 @@ using namespace robus;
 
 namespace {
 
-fs::path temp_dir() {
-  static fs::path dir = [] {
-    fs::path d = fs::temp_directory_path() / ("robus_test_session_" + std::to_string(::getpid()));
-    fs::create_directories(d);
-    return d;
-  }();
-  return dir;
-}
+const fs::path& temp_dir() { return test::scratch_dir("session"); }
 
 io::Session make_session(std::size_t frames = 5) {
   io::Session s;

@@ -42,6 +42,18 @@ std::vector<std::string> comment_lines(const std::vector<std::string>& comments)
 
 }  // namespace
 
+std::vector<Eigen::Vector3d> vertex_normals(const std::vector<Eigen::Vector3d>& v,
+                                            const std::vector<Eigen::Vector3i>& t, const Eigen::Vector3d& fallback) {
+  std::vector<Eigen::Vector3d> n(v.size(), Eigen::Vector3d::Zero());
+  for (const auto& f : t) {
+    // The cross product's length is twice the area: the sum is area-weighted.
+    const Eigen::Vector3d fn = (v[f[1]] - v[f[0]]).cross(v[f[2]] - v[f[0]]);
+    for (int k = 0; k < 3; ++k) n[f[k]] += fn;
+  }
+  for (auto& x : n) x = x.norm() > 0 ? Eigen::Vector3d(x.normalized()) : fallback;
+  return n;
+}
+
 void validate_mesh(const std::string& path, const TriangleMesh& m) {
   if (m.vertices.empty()) throw InputError(path, "empty mesh (no vertices)");
   if (m.triangles.empty()) throw InputError(path, "empty mesh (no faces)");

@@ -22,6 +22,12 @@ struct TriangleMesh {
 // count that does not match the vertices, or triangle indices out of range.
 void validate_mesh(const std::string& path, const TriangleMesh& mesh);
 
+// Area-weighted vertex normals (unit; `fallback` for vertices in no or only degenerate faces),
+// oriented like the triangles (counter-clockwise = outward).
+std::vector<Eigen::Vector3d> vertex_normals(const std::vector<Eigen::Vector3d>& vertices,
+                                            const std::vector<Eigen::Vector3i>& triangles,
+                                            const Eigen::Vector3d& fallback = Eigen::Vector3d::UnitZ());
+
 // `comments`: header comment lines (a string with line breaks becomes several lines).
 void write_mesh_ply(const std::string& path, const TriangleMesh& mesh, bool binary = true,
                     bool force = false, const std::vector<std::string>& comments = {});

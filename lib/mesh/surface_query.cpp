@@ -1,5 +1,7 @@
 #include "mesh/surface_query.h"
 
+#include "io/mesh_io.h"
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <limits>
@@ -53,14 +55,7 @@ MeshSurface::MeshSurface(std::vector<Eigen::Vector3d> vertices, std::vector<Eige
     for (int k = 0; k < 3; ++k)
       if (t[k] < 0 || t[k] >= static_cast<int>(v_.size()))
         throw std::invalid_argument("triangle references a vertex out of range");
-  if (n_.size() != v_.size()) {
-    n_.assign(v_.size(), Eigen::Vector3d::Zero());
-    for (const auto& t : t_) {
-      const Eigen::Vector3d n = (v_[t[1]] - v_[t[0]]).cross(v_[t[2]] - v_[t[0]]);
-      for (int k = 0; k < 3; ++k) n_[t[k]] += n;
-    }
-    for (auto& n : n_) n = n.norm() > 0 ? n.normalized() : Eigen::Vector3d::UnitZ();
-  }
+  if (n_.size() != v_.size()) n_ = io::vertex_normals(v_, t_);
 }
 
 void MeshSurface::ensure_hierarchy() const {

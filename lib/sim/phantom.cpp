@@ -1,5 +1,7 @@
 #include "sim/phantom.h"
 
+#include "io/mesh_io.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -232,12 +234,7 @@ SkinMesh Phantom::skin_mesh(int n_theta, int n_z) const {
       m.triangles.emplace_back(a, d, c);
     }
   }
-  m.normals.assign(m.vertices.size(), Eigen::Vector3d::Zero());
-  for (const auto& t : m.triangles) {
-    const Eigen::Vector3d n = (m.vertices[t[1]] - m.vertices[t[0]]).cross(m.vertices[t[2]] - m.vertices[t[0]]);
-    for (int k = 0; k < 3; ++k) m.normals[t[k]] += n;
-  }
-  for (auto& n : m.normals) n.normalize();
+  m.normals = io::vertex_normals(m.vertices, m.triangles, Eigen::Vector3d::UnitY());
   return m;
 }
 
