@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "control/robot_model.h"
+#include "control/unified_controller.h"
 
 namespace {
 
@@ -164,6 +165,34 @@ void BM_Compare(benchmark::State& state) {
       theirs.push_back(std::chrono::duration<double, std::micro>(t2 - t1).count());
     }
   }
+  // One whole control cycle: the model update plus the unified motion/force law.
+  UnifiedController ctl;
+  TaskGoal goal;
+  goal.force_N = 15.0;
+  const auto spec = contact_specification(Eigen::Vector3d(0, 0, -1));
+  std::vector<double> cycle;
+  cycle.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto& [q, dq] = s[i & 255];
+    const auto t0 = clock::now();
+    update(model(), d, q, dq);
+    TaskState ts;
+    ts.position = d.position;
+    ts.rotation = d.rotation;
+    ts.velocity = d.J * dq;
+    ts.lambda = d.Lambda;
+    ts.mu = d.mu;
+    ts.jacobian = d.J;
+    ts.nullspace = d.N;
+    ts.q = q;
+    ts.dq = dq;
+    ts.sensed_force = Eigen::Vector3d(0.1, 0.0, -14.0);
+    const auto& out = ctl.compute(ts, goal, spec, 1e-3);
+    benchmark::DoNotOptimize(out.torque.data());
+    cycle.push_back(std::chrono::duration<double, std::micro>(clock::now() - t0).count());
+  }
+  state.counters["cycle_median_us"] = percentile(cycle, 0.5);
+  state.counters["cycle_p99_us"] = percentile(cycle, 0.99);
   const double om = percentile(ours, 0.5), o99 = percentile(ours, 0.99);
   const double km = percentile(theirs, 0.5), k99 = percentile(theirs, 0.99);
   state.counters["ours_median_us"] = om;
