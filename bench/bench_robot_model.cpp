@@ -176,17 +176,7 @@ void BM_Compare(benchmark::State& state) {
     const auto& [q, dq] = s[i & 255];
     const auto t0 = clock::now();
     update(model(), d, q, dq);
-    TaskState ts;
-    ts.position = d.position;
-    ts.rotation = d.rotation;
-    ts.velocity = d.J * dq;
-    ts.lambda = d.Lambda;
-    ts.mu = d.mu;
-    ts.jacobian = d.J;
-    ts.nullspace = d.N;
-    ts.q = q;
-    ts.dq = dq;
-    ts.sensed_force = Eigen::Vector3d(0.1, 0.0, -14.0);
+    const TaskState ts = task_state(d, q, dq, Eigen::Vector3d(0.1, 0.0, -14.0));
     const auto& out = ctl.compute(ts, goal, spec, 1e-3);
     benchmark::DoNotOptimize(out.torque.data());
     cycle.push_back(std::chrono::duration<double, std::micro>(clock::now() - t0).count());

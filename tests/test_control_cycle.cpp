@@ -38,17 +38,7 @@ TEST(ControlCycle, AllocatesNothing) {
     control::update(model, data, q, dq);
     const auto& e = pod.update(Eigen::Vector3d(0.1, 0.2, -15.0 - 0.001 * i));
     otg.update(Eigen::Vector3d(0.01 * i * 1e-3, 0.0, 0.0));
-    control::TaskState s;
-    s.position = data.position;
-    s.rotation = data.rotation;
-    s.velocity = data.J * dq;
-    s.lambda = data.Lambda;
-    s.mu = data.mu;
-    s.jacobian = data.J;
-    s.nullspace = data.N;
-    s.q = q;
-    s.dq = dq;
-    s.sensed_force = -15.0 * e.n;
+    const control::TaskState s = control::task_state(data, q, dq, -15.0 * e.n);
     goal.position = otg.position();
     const auto& out = ctl.compute(s, goal, spec, 1e-3);
     ASSERT_TRUE(out.torque.allFinite());

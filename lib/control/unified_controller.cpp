@@ -29,6 +29,23 @@ Eigen::Vector3d rotation_error(const Eigen::Matrix3d& R, const Eigen::Matrix3d& 
   return aa.angle() * aa.axis();
 }
 
+TaskState task_state(const RobotData& d, const Vector7d& q, const Vector7d& dq, const Eigen::Vector3d& sensed_force,
+                     bool arm_compensates_gravity) {
+  TaskState s;
+  s.position = d.position;
+  s.rotation = d.rotation;
+  s.velocity = d.J * dq;
+  s.sensed_force = sensed_force;
+  s.lambda = d.Lambda;
+  s.mu = d.mu;
+  if (!arm_compensates_gravity) s.p = d.p;
+  s.jacobian = d.J;
+  s.nullspace = d.N;
+  s.q = q;
+  s.dq = dq;
+  return s;
+}
+
 UnifiedController::UnifiedController(const ControllerGains& gains, const ForceModulation& modulation)
     : gains_(gains), modulation_(modulation) {}
 

@@ -21,6 +21,8 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "control/robot_model.h"
+
 namespace robus::control {
 
 using Vector6d = Eigen::Matrix<double, 6, 1>;
@@ -77,6 +79,11 @@ struct TaskState {
   Matrix7d nullspace = Matrix7d::Identity();                 // N = I - Jbar J
   Vector7d q = Vector7d::Zero(), dq = Vector7d::Zero();
 };
+
+// The law's inputs from a robot-model update at (q, dq) and the sensed task force (base frame).
+// p is left zero when the arm compensates gravity itself (a Franka, the simulated arm).
+TaskState task_state(const RobotData& data, const Vector7d& q, const Vector7d& dq,
+                     const Eigen::Vector3d& sensed_force, bool arm_compensates_gravity = true);
 
 struct TaskGoal {
   Eigen::Vector3d position = Eigen::Vector3d::Zero();       // x_d,t
