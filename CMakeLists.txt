@@ -39,8 +39,16 @@ add_custom_command(OUTPUT ${ROBUS_SCHEMA_CPP}
   DEPENDS ${ROBUS_SCHEMAS} ${CMAKE_SOURCE_DIR}/cmake/embed_schemas.cmake
   COMMENT "Embedding JSON schemas")
 
+# The default robot of the arm-facing tools (examples/robots/panda_arm.urdf), compiled in.
+set(ROBUS_ROBOT_CPP ${CMAKE_BINARY_DIR}/generated/robus_default_robot.cpp)
+add_custom_command(OUTPUT ${ROBUS_ROBOT_CPP}
+  COMMAND ${CMAKE_COMMAND} -DINPUT=${CMAKE_SOURCE_DIR}/examples/robots/panda_arm.urdf -DOUT=${ROBUS_ROBOT_CPP}
+          -DNAME=default_robot_urdf -P ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake
+  DEPENDS ${CMAKE_SOURCE_DIR}/examples/robots/panda_arm.urdf ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake
+  COMMENT "Embedding the default robot")
+
 file(GLOB_RECURSE ROBUS_LIB_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/lib/*.cpp)
-add_library(robus STATIC ${ROBUS_LIB_SOURCES} ${ROBUS_SCHEMA_CPP})
+add_library(robus STATIC ${ROBUS_LIB_SOURCES} ${ROBUS_SCHEMA_CPP} ${ROBUS_ROBOT_CPP})
 target_include_directories(robus PUBLIC ${CMAKE_SOURCE_DIR}/lib ${CMAKE_BINARY_DIR}/generated)
 target_include_directories(robus SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(robus PUBLIC ${HDF5_DEFINITIONS})

@@ -28,7 +28,7 @@ namespace {
 
 using namespace robus::control;
 
-const std::string kPanda = ROBUS_SOURCE_DIR "/tests/data/robots/panda_arm.urdf";
+const std::string kPanda = ROBUS_SOURCE_DIR "/examples/robots/panda_arm.urdf";
 
 Eigen::Isometry3d probeTool() {
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();

@@ -15,7 +15,7 @@ using namespace robus;
 TEST(ControlCycle, AllocatesNothing) {
   Eigen::Isometry3d tool = Eigen::Isometry3d::Identity();
   tool.translation() = Eigen::Vector3d(0, 0, 0.18);
-  auto model = control::RobotModel::fromUrdfFile(ROBUS_TEST_DATA_DIR "/robots/panda_arm.urdf", tool);
+  auto model = control::RobotModel::fromUrdfFile(ROBUS_EXAMPLES_DIR "/robots/panda_arm.urdf", tool);
   auto data = model.makeData();
   control::UnifiedController ctl;
   control::JerkLimitedFilter<3> otg(1e-3);

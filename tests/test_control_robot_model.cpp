@@ -30,7 +30,7 @@ namespace {
 
 using namespace robus::control;
 
-const std::string kPanda = ROBUS_TEST_DATA_DIR "/robots/panda_arm.urdf";
+const std::string kPanda = ROBUS_EXAMPLES_DIR "/robots/panda_arm.urdf";
 
 std::string readFile(const std::string& path) {
   std::ifstream in(path);

@@ -24,7 +24,7 @@ Eigen::Isometry3d probe_tool() {
 }
 const control::RobotModel& panda() {
   static const control::RobotModel m =
-      control::RobotModel::fromUrdfFile(ROBUS_TEST_DATA_DIR "/robots/panda_arm.urdf", probe_tool());
+      control::RobotModel::fromUrdfFile(ROBUS_EXAMPLES_DIR "/robots/panda_arm.urdf", probe_tool());
   return m;
 }
 }  // namespace

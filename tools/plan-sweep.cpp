@@ -61,6 +61,18 @@ int main(int argc, char** argv) {
                    "(0 = anywhere in the band, the paper's listing to the letter)")
       ->capture_default_str()->check(CLI::Range(0.0, 1.0));
 
+  po.normal_smoothing_m = 0.015;
+  serp->add_option("--normal-smoothing", po.normal_smoothing_m,
+                   "Smooth the normals along the path (Gaussian, m of arc length; 0 = the interpolated normal "
+                   "at each point)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 0.2));
+  std::vector<double> region;
+  serp->add_option("--region", region,
+                    "Plan only on the mesh inside this box X0,Y0,Z0,X1,Y1,Z1 (m, mesh frame), e.g. to keep the "
+                    "sweeps off the edges of the scanned region")
+      ->delimiter(',');
+
   return cmd.main(argc, argv, [&] {
     check_output_writable(cmd.output(), cmd.force());
     if (!preview.empty()) {
@@ -68,7 +80,14 @@ int main(int argc, char** argv) {
       check_output_writable(preview, cmd.force());
     }
     const auto t0 = std::chrono::steady_clock::now();
-    const plan::PlanningMesh pm = plan::read_planning_mesh(mesh_path);
+    std::optional<Eigen::AlignedBox3d> box;
+    if (!region.empty()) {
+      if (region.size() != 6) throw UsageError("--region needs X0,Y0,Z0,X1,Y1,Z1");
+      const Eigen::Vector3d lo(region[0], region[1], region[2]), hi(region[3], region[4], region[5]);
+      if ((hi - lo).minCoeff() <= 0.0) throw UsageError("--region: the first corner must be below the second on every axis");
+      box = Eigen::AlignedBox3d(lo, hi);
+    }
+    const plan::PlanningMesh pm = plan::read_planning_mesh(mesh_path, box);
     const int nv = static_cast<int>(pm.mesh.vertices.size());
     try {
       if (geo->parsed()) {
@@ -102,7 +121,8 @@ int main(int argc, char** argv) {
       const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       nlohmann::json inputs = {{"mesh", mesh_path}, {"mesh_vertices", nv}, {"axis", axis}, {"width_m", width},
                                {"speed_m_per_s", po.speed_m_per_s}, {"force_N", po.force_N},
-                               {"spacing_m", po.spacing_m}, {"centre_slab_fraction", slab}, {"bands", bands},
+                               {"spacing_m", po.spacing_m}, {"normal_smoothing_m", po.normal_smoothing_m}, {"centre_slab_fraction", slab}, {"bands", bands},
+                               {"region", region.empty() ? nlohmann::json() : nlohmann::json(region)},
                                {"u_long", {axes.u_long.x(), axes.u_long.y(), axes.u_long.z()}},
                                {"u_lat", {axes.u_lat.x(), axes.u_lat.y(), axes.u_lat.z()}},
                                {"binormal_nominal", {po.binormal_nominal.x(), po.binormal_nominal.y(), po.binormal_nominal.z()}}};

@@ -25,6 +25,18 @@ struct ForceTorque {
   bool valid = false;
 };
 
+// The newest ultrasound frame of an arm that carries an imaging probe. Non-owning: the pixels
+// stay valid until the next wait_cycle().
+struct UltrasoundFrame {
+  double t = -1.0;                 // s, acquisition time on the arm's clock
+  std::uint64_t index = 0;         // increases by one per new frame
+  int width = 0, height = 0;
+  const std::uint8_t* pixels = nullptr;  // height x width, row-major, 8-bit
+  double spacing_x_m = 0.0, spacing_y_m = 0.0;
+  // (col * spacing_x, row * spacing_y, 0, 1) -> probe frame (m).
+  Eigen::Matrix4d image_to_probe = Eigen::Matrix4d::Identity();
+};
+
 class Arm {
  public:
   virtual ~Arm() = default;
@@ -38,6 +50,11 @@ class Arm {
   // Advance one cycle: a simulation steps its physics; a real transport waits for the next
   // state from its driver.
   virtual void wait_cycle() = 0;
+  // The newest ultrasound frame, if the arm has an imaging probe attached (false: none yet).
+  virtual bool latest_ultrasound(UltrasoundFrame& frame) const {
+    (void)frame;
+    return false;
+  }
 };
 
 }  // namespace robus::arm

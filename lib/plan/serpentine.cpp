@@ -133,6 +133,8 @@ TransducerPath build_path(const std::vector<Leg>& legs, const mesh::MeshSurface&
   double s_total = 0.0;
   Eigen::Quaterniond prev_q = Eigen::Quaterniond::Identity();
   bool have_prev = false;
+  std::vector<Eigen::Vector3d> normals;  // interpolated normal of every waypoint
+  std::vector<double> arc;               // its arc length along the whole path
   for (std::size_t li = 0; li < legs.size(); ++li) {
     const auto& pts = legs[li].path.points;
     if (pts.size() < 2) continue;
@@ -166,6 +168,8 @@ TransducerPath build_path(const std::vector<Leg>& legs, const mesh::MeshSurface&
       }
       const Eigen::Vector3d position = surface.position(face, bary);
       const Eigen::Vector3d nrm = surface.normal(face, bary);
+      normals.push_back(nrm);
+      arc.push_back(s_total + s);
       Eigen::Vector3d b = o.binormal_nominal - o.binormal_nominal.dot(nrm) * nrm;
       if (b.norm() < 1e-6) b = Eigen::Vector3d::UnitZ() - nrm.z() * nrm;  // nominal along the normal
       b.normalize();
@@ -192,6 +196,33 @@ TransducerPath build_path(const std::vector<Leg>& legs, const mesh::MeshSurface&
   }
   out.length_m = s_total;
   out.duration_s = s_total / o.speed_m_per_s;
+  if (o.normal_smoothing_m > 0.0 && !normals.empty()) {
+    const double sigma = o.normal_smoothing_m;
+    std::size_t lo = 0;
+    have_prev = false;
+    for (std::size_t i = 0; i < normals.size(); ++i) {
+      while (arc[i] - arc[lo] > 3.0 * sigma) ++lo;
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      for (std::size_t j = lo; j < normals.size() && arc[j] - arc[i] <= 3.0 * sigma; ++j) {
+        const double d = (arc[j] - arc[i]) / sigma;
+        sum += std::exp(-0.5 * d * d) * normals[j];
+      }
+      const Eigen::Vector3d nrm = sum.norm() > 1e-9 ? Eigen::Vector3d(sum.normalized()) : normals[i];
+      Eigen::Vector3d b = o.binormal_nominal - o.binormal_nominal.dot(nrm) * nrm;
+      if (b.norm() < 1e-6) b = Eigen::Vector3d::UnitZ() - nrm.z() * nrm;
+      b.normalize();
+      Eigen::Matrix3d R;
+      R.col(0) = b.cross(nrm);
+      R.col(1) = b;
+      R.col(2) = nrm;
+      Eigen::Quaterniond q(R);
+      q.normalize();
+      if (have_prev && q.dot(prev_q) < 0) q.coeffs() = -q.coeffs();
+      prev_q = q;
+      have_prev = true;
+      out.waypoints[i].orientation = q;
+    }
+  }
   return out;
 }
 

@@ -66,6 +66,11 @@ struct PathOptions {
   // The binormal b is this direction projected onto the plane perpendicular to n (the face's
   // short axis); t = b x n.
   Eigen::Vector3d binormal_nominal = -Eigen::Vector3d::UnitX();
+  // Gaussian smoothing of the normals along the path (standard deviation in m of arc length;
+  // 0 = the interpolated normal at each point, the paper's definition). The probe face rests
+  // on a patch centimetres wide, so the normal it feels is an average; smoothing also keeps
+  // the mesh's small-scale bumps out of the orientation the arm must follow.
+  double normal_smoothing_m = 0.0;
 };
 
 struct TransducerPath {

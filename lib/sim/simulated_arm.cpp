@@ -1,6 +1,7 @@
 #include "sim/simulated_arm.h"
 
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include <mujoco/mujoco.h>
@@ -15,7 +16,7 @@ Eigen::Isometry3d SimulatedArmOptions::default_phantom_placement() {
   T.linear().col(0) = Eigen::Vector3d(0, 1, 0);   // phantom right  -> base +y
   T.linear().col(1) = Eigen::Vector3d(0, 0, 1);   // phantom up     -> base +z
   T.linear().col(2) = Eigen::Vector3d(1, 0, 0);   // phantom head   -> base +x
-  T.translation() = Eigen::Vector3d(0.45, 0.0, -0.10);
+  T.translation() = Eigen::Vector3d(0.50, 0.0, -0.20);
   return T;
 }
 
@@ -94,10 +95,26 @@ void SimulatedArm::sense() {
   const Eigen::Vector3d t_env_flange = t_env_face + (probe.translation() - flange.translation()).cross(f_env);
   Wrench w{flange.linear().transpose() * f_env, flange.linear().transpose() * t_env_flange};
   const Wrench m = ft_.measure(w);
+  if (o_.fault_ft_freeze_at_s >= 0.0 && d_->time >= o_.fault_ft_freeze_at_s) return;  // stale from now on
   wrench_.t = d_->time;
   wrench_.force = m.force;
   wrench_.torque = m.torque;
   wrench_.valid = true;
+  if (o_.fault_ft_nonfinite_at_s >= 0.0 && d_->time >= o_.fault_ft_nonfinite_at_s)
+    wrench_.force.x() = std::numeric_limits<double>::quiet_NaN();
+}
+
+bool SimulatedArm::latest_ultrasound(arm::UltrasoundFrame& f) const {
+  if (!image_ || !bmode_) return false;
+  f.t = image_->t;
+  f.index = image_->index;
+  f.width = image_->pixels.cols;
+  f.height = image_->pixels.rows;
+  f.pixels = image_->pixels.ptr<std::uint8_t>(0);
+  f.spacing_x_m = bmode_->spacing_x_m();
+  f.spacing_y_m = bmode_->spacing_y_m();
+  f.image_to_probe = bmode_->image_to_probe();
+  return true;
 }
 
 void SimulatedArm::wait_cycle() {

@@ -35,12 +35,17 @@ struct SimulatedArmOptions {
   double torque_noise_Nm = 0.02;     // per joint, per cycle
   std::uint64_t seed = 1;
   // Pose of the phantom frame in the robot base frame (phantom RAS -> base). Default: phantom
-  // y (anterior) up along base z, head along base +x, origin 0.45 m in front of the base,
-  // 0.10 m below it.
+  // y (anterior) up along base z, head along base +x, origin 0.50 m in front of the base,
+  // 0.20 m below it (a bed lower than the robot base: every pose of the transverse and sagittal
+  // serpentines is then reachable with the joints 0.1 rad inside their limits).
   Eigen::Isometry3d base_from_phantom = default_phantom_placement();
   bool images = true;
   double image_rate_hz = 7.0;
   ProbeGeometry probe;
+  // Fault injection for tests of the controller's safety stops (negative: never). From this
+  // time on the F/T reads non-finite values, or stops updating (a frozen, stale sensor).
+  double fault_ft_nonfinite_at_s = -1.0;
+  double fault_ft_freeze_at_s = -1.0;
   TissueContactOptions contact;
   ForceTorqueSensorOptions ft;
   static Eigen::Isometry3d default_phantom_placement();
@@ -67,6 +72,7 @@ class SimulatedArm : public arm::Arm {
   void command(const arm::Vector7d& tau) override;
   bool gravity_compensated() const override { return true; }
   void wait_cycle() override;
+  bool latest_ultrasound(arm::UltrasoundFrame& frame) const override;
 
   // Ground truth for tests and figures.
   double time() const { return state_.t; }

@@ -51,12 +51,17 @@ const ContactState& TissueContact::step(const Eigen::Isometry3d& pose, double dt
     const Eigen::Vector3d p = pose * face_[static_cast<std::size_t>(i)];
     double delta = 0.0;
     Eigen::Vector3d n = Eigen::Vector3d::UnitY();
-    if (phantom_.in_footprint(p.x(), p.z())) {
+    const bool inside = phantom_.in_footprint(p.x(), p.z());
+    if (inside) {
       n = phantom_.skin_normal(p.x(), p.z());
       delta = std::max(0.0, (phantom_.skin_height(p.x(), p.z()) - p.y()) * n.y());
     }
-    const double rate = has_prev_ && dt > 0.0 ? (delta - prev_delta_[static_cast<std::size_t>(i)]) / dt : 0.0;
-    prev_delta_[static_cast<std::size_t>(i)] = delta;
+    // A sample that slides in over the phantom's cut edge arrives already indented: that is
+    // not a compression rate, so it gets no damping force on its first step (prev = -1 marks
+    // a sample outside the footprint).
+    const double prev = prev_delta_[static_cast<std::size_t>(i)];
+    const double rate = has_prev_ && dt > 0.0 && prev >= 0.0 ? (delta - prev) / dt : 0.0;
+    prev_delta_[static_cast<std::size_t>(i)] = inside ? delta : -1.0;
     if (delta <= 0.0) continue;
     const double k = phantom_.contact_stiffness(p.x(), p.z()) * k_sample_scale;
     const double fn = std::max(0.0, k * delta + c_sample * rate);  // no adhesion

@@ -1,0 +1,47 @@
+#pragma once
+// Checks a scan before the arm moves (exit 2 on failure): every reference pose, the stand-off
+// above the first one and the retraction above the last one lie inside the workspace and are
+// reachable by inverse kinematics with the joints inside their limits by the planning margin.
+// The joint configurations found become the posture of the controller's null-space task, so
+// the arm keeps to the configuration family the check found reachable.
+#include <vector>
+
+#include "control/robot_model.h"
+#include "scan/reference_trajectory.h"
+#include "scan/scan_config.h"
+
+namespace robus::scan {
+
+struct PostureSample {
+  double t = 0.0;
+  control::Vector7d q = control::Vector7d::Zero();
+};
+
+struct PreflightResult {
+  std::vector<PostureSample> postures;   // along the reference, t increasing
+  control::Vector7d start_q = control::Vector7d::Zero();  // at the stand-off pose
+  double worst_position_error_m = 0.0;
+  double worst_orientation_error_rad = 0.0;
+  double min_joint_margin_rad = 0.0;     // closest approach of a posture to a joint limit
+  int poses_checked = 0;
+  double max_posture_step_rad = 0.0;  // largest joint change between consecutive postures
+  double max_posture_step_t = 0.0;    // where it is (s)
+};
+
+struct PreflightOptions {
+  double sample_spacing_m = 0.005;   // check a pose at least every 5 mm of travel ...
+  double sample_interval_s = 0.5;    // ... and every 0.5 s
+  double position_tolerance_m = 1e-3;
+  double orientation_tolerance_rad = 0.5 * M_PI / 180.0;
+  int restarts = 24;                 // random restarts of the inverse kinematics when the chain fails
+};
+
+// Throws InputError(reference.input, ...) naming the first pose that fails.
+PreflightResult preflight(const control::RobotModel& model, const ReferenceTrajectory& reference,
+                          const ScanConfig& config, const control::Vector7d& q_now,
+                          const PreflightOptions& options = {});
+
+// Posture at t (linear interpolation, clamped), cursor for O(1) increasing t.
+control::Vector7d posture_at(const std::vector<PostureSample>& postures, double t, std::size_t& cursor);
+
+}  // namespace robus::scan

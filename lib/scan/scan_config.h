@@ -1,0 +1,103 @@
+#pragma once
+// Configuration of a robot scan (execute-scan --config C.json; schema:
+// schemas/scan-config.schema.json). Every field has a default, so an empty object {} is a
+// valid configuration for the Panda and the digital phantom.
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "arm/arm_interface.h"
+#include "control/unified_controller.h"
+
+namespace robus::scan {
+
+// Limits that make the scan fail safe. Motion and force commands pass through jerk-limited
+// generators with these bounds; the checks that stop the arm (exit 3) use the *_stop values.
+struct SafetyLimits {
+  double force_cap_N = 20.0;                 // the desired force is saturated here
+  double force_stop_N = 35.0;                // a sensed force above this stops the scan
+  double force_rate_N_per_s = 10.0;          // force command interpolation
+  double force_accel_N_per_s2 = 50.0;
+  double force_jerk_N_per_s3 = 500.0;
+  double max_speed_m_per_s = 0.10;           // task-point motion generator (an expert's transitions)
+  double max_accel_m_per_s2 = 0.5;
+  double max_jerk_m_per_s3 = 20.0;
+  double max_angular_speed_rad_per_s = 0.5;
+  double max_angular_accel_rad_per_s2 = 2.0;
+  double max_angular_jerk_rad_per_s3 = 40.0;
+  double max_joint_speed_rad_per_s = 0.5;    // joint-space move to the start
+  double max_joint_accel_rad_per_s2 = 1.0;
+  double max_joint_jerk_rad_per_s3 = 5.0;
+  double joint_position_margin_rad = 0.02;   // stop when a joint comes this close to its limit
+  double planning_joint_margin_rad = 0.10;   // every path pose must be reachable this far inside
+  double joint_velocity_fraction = 0.9;      // stop above this fraction of the URDF velocity limit
+  double torque_fraction = 0.9;              // saturate torques at this fraction of the URDF effort
+  double stale_sensor_s = 0.005;             // F/T or joint state older than this stops the scan
+  // Workspace of the desired task position, in the phantom frame (m): commands are projected
+  // into this box.
+  Eigen::Vector3d workspace_min_m{-0.25, -0.05, -0.30};
+  Eigen::Vector3d workspace_max_m{0.25, 0.60, 0.30};
+};
+
+// Establishing and leaving contact.
+struct ContactOptions {
+  double standoff_m = 0.03;             // start this far above the first pose, along the probe axis
+  double approach_speed_m_per_s = 0.01; // then descend along the axis at this speed ...
+  double contact_threshold_N = 2.0;     // ... until the force along n reaches this
+  double max_approach_m = 0.06;         // no contact within this travel: runtime failure
+  double settle_force_tolerance_N = 0.5;  // the force ramp is done within this of F_d
+  double retract_m = 0.05;              // lift this far at the end
+  int ft_bias_samples = 200;            // F/T bias averaged at rest before moving
+};
+
+// Replay of an expert session.
+struct ReplayOptions {
+  int pod_window = 100;            // columns of the POD snapshot matrix
+  double contact_on_N = 2.0;       // the expert is in contact above this force ...
+  double contact_off_N = 1.0;      // ... and leaves it below this (hysteresis)
+  double pose_smoothing_s = 0.04;  // Gaussian smoothing of the tracked pose (tracker noise), s
+  double max_normal_deviation_rad = 0.5;  // POD directions farther than this from the probe axis are not used
+};
+
+// The simulated arm (`--arm sim`).
+struct SimulatedArmConfig {
+  bool images = true;
+  double image_rate_hz = 7.0;
+  int image_width = 256, image_height = 256;
+  std::uint64_t seed = 1;
+  arm::Vector7d initial_q = (arm::Vector7d() << 0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785).finished();
+  double joint_damping = 0.4, joint_friction = 0.15, payload_error_kg = 0.25, torque_noise_Nm = 0.02;
+  // Fault injection for tests of the safety stops (negative: never).
+  double fault_ft_nonfinite_at_s = -1.0;
+  double fault_ft_freeze_at_s = -1.0;
+};
+
+struct ScanConfig {
+  Eigen::Isometry3d tool = default_tool();              // flange -> probe face centre
+  Eigen::Isometry3d base_from_phantom = default_base_from_phantom();  // calibration
+  control::ControllerGains gains = default_gains();
+  control::ForceModulation modulation{50.0, 3.0};  // beta 50 /m: 1 mm of lag blends 5 % toward F_d,min
+  SafetyLimits safety;
+  ContactOptions contact;
+  ReplayOptions replay;
+  SimulatedArmConfig sim;
+  double record_rate_hz = 1000.0;   // robot streams (the images keep their own rate)
+  nlohmann::json source;            // the JSON it came from (recorded into the session)
+
+  // 0.18 m along the flange axis, the probe's z (toward its tail) pointing back at the flange.
+  static Eigen::Isometry3d default_tool();
+  // The digital phantom's bench placement (sim::SimulatedArmOptions::default_phantom_placement).
+  static Eigen::Isometry3d default_base_from_phantom();
+  // Gains tuned on the simulated Panda (stiffer than the library defaults).
+  static control::ControllerGains default_gains();
+};
+
+// Parse and validate (schema + meaning). Throws InputError(path, ...) on any problem.
+ScanConfig parse_scan_config(const nlohmann::json& doc, const std::string& path);
+ScanConfig read_scan_config(const std::string& path);
+// The effective configuration, every field written out (schema-valid).
+nlohmann::json scan_config_json(const ScanConfig& config);
+
+}  // namespace robus::scan

@@ -1,0 +1,124 @@
+// execute-scan: follow a planned sweep, or replay an expert's session, with the unified
+// motion/force controller on an arm (the simulated arm on the digital phantom by default), and
+// record the scan as a session file.
+#include <cstdio>
+
+#include "core/atomic_output.h"
+#include "core/command.h"
+#include "core/errors.h"
+#include "core/log.h"
+#include "core/progress.h"
+#include "io/json_schema.h"
+#include "io/session.h"
+#include "scan/preflight.h"
+#include "scan/reference_trajectory.h"
+#include "scan/robot_loader.h"
+#include "scan/scan_runner.h"
+#include "sim/phantom.h"
+#include "sim/simulated_arm.h"
+
+int main(int argc, char** argv) {
+  using namespace robus;
+  Command cmd("execute-scan",
+              "Follow a planned sweep (PATH.json) or replay an expert session with Khatib's unified "
+              "motion/force controller, and record the scan as a session file.");
+  std::string path_file, replay_file, arm_name = "sim", robot_file, config_file, summary_file;
+  double beta = -1.0, record_rate = -1.0;
+  bool no_images = false;
+  long seed = -1;
+  cmd.cli().add_option("PATH", path_file, "Planned sweep from plan-sweep serpentine (PATH.json)");
+  cmd.cli().add_option("--replay", replay_file,
+                       "Replay an expert session instead: pose from its probe_pose, contact direction by POD of "
+                       "its wrench, F_d = the expert's force");
+  cmd.add_output("Scan session (.h5)");
+  cmd.cli().add_option("--arm", arm_name, "Arm: sim (the simulated arm on the digital phantom)")->capture_default_str();
+  cmd.cli().add_option("--robot", robot_file, "URDF of the arm (default: the built-in Franka Panda)");
+  cmd.cli().add_option("--config", config_file, "Scan configuration JSON (schemas/scan-config.schema.json)");
+  cmd.cli().add_option("--summary", summary_file, "Write the tracking summary JSON (- for stdout)");
+  cmd.cli().add_option("--beta", beta, "Override force_modulation.beta_per_m (0 disables modulation)")
+      ->check(CLI::Range(0.0, 1e6));
+  cmd.cli().add_option("--record-rate", record_rate, "Override record_rate_hz of the robot streams")
+      ->check(CLI::Range(1.0, 1000.0));
+  cmd.cli().add_flag("--no-images", no_images, "Do not simulate or record B-mode images");
+  cmd.cli().add_option("--seed", seed, "Override sim.seed")->check(CLI::Range(0L, 1L << 40));
+
+  return cmd.main(argc, argv, [&] {
+    if (path_file.empty() == replay_file.empty()) throw UsageError("give either PATH.json or --replay SESSION.h5");
+    if (arm_name != "sim")
+      throw UsageError("--arm " + arm_name + ": this build drives only the simulated arm (--arm sim)");
+    if (file_extension(cmd.output()) != "h5") throw UsageError("-o must name a .h5 session file");
+    check_output_writable(cmd.output(), cmd.force());
+    if (!summary_file.empty() && summary_file != "-") check_output_writable(summary_file, cmd.force());
+
+    // Everything is validated before the arm moves.
+    scan::ScanConfig config = config_file.empty() ? scan::parse_scan_config(nlohmann::json::object(), "<defaults>")
+                                                  : scan::read_scan_config(config_file);
+    if (beta >= 0.0) config.modulation.beta = beta;
+    if (record_rate > 0.0) config.record_rate_hz = record_rate;
+    if (no_images) config.sim.images = false;
+    if (seed >= 0) config.sim.seed = static_cast<std::uint64_t>(seed);
+    const control::RobotModel model = scan::load_robot_model(robot_file, config);
+    scan::ReferenceTrajectory reference;
+    if (!path_file.empty()) {
+      int saturated = 0;
+      reference = scan::read_path_reference(path_file, config.safety.force_cap_N, &saturated);
+      if (saturated > 0)
+        log::warn(saturated, " waypoint forces above the ", config.safety.force_cap_N, " N cap were saturated");
+    } else {
+      io::SessionRequirements req;
+      req.probe_pose = req.wrench = true;
+      req.skip_pixels = true;
+      reference = scan::session_reference(io::read_session(replay_file, req), replay_file, config.replay);
+    }
+    log::info("reference: ", reference.samples.size(), " poses, ", reference.duration(), " s, ", reference.legs,
+              reference.source == "path" ? " legs" : " contact episodes");
+
+    sim::Phantom phantom;
+    sim::SimulatedArmOptions so;
+    so.base_from_phantom = config.base_from_phantom;
+    so.initial_q = config.sim.initial_q;
+    so.joint_damping = config.sim.joint_damping;
+    so.joint_friction = config.sim.joint_friction;
+    so.payload_error_kg = config.sim.payload_error_kg;
+    so.torque_noise_Nm = config.sim.torque_noise_Nm;
+    so.seed = config.sim.seed;
+    so.ft.seed = config.sim.seed + 11;
+    so.images = config.sim.images;
+    so.image_rate_hz = config.sim.image_rate_hz;
+    so.probe.width_px = config.sim.image_width;
+    so.probe.height_px = config.sim.image_height;
+    so.fault_ft_nonfinite_at_s = config.sim.fault_ft_nonfinite_at_s;
+    so.fault_ft_freeze_at_s = config.sim.fault_ft_freeze_at_s;
+    sim::SimulatedArm arm(model, phantom, so);
+
+    const scan::PreflightResult pre = scan::preflight(model, reference, config, arm.joint_state().q);
+    log::info("preflight: ", pre.poses_checked, " poses reachable (worst ", 1e3 * pre.worst_position_error_m,
+              " mm), closest joint margin ", pre.min_joint_margin_rad, " rad, largest posture step ",
+              pre.max_posture_step_rad, " rad at ", pre.max_posture_step_t, " s");
+
+    ProgressBar bar("scan", 1000);
+    scan::ScanRunner runner(model, config, reference, pre);
+    const scan::ScanResult result = runner.run(arm, [&](const scan::ScanProgress& p) {
+      bar.set(static_cast<std::size_t>(1000.0 * p.fraction));
+      char status[160];
+      std::snprintf(status, sizeof status, "%s leg %d/%d  F %.1f/%.1f N  e %.1f mm  t %.0f s",
+                    scan::to_string(p.phase), p.leg + 1, p.legs, p.force_N, p.desired_force_N,
+                    1e3 * p.position_error_m, p.t_s);
+      bar.set_status(status);
+    });
+    bar.finish();
+
+    io::write_session(cmd.output(), result.session, cmd.force());
+    if (!summary_file.empty())
+      io::write_json_output(summary_file, scan::scan_summary_json(result, reference, config), "scan-summary",
+                            cmd.force());
+    const auto& pe = result.position_error_m.mean;
+    const auto& fe = result.force_error_N.mean;
+    log::info("scan: ", result.cycles, " cycles, ", result.duration_s, " s in ", result.wall_s, " s wall (",
+              result.wall_s > 0 ? result.duration_s / result.wall_s : 0.0, "x real time), ", result.images,
+              " images; mean position error [", 1e3 * pe.x(), ", ", 1e3 * pe.y(), ", ", 1e3 * pe.z(),
+              "] mm, force error [", fe.x(), ", ", fe.y(), ", ", fe.z(), "] N, peak force ", result.peak_force_N, " N");
+    if (result.safety_stop) throw SafetyStop(result.stop_reason + " (session saved to " + cmd.output() + ")");
+    if (!result.completed) throw RuntimeFailure(result.stop_reason + " (session saved to " + cmd.output() + ")");
+  });
+}
