@@ -1,0 +1,87 @@
+# execute-scan on the simulated arm: a planned stretch end to end (session + summary), the
+# safety stop on a frozen F/T (exit 3, session kept), and every refusal before the arm moves.
+source "$(dirname "$0")/lib.sh"
+E="$BIN/execute-scan"
+EX="$SRC/examples"
+PATH_JSON="$EX/paths/transverse-excerpt.json"
+URDF="$EX/robots/panda_arm.urdf"
+
+"$E" "$PATH_JSON" -o "$WORK/scan.h5" --summary "$WORK/s.json" --record-rate 200 -q && pass || fail "planned run"
+/usr/bin/python3 - "$WORK/s.json" "$WORK/scan.h5" <<'PY' && pass || fail "summary and session figures"
+import json, sys, h5py
+s = json.load(open(sys.argv[1]))
+assert s["completed"] and not s["safety_stop"], s
+for k in ("position_error_mean_m", "position_error_p95_m", "orientation_error_mean_deg", "orientation_error_p95_deg",
+          "force_error_mean_N", "force_error_p95_N"):
+    assert len(s[k]) == 3, k
+assert max(s["position_error_mean_m"]) < 2e-3 and max(s["force_error_mean_N"]) < 0.5, s
+assert max(s["orientation_error_mean_deg"]) < 1.0 and s["peak_force_N"] < 20.0, s
+assert s["cycles"] > 10000 and s["images"] > 50 and s["provenance"]["tool"] == "execute-scan"
+f = h5py.File(sys.argv[2], "r")
+assert f["streams/ultrasound/frames"].shape[0] == s["images"]
+assert f["streams/probe_pose/t"].shape[0] > 2000 and f["streams/joint_state/q"].shape[1] == 7
+assert json.loads(f["metadata/scan"][()])["completed"]
+PY
+# The session replays (its probe_pose and wrench are in the phantom frame).
+"$E" --replay "$WORK/scan.h5" -o "$WORK/replay.h5" --summary "$WORK/r.json" --no-images --record-rate 100 -q \
+  && pass || fail "replay of a robot session"
+/usr/bin/python3 -c "
+import json; s=json.load(open('$WORK/r.json')); assert s['source']=='replay' and s['completed'], s
+assert s['force_samples'] > 3000 and s['peak_force_N'] < 20.0, s" && pass || fail "replay summary"
+
+# A frozen F/T stops the arm: exit 3, the session up to the stop is kept.
+echo '{"sim": {"fault_ft_freeze_at_s": 2.0, "images": false}}' > "$WORK/freeze.json"
+"$E" "$PATH_JSON" -o "$WORK/stop.h5" --config "$WORK/freeze.json" --summary "$WORK/stop.json" -q 2>"$WORK/err"
+rc=$?
+[ "$rc" = 3 ] && pass || fail "frozen F/T exit $rc: $(cat "$WORK/err")"
+grep -q "session saved" "$WORK/err" && pass || fail "stop message: $(cat "$WORK/err")"
+/usr/bin/python3 -c "
+import json; s=json.load(open('$WORK/stop.json')); e=s['safety_events'][-1]
+assert s['safety_stop'] and e['kind']=='stale_sensor' and e['stop'] and abs(e['t_s']-2.005) < 0.002, s" \
+  && pass || fail "stop summary"
+h5dump -H "$WORK/stop.h5" >/dev/null && pass || fail "stopped session readable"
+
+# Refusals before the arm moves: exit 2, the file named, no output.
+O="$WORK/never.h5"
+/usr/bin/python3 - "$PATH_JSON" "$WORK" <<'PY'
+import json, sys, copy
+d = json.load(open(sys.argv[1])); w = sys.argv[2]
+bad = copy.deepcopy(d); bad["waypoints"][5]["position_m"][1] = None          # NaN written by a JSON library
+json.dump(bad, open(w + "/nan.json", "w"))
+bad = copy.deepcopy(d); bad["waypoints"][5]["t_s"] = bad["waypoints"][4]["t_s"]
+json.dump(bad, open(w + "/time.json", "w"))
+bad = copy.deepcopy(d); bad["waypoints"][3]["orientation_wxyz"] = [1, 1, 0, 0]
+json.dump(bad, open(w + "/quat.json", "w"))
+bad = copy.deepcopy(d)
+for p in bad["waypoints"]: p["position_m"][0] += 0.2                          # off the bed, past the arm's reach
+json.dump(bad, open(w + "/far.json", "w"))
+open(w + "/trunc.json", "w").write(open(sys.argv[1]).read()[:500])
+PY
+expect_exit 2 "$O" "nan.json" -- "$E" "$WORK/nan.json" -o "$O"
+expect_exit 2 "$O" "does not increase" -- "$E" "$WORK/time.json" -o "$O"
+expect_exit 2 "$O" "unit quaternion" -- "$E" "$WORK/quat.json" -o "$O"
+expect_exit 2 "$O" "far.json" -- "$E" "$WORK/far.json" -o "$O"
+expect_exit 2 "$O" "trunc.json" -- "$E" "$WORK/trunc.json" -o "$O"
+# URDFs: a joint missing (6 DOF), a moving link without <inertial>, not XML at all.
+/usr/bin/python3 - "$URDF" "$WORK" <<'PY'
+import re, sys
+u = open(sys.argv[1]).read(); w = sys.argv[2]
+six = re.sub(r'<joint name="panda_joint7" type="revolute">', '<joint name="panda_joint7" type="fixed">', u)
+open(w + "/six.urdf", "w").write(six)
+link5 = re.search(r'(<link name="panda_link5">.*?</link>)', u, re.S).group(1)
+open(w + "/noinertia.urdf", "w").write(u.replace(link5, re.sub(r'<inertial>.*?</inertial>', '', link5, flags=re.S)))
+open(w + "/junk.urdf", "w").write("this is not a robot")
+PY
+expect_exit 2 "$O" "six.urdf" -- "$E" "$PATH_JSON" -o "$O" --robot "$WORK/six.urdf"
+expect_exit 2 "$O" "noinertia.urdf" -- "$E" "$PATH_JSON" -o "$O" --robot "$WORK/noinertia.urdf"
+expect_exit 2 "$O" "junk.urdf" -- "$E" "$PATH_JSON" -o "$O" --robot "$WORK/junk.urdf"
+# Configs: a misspelt key, a stop threshold below the cap.
+echo '{"gains": {"kp_motion_translaton": 100}}' > "$WORK/typo.json"
+echo '{"safety": {"force_cap_N": 30, "force_stop_N": 25}}' > "$WORK/caps.json"
+expect_exit 2 "$O" "typo.json" -- "$E" "$PATH_JSON" -o "$O" --config "$WORK/typo.json"
+expect_exit 2 "$O" "force_stop_N" -- "$E" "$PATH_JSON" -o "$O" --config "$WORK/caps.json"
+# Usage.
+expect_exit 2 "$O" "either" -- "$E" -o "$O"
+expect_exit 2 "$O" "simulated arm" -- "$E" "$PATH_JSON" -o "$O" --arm franka
+expect_exit 2 "" "output exists" -- "$E" "$PATH_JSON" -o "$WORK/scan.h5"
+finish

@@ -1,0 +1,141 @@
+// The scan runner on the simulated arm: a short planned stretch over the soft abdomen is
+// followed within the paper's error budget, the force never passes the cap, a frozen F/T stops
+// the arm with the recording kept, and the preflight refuses what the arm cannot reach.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "control/inverse_kinematics.h"
+#include "core/errors.h"
+#include "scan/preflight.h"
+#include "scan/reference_trajectory.h"
+#include "scan/robot_loader.h"
+#include "scan/scan_config.h"
+#include "scan/scan_runner.h"
+#include "sim/phantom.h"
+#include "sim/simulated_arm.h"
+
+using namespace robus;
+
+namespace {
+const std::string kExcerpt = ROBUS_EXAMPLES_DIR "/paths/transverse-excerpt.json";
+
+sim::SimulatedArmOptions sim_options(const scan::ScanConfig& c) {
+  sim::SimulatedArmOptions o;
+  o.base_from_phantom = c.base_from_phantom;
+  o.images = false;
+  o.fault_ft_freeze_at_s = c.sim.fault_ft_freeze_at_s;
+  o.fault_ft_nonfinite_at_s = c.sim.fault_ft_nonfinite_at_s;
+  return o;
+}
+
+scan::ScanResult run(const scan::ScanConfig& config, const scan::ReferenceTrajectory& ref) {
+  static const sim::Phantom phantom;
+  const control::RobotModel model = scan::load_robot_model("", config);
+  sim::SimulatedArm arm(model, phantom, sim_options(config));
+  const auto pre = scan::preflight(model, ref, config, arm.joint_state().q);
+  scan::ScanRunner runner(model, config, ref, pre);
+  return runner.run(arm);
+}
+}  // namespace
+
+TEST(ScanConfig, DefaultsAreValidAndMistakesAreRefused) {
+  const auto c = scan::parse_scan_config(nlohmann::json::object(), "<defaults>");
+  EXPECT_DOUBLE_EQ(c.safety.force_cap_N, 20.0);
+  EXPECT_TRUE(c.base_from_phantom.isApprox(sim::SimulatedArmOptions::default_phantom_placement()));
+  // The effective configuration written into sessions parses back to the same values.
+  const auto again = scan::parse_scan_config(scan::scan_config_json(c), "<round trip>");
+  EXPECT_DOUBLE_EQ(again.gains.kp_motion_translation, c.gains.kp_motion_translation);
+  EXPECT_DOUBLE_EQ(again.modulation.beta, c.modulation.beta);
+  EXPECT_THROW(scan::parse_scan_config({{"safety", {{"force_cap_N", 30.0}, {"force_stop_N", 25.0}}}}, "c.json"),
+               InputError);
+  EXPECT_THROW(scan::parse_scan_config({{"gains", {{"kp_motion_translaton", 1.0}}}}, "c.json"), InputError);
+  EXPECT_THROW(scan::parse_scan_config({{"tool", {{"translation_m", {0, 0, 0.1}}, {"rotation_wxyz", {1, 1, 0, 0}}}}},
+                                       "c.json"),
+               InputError);
+}
+
+TEST(InverseKinematics, ReachesAPoseInsideTheLimitsAndReportsAnUnreachableOne) {
+  scan::ScanConfig c;
+  const auto model = scan::load_robot_model("", c);
+  auto data = model.makeData();
+  const control::Vector7d q0 = c.sim.initial_q;
+  control::update(model, data, q0, control::Vector7d::Zero());
+  Eigen::Isometry3d target = Eigen::Isometry3d::Identity();
+  target.linear() = data.rotation;
+  target.translation() = data.position + Eigen::Vector3d(0.15, 0.10, -0.20);
+  const auto r = control::solve_inverse_kinematics(model, data, target, q0, q0);
+  EXPECT_TRUE(r.converged);
+  EXPECT_LT(r.position_error_m, 2e-4);
+  EXPECT_EQ(r.q, control::clamp_to_limits(model, r.q, 0.05));
+  target.translation() = Eigen::Vector3d(1.5, 0.0, 0.3);  // beyond the Panda's reach
+  const auto far = control::solve_inverse_kinematics(model, data, target, q0, q0);
+  EXPECT_FALSE(far.converged);
+  EXPECT_GT(far.position_error_m, 0.3);
+}
+
+TEST(ScanRunner, FollowsAPlannedStretchWithinThePapersErrorBudget) {
+  scan::ScanConfig config;
+  const auto ref = scan::read_path_reference(kExcerpt, config.safety.force_cap_N);
+  const auto r = run(config, ref);
+  ASSERT_TRUE(r.completed) << r.stop_reason;
+  EXPECT_FALSE(r.safety_stop);
+  std::printf("excerpt: position error mean [%.2f %.2f %.2f] mm, force error mean [%.2f %.2f %.2f] N, "
+              "orientation [%.2f %.2f %.2f] deg, peak %.1f N\n",
+              1e3 * r.position_error_m.mean.x(), 1e3 * r.position_error_m.mean.y(), 1e3 * r.position_error_m.mean.z(),
+              r.force_error_N.mean.x(), r.force_error_N.mean.y(), r.force_error_N.mean.z(),
+              r.orientation_error_deg.mean.x(), r.orientation_error_deg.mean.y(), r.orientation_error_deg.mean.z(),
+              r.peak_force_N);
+  EXPECT_LT(r.position_error_m.mean.maxCoeff(), 2e-3);
+  EXPECT_LT(r.orientation_error_deg.mean.maxCoeff(), 1.0);
+  EXPECT_LT(r.force_error_N.mean.maxCoeff(), 0.5);
+  EXPECT_LT(r.peak_force_N, config.safety.force_cap_N);
+  EXPECT_GT(r.force_error_N.samples, 3500u);  // about 4 s of contact at 1 kHz
+  // The session holds the whole run, in the phantom frame, and ends lifted off the skin.
+  ASSERT_TRUE(r.session.probe_pose && r.session.wrench && r.session.joint_state && r.session.commands);
+  EXPECT_EQ(io::validate(r.session), "");
+  EXPECT_NEAR(r.session.probe_pose->t.back() - r.session.probe_pose->t.front(), r.duration_s, 1e-9);
+  EXPECT_LT(r.session.wrench->force.back().norm(), 1.0);
+}
+
+TEST(ScanRunner, AFrozenForceSensorStopsTheArmAndTheRecordingSurvives) {
+  scan::ScanConfig config;
+  config.sim.fault_ft_freeze_at_s = 3.0;
+  const auto ref = scan::read_path_reference(kExcerpt, config.safety.force_cap_N);
+  const auto r = run(config, ref);
+  EXPECT_TRUE(r.safety_stop);
+  EXPECT_FALSE(r.completed);
+  ASSERT_FALSE(r.events.empty());
+  EXPECT_EQ(r.events.back().kind, scan::SafetyEventKind::kStaleSensor);
+  EXPECT_TRUE(r.events.back().stop);
+  // Stopped within the staleness limit of the freeze, and the samples up to it are kept.
+  EXPECT_NEAR(r.events.back().t_s, 3.0 + config.safety.stale_sensor_s, 2e-3);
+  ASSERT_TRUE(r.session.probe_pose);
+  EXPECT_GE(r.session.probe_pose->t.back(), 3.0);
+  EXPECT_EQ(io::validate(r.session), "");
+}
+
+TEST(Preflight, RefusesPosesTheArmCannotReach) {
+  scan::ScanConfig config;
+  auto ref = scan::read_path_reference(kExcerpt, config.safety.force_cap_N);
+  const auto model = scan::load_robot_model("", config);
+  // Far outside the workspace box.
+  auto far = ref;
+  for (auto& s : far.samples) s.position.z() += 1.0;
+  EXPECT_THROW(scan::preflight(model, far, config, config.sim.initial_q), InputError);
+  // Inside the box but out of reach: the box widened, the stretch moved 0.6 m to the side.
+  config.safety.workspace_min_m = Eigen::Vector3d::Constant(-5.0);
+  config.safety.workspace_max_m = Eigen::Vector3d::Constant(5.0);
+  auto side = ref;
+  for (auto& s : side.samples) s.position.x() += 0.9;
+  try {
+    scan::preflight(model, side, config, config.sim.initial_q);
+    ADD_FAILURE() << "an unreachable path passed the preflight";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("unreachable"), std::string::npos) << e.what();
+  }
+  // The real stretch passes, with every posture inside the planning margin.
+  const auto ok = scan::preflight(model, ref, config, config.sim.initial_q);
+  EXPECT_GE(ok.min_joint_margin_rad, config.safety.planning_joint_margin_rad - 1e-9);
+  EXPECT_GE(ok.poses_checked, 10);
+}
