@@ -28,6 +28,9 @@ control::ControllerGains ScanConfig::default_gains() {
   g.kv_motion_translation = 120.0;
   g.kp_motion_rotation = 3600.0;
   g.kv_motion_rotation = 120.0;
+  g.kp_force = 0.8;
+  g.ki_force = 12.0;
+  g.kv_force = 40.0;
   return g;
 }
 
@@ -117,9 +120,12 @@ ScanConfig parse_scan_config(const json& doc, const std::string& path) {
              {"max_joint_speed_rad_per_s", &s.max_joint_speed_rad_per_s},
              {"max_joint_accel_rad_per_s2", &s.max_joint_accel_rad_per_s2},
              {"max_joint_jerk_rad_per_s3", &s.max_joint_jerk_rad_per_s3},
+             {"posture_speed_rad_per_s", &s.posture_speed_rad_per_s},
              {"joint_position_margin_rad", &s.joint_position_margin_rad, Field::kNonNegative},
              {"planning_joint_margin_rad", &s.planning_joint_margin_rad, Field::kNonNegative},
-             {"joint_velocity_fraction", &s.joint_velocity_fraction}, {"torque_fraction", &s.torque_fraction},
+             {"joint_velocity_fraction", &s.joint_velocity_fraction},
+             {"soft_velocity_fraction", &s.soft_velocity_fraction},
+             {"soft_velocity_damping_Nms", &s.soft_velocity_damping_Nms, Field::kNonNegative}, {"torque_fraction", &s.torque_fraction},
              {"stale_sensor_s", &s.stale_sensor_s}});
   if (doc.contains("safety")) {
     const json& js = doc.at("safety");
@@ -168,6 +174,8 @@ ScanConfig parse_scan_config(const json& doc, const std::string& path) {
   if (c.modulation.min_force_N > s.force_cap_N) r.fail("force_modulation.min_force_N is above safety.force_cap_N");
   if (k.contact_threshold_N >= s.force_cap_N) r.fail("contact.contact_threshold_N must be below safety.force_cap_N");
   if (c.replay.contact_off_N > c.replay.contact_on_N) r.fail("replay.contact_off_N must not exceed replay.contact_on_N");
+  if (s.soft_velocity_fraction >= s.joint_velocity_fraction)
+    r.fail("safety.soft_velocity_fraction must be below safety.joint_velocity_fraction");
   if (s.joint_velocity_fraction > 1.0 || s.torque_fraction > 1.0)
     r.fail("safety.joint_velocity_fraction and safety.torque_fraction must be at most 1");
   if (s.planning_joint_margin_rad < s.joint_position_margin_rad)
@@ -211,9 +219,12 @@ json scan_config_json(const ScanConfig& c) {
         {"max_joint_speed_rad_per_s", s.max_joint_speed_rad_per_s},
         {"max_joint_accel_rad_per_s2", s.max_joint_accel_rad_per_s2},
         {"max_joint_jerk_rad_per_s3", s.max_joint_jerk_rad_per_s3},
+        {"posture_speed_rad_per_s", s.posture_speed_rad_per_s},
         {"joint_position_margin_rad", s.joint_position_margin_rad},
         {"planning_joint_margin_rad", s.planning_joint_margin_rad},
-        {"joint_velocity_fraction", s.joint_velocity_fraction}, {"torque_fraction", s.torque_fraction},
+        {"joint_velocity_fraction", s.joint_velocity_fraction},
+        {"soft_velocity_fraction", s.soft_velocity_fraction},
+        {"soft_velocity_damping_Nms", s.soft_velocity_damping_Nms}, {"torque_fraction", s.torque_fraction},
         {"stale_sensor_s", s.stale_sensor_s}, {"workspace_min_m", vec(s.workspace_min_m)},
         {"workspace_max_m", vec(s.workspace_max_m)}}},
       {"contact",

@@ -30,9 +30,12 @@ struct SafetyLimits {
   double max_joint_speed_rad_per_s = 0.5;    // joint-space move to the start
   double max_joint_accel_rad_per_s2 = 1.0;
   double max_joint_jerk_rad_per_s3 = 5.0;
+  double posture_speed_rad_per_s = 0.1;      // null-space posture target generator
   double joint_position_margin_rad = 0.02;   // stop when a joint comes this close to its limit
   double planning_joint_margin_rad = 0.10;   // every path pose must be reachable this far inside
   double joint_velocity_fraction = 0.9;      // stop above this fraction of the URDF velocity limit
+  double soft_velocity_fraction = 0.5;       // brake the excess above this fraction ...
+  double soft_velocity_damping_Nms = 10.0;   // ... with this viscous gain (N m s/rad)
   double torque_fraction = 0.9;              // saturate torques at this fraction of the URDF effort
   double stale_sensor_s = 0.005;             // F/T or joint state older than this stops the scan
   // Workspace of the desired task position, in the phantom frame (m): commands are projected
@@ -90,7 +93,8 @@ struct ScanConfig {
   static Eigen::Isometry3d default_tool();
   // The digital phantom's bench placement (sim::SimulatedArmOptions::default_phantom_placement).
   static Eigen::Isometry3d default_base_from_phantom();
-  // Gains tuned on the simulated Panda (stiffer than the library defaults).
+  // Gains tuned on the simulated Panda over the transverse serpentine (stiffer motion gains and
+  // more force damping than the library defaults).
   static control::ControllerGains default_gains();
 };
 

@@ -311,6 +311,13 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
   control::TaskSpecification spec = control::free_space_specification();
   control::TaskGoal goal;
   goal.posture = preflight_.start_q;
+  // The null-space posture follows its target through a slow jerk-limited generator: where the
+  // preflight's postures change branch, the arm reconfigures gently instead of whipping round.
+  Vector7d posture_target = preflight_.start_q;
+  control::JerkLimitedFilter<7> posture_filter(dt);
+  posture_filter.setLimits(Vector7d::Constant(lim.posture_speed_rad_per_s), Vector7d::Constant(1.0),
+                           Vector7d::Constant(5.0));
+  posture_filter.reset(arm.joint_state().q);
   Vector3d hold_p = Vector3d::Zero(), target_p = Vector3d::Zero(), n_b = -(R_bp * up_first_ph);
   Matrix3d hold_R = Matrix3d::Identity(), target_R = Matrix3d::Identity();
   ReferenceSample now_ref = first;
@@ -382,7 +389,7 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
         case ScanPhase::kBias:
           target_p = hold_p;
           target_R = hold_R;
-          goal.posture = js.q;
+          posture_target = js.q;
           bias_sum += ft.force;
           if (++bias_n >= co.ft_bias_samples) {
             ft_bias = bias_sum / bias_n;
@@ -401,7 +408,7 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
                                                                               up_first_ph))
                                  : move_data.position;
           target_R = joints_done ? Matrix3d(R_bp * first.orientation.toRotationMatrix()) : move_data.rotation;
-          goal.posture = joint_move.position();
+          posture_target = joint_move.position();
           break;
         }
         case ScanPhase::kApproach:
@@ -424,7 +431,7 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
           target_p = B * now_ref.position;
           target_R = R_bp * now_ref.orientation.toRotationMatrix();
           n_b = R_bp * now_ref.normal;
-          goal.posture = posture_at(preflight_.postures, tau_follow, posture_cursor);
+          posture_target = posture_at(preflight_.postures, tau_follow, posture_cursor);
           if (now_ref.contact) {
             if (!spec.in_contact && f_s.dot(n_b) >= co.contact_threshold_N) {
               want_contact = true;  // touched down again (replay)
@@ -463,6 +470,14 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
         case ScanPhase::kDone:
           break;
       }
+      // --- posture of the null-space task ---------------------------------------------------------
+      if (phase == ScanPhase::kBias || phase == ScanPhase::kMoveToStart) {
+        goal.posture = posture_target;
+        posture_filter.reset(posture_target);
+      } else {
+        posture_filter.update(posture_target);
+        goal.posture = posture_filter.position();
+      }
       // --- contact specification ---------------------------------------------------------------
       if (want_contact) {
         spec = control::contact_specification(n_b);
@@ -495,6 +510,14 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
       const control::TaskState ts = control::task_state(data, js.q, js.dq, f_s, arm.gravity_compensated());
       const control::ControlOutput& out = controller.compute(ts, goal, spec, dt);
       Vector7d tau = out.torque;
+      // Soft joint-velocity limit before the hard stop: above a fraction of the limit a joint
+      // gets viscous braking on the excess (the law's null space can otherwise spin a light
+      // joint pair, shoulder and upper arm, at little cost to the task).
+      for (int i = 0; i < 7; ++i) {
+        const double soft = lim.soft_velocity_fraction * velocity_cap[i] / lim.joint_velocity_fraction;
+        const double excess = std::abs(js.dq[i]) - soft;
+        if (excess > 0.0) tau[i] -= std::copysign(lim.soft_velocity_damping_Nms * excess, js.dq[i]);
+      }
       for (int i = 0; i < 7; ++i)
         if (std::abs(tau[i]) > torque_cap[i]) {
           note(SafetyEventKind::kTorqueSaturated, t, i, tau[i], torque_cap[i], false);
@@ -507,7 +530,7 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
       if (phase != phase_at_start) {
       } else if (phase == ScanPhase::kMoveToStart && joint_move.remainingTime() <= 0.0 && motion_done && settle_err < 1e-3 &&
           speed < 5e-3) {
-        goal.posture = preflight_.start_q;
+        posture_target = preflight_.start_q;
         if (start_in_contact) {
           enter(ScanPhase::kApproach, t);
           motion.set_limits(co.approach_speed_m_per_s, lim.max_accel_m_per_s2, lim.max_jerk_m_per_s3,
