@@ -27,7 +27,7 @@ control::ControllerGains ScanConfig::default_gains() {
   g.kp_motion_translation = 3600.0;
   g.kv_motion_translation = 120.0;
   g.kp_motion_rotation = 3600.0;
-  g.kv_motion_rotation = 120.0;
+  g.kv_motion_rotation = 200.0;  // overdamped: at 120 a fast in-contact plane change went unstable
   g.kp_force = 0.8;
   g.ki_force = 12.0;
   g.kv_force = 40.0;
