@@ -29,6 +29,17 @@ PY
 import json; s=json.load(open('$WORK/r.json')); assert s['source']=='replay' and s['completed'], s
 assert s['force_samples'] > 3000 and s['peak_force_N'] < 20.0, s" && pass || fail "replay summary"
 
+# The paper's replay: the synthetic expert's six-minute exam (no images, to keep the suite
+# short), pose from the tracker, n from the streaming POD, F_d = the expert's force.
+"$BIN/phantom-sim" freehand -o "$WORK/expert.h5" --no-images -q && pass || fail "expert exam"
+"$E" --replay "$WORK/expert.h5" -o "$WORK/expert-replay.h5" --summary "$WORK/er.json" --no-images --record-rate 20 -q \
+  && pass || fail "expert replay"
+/usr/bin/python3 -c "
+import json; s=json.load(open('$WORK/er.json')); assert s['completed'] and s['source']=='replay', s
+assert max(s['position_error_mean_m']) < 3e-3 and s['follow_duration_s'] > 350, s
+assert max(s['force_error_mean_N']) < 0.5 and max(s['orientation_error_mean_deg']) < 2.0, s" \
+  && pass || fail "expert replay figures"
+
 # A frozen F/T stops the arm: exit 3, the session up to the stop is kept.
 echo '{"sim": {"fault_ft_freeze_at_s": 2.0, "images": false}}' > "$WORK/freeze.json"
 "$E" "$PATH_JSON" -o "$WORK/stop.h5" --config "$WORK/freeze.json" --summary "$WORK/stop.json" -q 2>"$WORK/err"
