@@ -24,13 +24,13 @@ int main(int argc, char** argv) {
               "motion/force controller, and record the scan as a session file.");
   std::string path_file, replay_file, arm_name = "sim", robot_file, config_file, summary_file;
   double beta = -1.0, record_rate = -1.0;
-  bool no_images = false;
+  bool no_images = false, print_config = false;
   long seed = -1;
   cmd.cli().add_option("PATH", path_file, "Planned sweep from plan-sweep serpentine (PATH.json)");
   cmd.cli().add_option("--replay", replay_file,
                        "Replay an expert session instead: pose from its probe_pose, contact direction by POD of "
                        "its wrench, F_d = the expert's force");
-  cmd.add_output("Scan session (.h5)");
+  cmd.add_output("Scan session (.h5)", false, "");
   cmd.cli().add_option("--arm", arm_name, "Arm: sim (the simulated arm on the digital phantom)")->capture_default_str();
   cmd.cli().add_option("--robot", robot_file, "URDF of the arm (default: the built-in Franka Panda)");
   cmd.cli().add_option("--config", config_file, "Scan configuration JSON (schemas/scan-config.schema.json)");
@@ -41,15 +41,14 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1.0, 1000.0));
   cmd.cli().add_flag("--no-images", no_images, "Do not simulate or record B-mode images");
   cmd.cli().add_option("--seed", seed, "Override sim.seed")->check(CLI::Range(0L, 1L << 40));
+  cmd.cli().add_flag("--print-config", print_config,
+                     "Print the effective configuration (defaults, --config and overrides) as JSON to stdout and exit");
 
   return cmd.main(argc, argv, [&] {
-    if (path_file.empty() == replay_file.empty()) throw UsageError("give either PATH.json or --replay SESSION.h5");
+    if (!print_config && path_file.empty() == replay_file.empty())
+      throw UsageError("give either PATH.json or --replay SESSION.h5");
     if (arm_name != "sim")
       throw UsageError("--arm " + arm_name + ": this build drives only the simulated arm (--arm sim)");
-    if (file_extension(cmd.output()) != "h5") throw UsageError("-o must name a .h5 session file");
-    check_output_writable(cmd.output(), cmd.force());
-    if (!summary_file.empty() && summary_file != "-") check_output_writable(summary_file, cmd.force());
-
     // Everything is validated before the arm moves.
     scan::ScanConfig config = config_file.empty() ? scan::parse_scan_config(nlohmann::json::object(), "<defaults>")
                                                   : scan::read_scan_config(config_file);
@@ -57,6 +56,14 @@ int main(int argc, char** argv) {
     if (record_rate > 0.0) config.record_rate_hz = record_rate;
     if (no_images) config.sim.images = false;
     if (seed >= 0) config.sim.seed = static_cast<std::uint64_t>(seed);
+    if (print_config) {
+      io::write_json_output("-", scan::scan_config_json(config), "scan-config", false);
+      return;
+    }
+    if (cmd.output().empty()) throw UsageError("-o SCAN.h5 is required");
+    if (file_extension(cmd.output()) != "h5") throw UsageError("-o must name a .h5 session file");
+    check_output_writable(cmd.output(), cmd.force());
+    if (!summary_file.empty() && summary_file != "-") check_output_writable(summary_file, cmd.force());
     const control::RobotModel model = scan::load_robot_model(robot_file, config);
     scan::ReferenceTrajectory reference;
     if (!path_file.empty()) {

@@ -91,6 +91,11 @@ echo '{"gains": {"kp_motion_translaton": 100}}' > "$WORK/typo.json"
 echo '{"safety": {"force_cap_N": 30, "force_stop_N": 25}}' > "$WORK/caps.json"
 expect_exit 2 "$O" "typo.json" -- "$E" "$PATH_JSON" -o "$O" --config "$WORK/typo.json"
 expect_exit 2 "$O" "force_stop_N" -- "$E" "$PATH_JSON" -o "$O" --config "$WORK/caps.json"
+# The effective configuration prints as JSON that is itself a valid configuration.
+"$E" --print-config --beta 0 > "$WORK/eff.json" && pass || fail "--print-config"
+/usr/bin/python3 -c "import json; c=json.load(open('$WORK/eff.json')); assert c['force_modulation']['beta_per_m']==0 and c['safety']['force_cap_N']==20" \
+  && pass || fail "printed config"
+"$E" "$PATH_JSON" -o "$WORK/eff.h5" --config "$WORK/eff.json" --no-images -q && pass || fail "printed config runs"
 # Usage.
 expect_exit 2 "$O" "either" -- "$E" -o "$O"
 expect_exit 2 "$O" "simulated arm" -- "$E" "$PATH_JSON" -o "$O" --arm franka
