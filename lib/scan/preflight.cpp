@@ -111,8 +111,17 @@ PreflightResult preflight(const control::RobotModel& model, const ReferenceTraje
   control::Vector7d seed = q_now;
   const ReferenceSample& first = ref.samples.front();
   const Eigen::Vector3d up_first = first.orientation * Eigen::Vector3d::UnitZ();
-  r.start_q = check(first.position + config.contact.standoff_m * up_first, first.orientation,
-                    "the stand-off above pose 0", seed);
+  // The body's top from the poses in contact (a replay's lifts do not count).
+  double top = -1e9;
+  for (const auto& p : ref.samples)
+    if (p.contact) top = std::max(top, p.position.y());
+  if (top < -1e8) top = first.position.y();
+  const Eigen::Vector3d standoff = first.position + (first.contact ? config.contact.standoff_m : 0.0) * up_first;
+  r.clearance_y_m = std::max(standoff.y(), top + config.contact.clearance_m);
+  r.start_q = check(standoff, first.orientation, "the stand-off above pose 0", seed);
+  control::Vector7d clearance_seed = r.start_q;
+  r.clearance_q = check(Eigen::Vector3d(standoff.x(), r.clearance_y_m, standoff.z()), first.orientation,
+                        "the clearance pose above pose 0", clearance_seed);
   std::size_t last_checked = 0;
   for (std::size_t i = 0; i < ref.samples.size(); ++i) {
     const ReferenceSample& p = ref.samples[i];

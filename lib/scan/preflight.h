@@ -20,6 +20,10 @@ struct PostureSample {
 struct PreflightResult {
   std::vector<PostureSample> postures;   // along the reference, t increasing
   control::Vector7d start_q = control::Vector7d::Zero();  // at the stand-off pose
+  // The runner reaches the stand-off from above: this height (phantom y, m) clears every
+  // reference pose by the configured clearance, and clearance_q is the configuration there.
+  double clearance_y_m = 0.0;
+  control::Vector7d clearance_q = control::Vector7d::Zero();
   double worst_position_error_m = 0.0;
   double worst_orientation_error_rad = 0.0;
   double min_joint_margin_rad = 0.0;     // closest approach of a posture to a joint limit

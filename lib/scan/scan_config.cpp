@@ -137,7 +137,7 @@ ScanConfig parse_scan_config(const json& doc, const std::string& path) {
   auto& k = c.contact;
   double bias_samples = k.ft_bias_samples;
   r.numbers(doc, "contact",
-            {{"standoff_m", &k.standoff_m, Field::kNonNegative}, {"approach_speed_m_per_s", &k.approach_speed_m_per_s},
+            {{"clearance_m", &k.clearance_m, Field::kNonNegative}, {"standoff_m", &k.standoff_m, Field::kNonNegative}, {"approach_speed_m_per_s", &k.approach_speed_m_per_s},
              {"contact_threshold_N", &k.contact_threshold_N}, {"max_approach_m", &k.max_approach_m},
              {"settle_force_tolerance_N", &k.settle_force_tolerance_N}, {"retract_m", &k.retract_m, Field::kNonNegative},
              {"ft_bias_samples", &bias_samples}});
@@ -228,7 +228,7 @@ json scan_config_json(const ScanConfig& c) {
         {"stale_sensor_s", s.stale_sensor_s}, {"workspace_min_m", vec(s.workspace_min_m)},
         {"workspace_max_m", vec(s.workspace_max_m)}}},
       {"contact",
-       {{"standoff_m", k.standoff_m}, {"approach_speed_m_per_s", k.approach_speed_m_per_s},
+       {{"clearance_m", k.clearance_m}, {"standoff_m", k.standoff_m}, {"approach_speed_m_per_s", k.approach_speed_m_per_s},
         {"contact_threshold_N", k.contact_threshold_N}, {"max_approach_m", k.max_approach_m},
         {"settle_force_tolerance_N", k.settle_force_tolerance_N}, {"retract_m", k.retract_m},
         {"ft_bias_samples", k.ft_bias_samples}}},

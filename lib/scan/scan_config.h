@@ -46,6 +46,7 @@ struct SafetyLimits {
 
 // Establishing and leaving contact.
 struct ContactOptions {
+  double clearance_m = 0.08;            // moves to the start pass this high above every reference pose
   double standoff_m = 0.03;             // start this far above the first pose, along the probe axis
   double approach_speed_m_per_s = 0.01; // then descend along the axis at this speed ...
   double contact_threshold_N = 2.0;     // ... until the force along n reaches this

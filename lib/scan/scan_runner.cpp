@@ -324,6 +324,9 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
   std::uint64_t last_frame = ~std::uint64_t(0);
   arm::UltrasoundFrame frame;
   bool seeded = false, arm_ok = true;
+  int move_stage = 0;                       // lift, joint-space move at the clearance height, descend
+  Vector3d move_lift_ph = Vector3d::Zero();  // lift target (phantom frame)
+  Matrix3d move_R = Matrix3d::Identity();
 
   auto reseed = [&](const control::RobotData& d, const Vector7d& dq) {
     const Vector6d v = d.J * dq;
@@ -383,6 +386,7 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
       }
       double force_target = 0.0;
       bool want_contact = spec.in_contact;
+      bool direct_goal = false;
       const ScanPhase phase_at_start = phase;
       // --- phase logic --------------------------------------------------------------------------
       switch (phase) {
@@ -394,21 +398,36 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
           if (++bias_n >= co.ft_bias_samples) {
             ft_bias = bias_sum / bias_n;
             enter(ScanPhase::kMoveToStart, t);
-            joint_move.reset(js.q);
+            move_stage = 0;
+            move_lift_ph = P * data.position;
+            move_lift_ph.y() = std::max(move_lift_ph.y(), preflight_.clearance_y_m);
+            move_R = data.rotation;
           }
           break;
         case ScanPhase::kMoveToStart: {
-          // A jerk-limited joint-space move to the configuration the preflight found for the
-          // stand-off pose, followed in task space: the straight joint path stays inside the
-          // limits, where a Cartesian path from an arbitrary start may wind a joint into one.
-          joint_move.update(preflight_.start_q);
-          control::update(model_, move_data, joint_move.position(), Vector7d::Zero());
-          const bool joints_done = joint_move.remainingTime() <= 0.0;
-          target_p = joints_done ? Vector3d(B * Vector3d(first.position + (start_in_contact ? co.standoff_m : 0.0) *
-                                                                              up_first_ph))
-                                 : move_data.position;
-          target_R = joints_done ? Matrix3d(R_bp * first.orientation.toRotationMatrix()) : move_data.rotation;
-          posture_target = joint_move.position();
+          // Three stages, so that the probe does not sweep through the body: lift straight up
+          // to the clearance height; a jerk-limited joint-space move to the configuration the
+          // preflight found above the stand-off at that height, commanded directly in task space
+          // (a straight joint path stays inside the limits and on the branch that reaches the
+          // path, where a Cartesian one may wind a joint into its limit); descend to the
+          // stand-off through the pose generator.
+          const Vector3d standoff_ph = first.position + (start_in_contact ? co.standoff_m : 0.0) * up_first_ph;
+          if (move_stage == 0) {
+            target_p = B * move_lift_ph;
+            target_R = move_R;
+            posture_target = js.q;
+          } else if (move_stage == 1) {
+            joint_move.update(preflight_.clearance_q);
+            control::update(model_, move_data, joint_move.position(), Vector7d::Zero());
+            target_p = move_data.position;
+            target_R = move_data.rotation;
+            posture_target = joint_move.position();
+            direct_goal = true;
+          } else {
+            target_p = B * standoff_ph;
+            target_R = R_bp * first.orientation.toRotationMatrix();
+            posture_target = preflight_.start_q;
+          }
           break;
         }
         case ScanPhase::kApproach:
@@ -471,7 +490,7 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
           break;
       }
       // --- posture of the null-space task ---------------------------------------------------------
-      if (phase == ScanPhase::kBias || phase == ScanPhase::kMoveToStart) {
+      if (phase == ScanPhase::kBias || (phase == ScanPhase::kMoveToStart && move_stage == 1)) {
         goal.posture = posture_target;
         posture_filter.reset(posture_target);
       } else {
@@ -492,9 +511,16 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
         note(SafetyEventKind::kWorkspaceProjection, t, -1, (clamped - target_ph).norm(), 0.0, false);
         target_ph = clamped;
       }
-      const bool motion_done = motion.step(B * target_ph, target_R);
-      goal.position = motion.position();
-      goal.rotation = motion.rotation();
+      bool motion_done = false;
+      if (direct_goal) {
+        goal.position = B * target_ph;
+        goal.rotation = target_R;
+        motion_done = joint_move.remainingTime() <= 0.0;
+      } else {
+        motion_done = motion.step(B * target_ph, target_R);
+        goal.position = motion.position();
+        goal.rotation = motion.rotation();
+      }
       // --- force command: cap, interpolation ----------------------------------------------------------
       if (spec.in_contact) {
         if (force_target > lim.force_cap_N) {
@@ -528,8 +554,14 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
       const double speed = ts.velocity.head<3>().norm();
       // (Only for a phase that already ran its logic this cycle.)
       if (phase != phase_at_start) {
-      } else if (phase == ScanPhase::kMoveToStart && joint_move.remainingTime() <= 0.0 && motion_done && settle_err < 1e-3 &&
-          speed < 5e-3) {
+      } else if (phase == ScanPhase::kMoveToStart && move_stage == 0 && motion_done && settle_err < 2e-3) {
+        move_stage = 1;
+        joint_move.reset(js.q);
+      } else if (phase == ScanPhase::kMoveToStart && move_stage == 1 && motion_done) {
+        move_stage = 2;
+        reseed(data, js.dq);
+      } else if (phase == ScanPhase::kMoveToStart && move_stage == 2 && motion_done && settle_err < 1e-3 &&
+                 speed < 5e-3) {
         posture_target = preflight_.start_q;
         if (start_in_contact) {
           enter(ScanPhase::kApproach, t);
