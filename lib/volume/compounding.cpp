@@ -1,0 +1,343 @@
+#include "volume/compounding.h"
+
+#include <algorithm>
+#include <cmath>
+#include <thread>
+
+#include "core/errors.h"
+
+namespace robus::volume {
+
+namespace {
+
+constexpr int kWholePixel = 256;          // accumulation value of one whole pixel
+constexpr int kAccumulationMax = 65535;   // uint16 saturation
+constexpr int kAccumulationThreshold = kAccumulationMax - kWholePixel;
+
+// PLUS's fast floor and round on x86-64: the value is first rounded to a 2^-16 grid by adding
+// 1.5 * 2^36, then truncated. Kept identical so that voxel choices match PLUS's at ties.
+inline int fast_floor(double x) {
+  x += (103079215104.0 + 7.62939453125e-06);
+  return static_cast<int>(static_cast<long long>(x) - 103079215104LL);
+}
+inline int fast_round(double x) {
+  x += (103079215104.5 + 7.62939453125e-06);
+  return static_cast<int>(static_cast<long long>(x) - 103079215104LL);
+}
+
+// floor(x / d) for x < 2^16 and 1 <= d <= 256 by multiplication (exact in that range).
+struct Reciprocals {
+  std::array<std::uint64_t, 257> m{};
+  Reciprocals() {
+    for (int d = 1; d <= 256; ++d) m[static_cast<std::size_t>(d)] = ((std::uint64_t{1} << 32) + d - 1) / d;
+  }
+  std::uint32_t divide(std::uint32_t x, int d) const { return static_cast<std::uint32_t>((x * m[static_cast<std::size_t>(d)]) >> 32); }
+};
+const Reciprocals kReciprocals;
+
+struct Slab {
+  int z0, z1;  // voxel planes [z0, z1)
+};
+
+struct Context {
+  Volume* v;
+  int width, height;
+  const CompoundOptions* o;
+  int clip_x0, clip_x1, clip_y0, clip_y1;  // inclusive
+  // Fan in pixel units
+  bool fan;
+  double fan_ox, fan_oy, fan_left, fan_right, fan_r0sq, fan_r1sq;
+  bool reject;
+  double reject_threshold;
+};
+
+inline bool in_fan(const Context& c, int x, int y) {
+  const double fx = x - c.fan_ox, fy = y - c.fan_oy;
+  if (fy < 0 || fx / fy < c.fan_left || fx / fy > c.fan_right) return false;
+  const double d2 = fx * fx + fy * fy;
+  return d2 >= c.fan_r0sq && d2 <= c.fan_r1sq;
+}
+
+// Columns [lo, hi] of a row whose mapped z may touch slab planes [zlo, zhi] (inclusive);
+// conservative by two pixels, exact checks follow per pixel.
+inline void column_range(double mz0, double bz, double zlo, double zhi, int x0, int x1, int* lo, int* hi) {
+  if (std::abs(mz0) < 1e-12) {
+    if (bz < zlo - 2 || bz > zhi + 2) { *lo = 1; *hi = 0; } else { *lo = x0; *hi = x1; }
+    return;
+  }
+  double a = (zlo - 2 - bz) / mz0, b = (zhi + 2 - bz) / mz0;
+  if (a > b) std::swap(a, b);
+  const double la = std::max<double>(x0, std::floor(a) - 2), hb = std::min<double>(x1, std::ceil(b) + 2);
+  *lo = static_cast<int>(la);
+  *hi = static_cast<int>(hb);
+}
+
+void insert_nearest(const Context& c, const FrameToInsert& f, const Eigen::Matrix4d& m, Slab slab) {
+  Volume& v = *c.v;
+  const int nx = v.size[0], ny = v.size[1], nz = v.size[2];
+  const std::size_t sx = 1, sy = static_cast<std::size_t>(nx), sz = static_cast<std::size_t>(nx) * ny;
+  (void)sx;
+  std::uint8_t* out = v.voxels.data();
+  std::uint16_t* acc = v.accumulation.data();
+  const Compounding mode = c.o->compounding;
+  const double m00 = m(0, 0), m01 = m(0, 1), m03 = m(0, 3);
+  const double m10 = m(1, 0), m11 = m(1, 1), m13 = m(1, 3);
+  const double m20 = m(2, 0), m21 = m(2, 1), m23 = m(2, 3);
+  const bool whole = slab.z0 == 0 && slab.z1 == nz;
+  for (int y = c.clip_y0; y <= c.clip_y1; ++y) {
+    const double by0 = m01 * y, by1 = m11 * y, by2 = m21 * y;
+    int lo = c.clip_x0, hi = c.clip_x1;
+    if (!whole) column_range(m20, by2 + m23, slab.z0 - 0.5, slab.z1 - 0.5, c.clip_x0, c.clip_x1, &lo, &hi);
+    const std::uint8_t* row = f.pixels + static_cast<std::size_t>(y) * c.width;
+    for (int x = lo; x <= hi; ++x) {
+      if (c.fan && !in_fan(c, x, y)) continue;
+      const std::uint8_t in = row[x];
+      if (c.reject && in < c.reject_threshold) continue;
+      const double px = (m00 * x + by0) + m03;
+      const double py = (m10 * x + by1) + m13;
+      const double pz = (m20 * x + by2) + m23;
+      const int ix = fast_round(px), iy = fast_round(py), iz = fast_round(pz);
+      if ((ix | (nx - 1 - ix) | iy | (ny - 1 - iy) | iz | (nz - 1 - iz)) < 0) continue;
+      if (iz < slab.z0 || iz >= slab.z1) continue;
+      const std::size_t idx = static_cast<std::size_t>(ix) + iy * sy + iz * sz;
+      const int a = acc[idx];
+      switch (mode) {
+        case Compounding::kMean:
+          if (a <= kAccumulationThreshold) {
+            const int na = a + kWholePixel;
+            if ((a & 0xff) == 0) {
+              const int n = a >> 8;  // whole pixels so far
+              out[idx] = static_cast<std::uint8_t>(kReciprocals.divide(static_cast<std::uint32_t>(in + out[idx] * n), n + 1));
+            } else {
+              out[idx] = static_cast<std::uint8_t>((in * kWholePixel + out[idx] * a) / na);
+            }
+            acc[idx] = static_cast<std::uint16_t>(na < kAccumulationMax ? na : kAccumulationMax);
+          } else {
+            // Saturated: PLUS's recursive filter (new pixel 255/256, old 1/256), truncated.
+            out[idx] = static_cast<std::uint8_t>(0.99609375 * in + 0.00390625 * out[idx]);
+          }
+          break;
+        case Compounding::kMaximum: {
+          if (in > out[idx]) out[idx] = in;
+          const int na = a + kWholePixel;
+          acc[idx] = static_cast<std::uint16_t>(na < kAccumulationMax ? na : kAccumulationMax);
+          break;
+        }
+        case Compounding::kLatest: {
+          out[idx] = in;
+          const int na = a + kWholePixel;
+          acc[idx] = static_cast<std::uint16_t>(na < kAccumulationMax ? na : kAccumulationMax);
+          break;
+        }
+      }
+    }
+  }
+}
+
+void insert_linear(const Context& c, const FrameToInsert& f, const Eigen::Matrix4d& m, Slab slab) {
+  Volume& v = *c.v;
+  const int nx = v.size[0], ny = v.size[1], nz = v.size[2];
+  const std::size_t sy = static_cast<std::size_t>(nx), sz = static_cast<std::size_t>(nx) * ny;
+  std::uint8_t* out = v.voxels.data();
+  std::uint16_t* acc = v.accumulation.data();
+  const Compounding mode = c.o->compounding;
+  const double m00 = m(0, 0), m01 = m(0, 1), m03 = m(0, 3);
+  const double m10 = m(1, 0), m11 = m(1, 1), m13 = m(1, 3);
+  const double m20 = m(2, 0), m21 = m(2, 1), m23 = m(2, 3);
+  const bool whole = slab.z0 == 0 && slab.z1 == nz;
+  for (int y = c.clip_y0; y <= c.clip_y1; ++y) {
+    const double by0 = m01 * y, by1 = m11 * y, by2 = m21 * y;
+    int lo = c.clip_x0, hi = c.clip_x1;
+    if (!whole) column_range(m20, by2 + m23, slab.z0 - 1, slab.z1, c.clip_x0, c.clip_x1, &lo, &hi);
+    const std::uint8_t* row = f.pixels + static_cast<std::size_t>(y) * c.width;
+    for (int x = lo; x <= hi; ++x) {
+      if (c.fan && !in_fan(c, x, y)) continue;
+      const std::uint8_t in = row[x];
+      if (c.reject && in < c.reject_threshold) continue;
+      const double px = (m00 * x + by0) + m03;
+      const double py = (m10 * x + by1) + m13;
+      const double pz = (m20 * x + by2) + m23;
+      const int x0 = fast_floor(px), y0 = fast_floor(py), z0 = fast_floor(pz);
+      const double fx = px - x0, fy = py - y0, fz = pz - z0;
+      const int x1 = x0 + (fx != 0), y1 = y0 + (fy != 0), z1 = z0 + (fz != 0);
+      if ((x0 | (nx - 1 - x1) | y0 | (ny - 1 - y1) | z0 | (nz - 1 - z1)) < 0) continue;
+      if (z1 < slab.z0 || z0 >= slab.z1) continue;
+      const double rx = 1 - fx, ry = 1 - fy, rz = 1 - fz;
+      const double ryrz = ry * rz, ryfz = ry * fz, fyrz = fy * rz, fyfz = fy * fz;
+      const double w[8] = {rx * ryrz, rx * ryfz, rx * fyrz, rx * fyfz, fx * ryrz, fx * ryfz, fx * fyrz, fx * fyfz};
+      const int cx[8] = {x0, x0, x0, x0, x1, x1, x1, x1};
+      const int cy[8] = {y0, y0, y1, y1, y0, y0, y1, y1};
+      const int cz[8] = {z0, z1, z0, z1, z0, z1, z0, z1};
+      // PLUS visits the corners from the last to the first.
+      for (int j = 7; j >= 0; --j) {
+        if (w[j] == 0) continue;
+        if (cz[j] < slab.z0 || cz[j] >= slab.z1) continue;
+        const std::size_t idx = static_cast<std::size_t>(cx[j]) + cy[j] * sy + cz[j] * sz;
+        double a = acc[idx];
+        const double fj = w[j];
+        switch (mode) {
+          case Compounding::kMean: {
+            const double r = acc[idx] / static_cast<double>(kWholePixel);
+            a = fj + r;
+            out[idx] = static_cast<std::uint8_t>(fast_round((fj * in + r * out[idx]) / a));
+            a *= kWholePixel;
+            break;
+          }
+          case Compounding::kMaximum:
+            if (fj >= 0.125 && in > out[idx]) {
+              out[idx] = in;
+              a = fj * kWholePixel;
+            }
+            break;
+          case Compounding::kLatest:
+            if (fj >= 0.125) {
+              out[idx] = in;
+              a = fj * kWholePixel;
+            }
+            break;
+        }
+        acc[idx] = a < kAccumulationMax ? static_cast<std::uint16_t>(fast_round(a)) : static_cast<std::uint16_t>(kAccumulationMax);
+      }
+    }
+  }
+}
+
+Eigen::Matrix4d index_from_image(const Volume& v, const Eigen::Matrix4d& image_to_reference) {
+  Eigen::Matrix4d ts = Eigen::Matrix4d::Identity();
+  for (int k = 0; k < 3; ++k) {
+    ts(k, k) = v.spacing[k];
+    ts(k, 3) = v.origin[k];
+  }
+  return Eigen::Matrix4d(ts.inverse()) * image_to_reference;
+}
+
+}  // namespace
+
+Volume output_geometry(const std::vector<FrameToInsert>& frames, int width, int height, const CompoundOptions& o) {
+  Volume v;
+  v.spacing = o.spacing_mm;
+  if (o.origin_mm && o.size) {
+    v.origin = *o.origin_mm;
+    v.size = *o.size;
+    return v;
+  }
+  if (frames.empty()) throw RuntimeFailure("no frames with a valid pose to compound");
+  double min_x = 0, max_x = width - 1, min_y = 0, max_y = height - 1;
+  if (o.clip.enabled()) {
+    min_x = std::max<double>(min_x, o.clip.x);
+    max_x = std::min<double>(max_x, o.clip.x + o.clip.width);
+    min_y = std::max<double>(min_y, o.clip.y);
+    max_y = std::min<double>(max_y, o.clip.y + o.clip.height);
+  }
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::max());
+  Eigen::Vector3d hi = -lo;
+  for (const auto& f : frames) {
+    for (double cx : {min_x, max_x})
+      for (double cy : {min_y, max_y}) {
+        const Eigen::Vector4d p = f.image_to_reference * Eigen::Vector4d(cx, cy, 0, 1);
+        lo = lo.cwiseMin(p.head<3>());
+        hi = hi.cwiseMax(p.head<3>());
+      }
+  }
+  v.origin = lo;
+  for (int k = 0; k < 3; ++k) {
+    const double cells = (hi[k] - lo[k]) / v.spacing[k];
+    // PLUS's reference volumes truncate the span (extent [0, int(span / spacing)]); the
+    // alternative rounds up so that the far corners stay inside.
+    const int last = o.extent_rule == ExtentRule::kTruncate ? static_cast<int>(cells) : static_cast<int>(std::ceil(cells));
+    v.size[static_cast<std::size_t>(k)] = last + 1;
+  }
+  const double n = static_cast<double>(v.size[0]) * v.size[1] * v.size[2];
+  if (n > 2.0e9)
+    throw RuntimeFailure("the output volume would have " + std::to_string(static_cast<long long>(n)) +
+                         " voxels; increase --spacing or clip the frames");
+  return v;
+}
+
+void insert_frames(Volume* v, const std::vector<FrameToInsert>& frames, int width, int height, const CompoundOptions& o,
+                   const std::function<void(std::size_t)>& progress) {
+  if (v->voxels.empty()) {
+    v->voxels.assign(v->count(), 0);
+    v->accumulation.assign(v->count(), 0);
+  }
+  Context c{};
+  c.v = v;
+  c.width = width;
+  c.height = height;
+  c.o = &o;
+  c.clip_x0 = 0; c.clip_x1 = width - 1; c.clip_y0 = 0; c.clip_y1 = height - 1;
+  if (o.clip.enabled()) {
+    // PLUS's clip extent: [ceil(x), floor(x + width)] clamped to the image.
+    c.clip_x0 = std::max(0, o.clip.x);
+    c.clip_x1 = std::min(width - 1, o.clip.x + o.clip.width);
+    c.clip_y0 = std::max(0, o.clip.y);
+    c.clip_y1 = std::min(height - 1, o.clip.y + o.clip.height);
+  }
+  c.fan = o.fan.enabled();
+  if (c.fan) {
+    c.fan_ox = o.fan.origin_x;
+    c.fan_oy = o.fan.origin_y;
+    c.fan_left = std::tan(o.fan.angle_left_deg * M_PI / 180.0);
+    c.fan_right = std::tan(o.fan.angle_right_deg * M_PI / 180.0);
+    if (c.fan_left > c.fan_right) std::swap(c.fan_left, c.fan_right);
+    c.fan_r0sq = o.fan.radius_start * o.fan.radius_start;
+    c.fan_r1sq = o.fan.radius_stop * o.fan.radius_stop;
+  }
+  c.reject = std::isfinite(o.pixel_rejection_threshold);
+  c.reject_threshold = o.pixel_rejection_threshold;
+  std::vector<Eigen::Matrix4d> m(frames.size());
+  for (std::size_t i = 0; i < frames.size(); ++i) m[i] = index_from_image(*v, frames[i].image_to_reference);
+  const int threads = std::max(1, std::min(o.threads, v->size[2]));
+  auto work = [&](int t) {
+    const Slab slab{static_cast<int>(static_cast<long long>(v->size[2]) * t / threads),
+                    static_cast<int>(static_cast<long long>(v->size[2]) * (t + 1) / threads)};
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      if (o.interpolation == Interpolation::kNearest) insert_nearest(c, frames[i], m[i], slab);
+      else insert_linear(c, frames[i], m[i], slab);
+      if (t == 0 && progress) progress(i + 1);
+    }
+  };
+  if (threads == 1) {
+    work(0);
+    return;
+  }
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
+  work(0);
+  for (auto& th : pool) th.join();
+}
+
+FrameSelection select_frames(const TrackedFrames& tracked, const std::string& image_frame,
+                             const std::string& reference_frame, int skip_interval) {
+  FrameSelection sel;
+  bool connected = false;
+  for (std::size_t i = 0; i < tracked.size(); i += static_cast<std::size_t>(std::max(1, skip_interval))) {
+    bool valid = false;
+    const auto m = find_transform(tracked, image_frame, reference_frame, i, &valid);
+    if (m) connected = true;
+    if (!m || !valid || (!tracked.image_valid.empty() && !tracked.image_valid[i])) {
+      ++sel.skipped_invalid;
+      continue;
+    }
+    if (const auto p = transform_problem(*m); !p.empty())
+      throw InputError(tracked.source, "frame " + std::to_string(i) + ": " + image_frame + "To" + reference_frame + ": " + p);
+    sel.frames.push_back({tracked.frame(i), *m});
+    sel.indices.push_back(i);
+  }
+  if (!connected) {
+    std::string names;
+    for (const auto& n : frame_names(tracked)) names += (names.empty() ? "" : ", ") + n;
+    throw InputError(tracked.source, "no transform chain from " + image_frame + " to " + reference_frame +
+                                         " (coordinate frames present: " + (names.empty() ? "none" : names) +
+                                         "; is the ImageToProbe calibration missing? give --plus-config)");
+  }
+  return sel;
+}
+
+std::size_t filled_voxels(const Volume& v) {
+  std::size_t n = 0;
+  for (auto a : v.accumulation) n += a > 0;
+  return n;
+}
+
+}  // namespace robus::volume

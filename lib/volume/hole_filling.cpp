@@ -1,0 +1,115 @@
+#include "volume/hole_filling.h"
+
+#include <algorithm>
+#include <cmath>
+#include <thread>
+
+namespace robus::volume {
+
+namespace {
+
+// One direction of each of the 13 lines through a voxel.
+constexpr int kSticks[13][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1},  {1, 1, 0},  {1, -1, 0}, {1, 0, 1}, {1, 0, -1},
+                                {0, 1, 1}, {0, 1, -1}, {1, 1, 1}, {1, 1, -1}, {1, -1, 1}, {1, -1, -1}};
+
+struct Candidate {
+  double length;
+  double value;
+};
+
+template <typename Fn>
+void parallel_z(int nz, int threads, Fn fn) {
+  threads = std::max(1, std::min(threads, nz));
+  if (threads == 1) { fn(0, nz); return; }
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t)
+    pool.emplace_back(fn, static_cast<int>(static_cast<long long>(nz) * t / threads),
+                      static_cast<int>(static_cast<long long>(nz) * (t + 1) / threads));
+  for (auto& th : pool) th.join();
+}
+
+}  // namespace
+
+bool parse_hole_kernel(const std::string& name, HoleKernel* kernel) {
+  std::string n = name;
+  for (auto& c : n) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (n == "stick") { *kernel = HoleKernel::kStick; return true; }
+  if (n == "gaussian") { *kernel = HoleKernel::kGaussian; return true; }
+  return false;
+}
+
+HoleFillingResult fill_holes(Volume* v, const HoleFillingOptions& o) {
+  HoleFillingResult r;
+  const int nx = v->size[0], ny = v->size[1], nz = v->size[2];
+  const std::size_t sy = static_cast<std::size_t>(nx), sz = static_cast<std::size_t>(nx) * ny;
+  const std::vector<std::uint8_t> src = v->voxels;
+  const std::vector<std::uint16_t> acc = v->accumulation;
+  for (auto a : acc) r.holes_before += a == 0;
+  std::vector<std::size_t> filled_per_slab(static_cast<std::size_t>(nz), 0);
+  auto known = [&](int x, int y, int z) {
+    return x >= 0 && y >= 0 && z >= 0 && x < nx && y < ny && z < nz && acc[x + y * sy + z * sz] > 0;
+  };
+  // Gaussian weights of the kernel cube.
+  const int half = std::max(0, o.size / 2);
+  std::vector<double> gw;
+  double total_weight = 0;
+  for (int dz = -half; dz <= half; ++dz)
+    for (int dy = -half; dy <= half; ++dy)
+      for (int dx = -half; dx <= half; ++dx) {
+        const double w = std::exp(-(dx * dx + dy * dy + dz * dz) / (2.0 * o.stdev * o.stdev));
+        gw.push_back(w);
+        total_weight += w;
+      }
+  parallel_z(nz, o.threads, [&](int z0, int z1) {
+    std::vector<Candidate> cands;
+    for (int z = z0; z < z1; ++z)
+      for (int y = 0; y < ny; ++y)
+        for (int x = 0; x < nx; ++x) {
+          const std::size_t idx = x + y * sy + z * sz;
+          if (acc[idx] > 0) continue;
+          if (o.kernel == HoleKernel::kStick) {
+            cands.clear();
+            const int limit = o.stick_length_limit;
+            for (const auto& d : kSticks) {
+              int a = 0, b = 0;  // steps to the known voxel on each side
+              for (int s = 1; s < limit; ++s)
+                if (known(x + s * d[0], y + s * d[1], z + s * d[2])) { a = s; break; }
+              if (!a) continue;
+              for (int s = 1; s + a <= limit; ++s)
+                if (known(x - s * d[0], y - s * d[1], z - s * d[2])) { b = s; break; }
+              if (!b) continue;
+              const double va = src[(x + a * d[0]) + (y + a * d[1]) * sy + (z + a * d[2]) * sz];
+              const double vb = src[(x - b * d[0]) + (y - b * d[1]) * sy + (z - b * d[2]) * sz];
+              // The nearer end weighs more.
+              const double len = (a + b) * std::sqrt(double(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
+              cands.push_back({len, (va * b + vb * a) / (a + b)});
+            }
+            if (cands.empty()) continue;
+            const std::size_t use = std::min<std::size_t>(cands.size(), static_cast<std::size_t>(std::max(1, o.number_of_sticks_to_use)));
+            std::partial_sort(cands.begin(), cands.begin() + static_cast<std::ptrdiff_t>(use), cands.end(),
+                              [](const Candidate& p, const Candidate& q) { return p.length < q.length || (p.length == q.length && p.value < q.value); });
+            double sum = 0;
+            for (std::size_t k = 0; k < use; ++k) sum += cands[k].value;
+            v->voxels[idx] = static_cast<std::uint8_t>(std::lround(sum / use));
+          } else {
+            double sw = 0, sv = 0;
+            std::size_t k = 0;
+            for (int dz = -half; dz <= half; ++dz)
+              for (int dy = -half; dy <= half; ++dy)
+                for (int dx = -half; dx <= half; ++dx, ++k)
+                  if (known(x + dx, y + dy, z + dz)) {
+                    sw += gw[k];
+                    sv += gw[k] * src[(x + dx) + (y + dy) * sy + (z + dz) * sz];
+                  }
+            if (sw <= 0 || sw < o.minimum_known_ratio * total_weight) continue;
+            v->voxels[idx] = static_cast<std::uint8_t>(std::lround(sv / sw));
+          }
+          v->accumulation[idx] = 1;
+          ++filled_per_slab[static_cast<std::size_t>(z)];
+        }
+  });
+  for (auto n : filled_per_slab) r.holes_filled += n;
+  return r;
+}
+
+}  // namespace robus::volume

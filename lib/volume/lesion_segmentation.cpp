@@ -1,0 +1,310 @@
+#include "volume/lesion_segmentation.h"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/atomic_output.h"
+#include "core/errors.h"
+
+namespace robus::volume {
+
+namespace {
+
+struct Grid {
+  int nx, ny, nz;
+  std::size_t idx(int x, int y, int z) const { return static_cast<std::size_t>(x) + static_cast<std::size_t>(nx) * (y + static_cast<std::size_t>(ny) * z); }
+};
+
+Eigen::Vector3d point_of(const io::ImageFile& v, double i, double j, double k) {
+  return v.origin + v.direction * Eigen::Vector3d(i * v.spacing[0], j * v.spacing[1], k * v.spacing[2]);
+}
+Eigen::Vector3d index_of(const io::ImageFile& v, const Eigen::Vector3d& p) {
+  const Eigen::Vector3d a = v.direction.inverse() * (p - v.origin);
+  return {a[0] / v.spacing[0], a[1] / v.spacing[1], a[2] / v.spacing[2]};
+}
+
+// Separable Gaussian over known voxels only (normalised convolution), inside the box.
+std::vector<float> smooth(const io::ImageFile& v, const Grid& g, const std::array<int, 6>& box, double sigma_mm) {
+  const std::size_t n = v.voxel_count();
+  std::vector<float> val(n, 0.f), w(n, 0.f);
+  for (std::size_t i = 0; i < n; ++i) if (v.voxels[i]) { val[i] = v.voxels[i]; w[i] = 1.f; }
+  for (int axis = 0; axis < 3; ++axis) {
+    const double s = sigma_mm / v.spacing[axis];
+    if (s < 0.3) continue;
+    const int r = static_cast<int>(std::ceil(2.5 * s));
+    std::vector<float> k(static_cast<std::size_t>(2 * r + 1));
+    for (int d = -r; d <= r; ++d) k[static_cast<std::size_t>(d + r)] = static_cast<float>(std::exp(-d * d / (2 * s * s)));
+    std::vector<float> nv = val, nw = w;
+    for (int z = box[4]; z <= box[5]; ++z)
+      for (int y = box[2]; y <= box[3]; ++y)
+        for (int x = box[0]; x <= box[1]; ++x) {
+          float sv = 0, sw = 0;
+          for (int d = -r; d <= r; ++d) {
+            int c[3] = {x, y, z};
+            c[axis] += d;
+            if (c[axis] < box[2 * axis] || c[axis] > box[2 * axis + 1]) continue;
+            const std::size_t j = g.idx(c[0], c[1], c[2]);
+            sv += k[static_cast<std::size_t>(d + r)] * val[j];
+            sw += k[static_cast<std::size_t>(d + r)] * w[j];
+          }
+          const std::size_t i = g.idx(x, y, z);
+          nv[i] = sv;
+          nw[i] = sw;
+        }
+    val.swap(nv);
+    w.swap(nw);
+  }
+  for (std::size_t i = 0; i < n; ++i) val[i] = (w[i] > 1e-3f && v.voxels[i]) ? val[i] / w[i] : -1.f;
+  return val;
+}
+
+}  // namespace
+
+nlohmann::json LesionSegmentation::to_json() const {
+  return {{"voxels", voxels},
+          {"mask_volume_cm3", mask_volume_cm3},
+          {"bbox_volume_cm3", bbox_volume_cm3},
+          {"bbox_extent_mm", {bbox_extent_mm[0], bbox_extent_mm[1], bbox_extent_mm[2]}},
+          {"aabb_volume_cm3", aabb_volume_cm3},
+          {"obb_volume_cm3", obb_volume_cm3},
+          {"equivalent_diameter_mm", equivalent_diameter_mm},
+          {"centroid_mm", {centroid_mm[0], centroid_mm[1], centroid_mm[2]}},
+          {"intensity", {{"mean", mean_intensity}, {"sd", sd_intensity}, {"lower", lower}, {"upper", upper}}},
+          {"touches_roi_boundary", touches_roi_boundary}};
+}
+
+LesionSegmentation segment_lesion(const io::ImageFile& v, const LesionSegmentationOptions& o) {
+  const Grid g{v.size[0], v.size[1], v.size[2]};
+  LesionSegmentation s;
+  const Eigen::Vector3d si = index_of(v, o.seed_mm);
+  const int sx = static_cast<int>(std::lround(si[0])), sy = static_cast<int>(std::lround(si[1])), sz = static_cast<int>(std::lround(si[2]));
+  if (sx < 0 || sy < 0 || sz < 0 || sx >= g.nx || sy >= g.ny || sz >= g.nz)
+    throw UsageError("--seed " + std::to_string(o.seed_mm[0]) + "," + std::to_string(o.seed_mm[1]) + "," +
+                     std::to_string(o.seed_mm[2]) + " mm lies outside the volume");
+  // ROI in voxel indices (inclusive), clamped to the volume.
+  Eigen::Vector3d lo_mm, hi_mm;
+  if (o.roi_mm) {
+    lo_mm = {(*o.roi_mm)[0], (*o.roi_mm)[1], (*o.roi_mm)[2]};
+    hi_mm = {(*o.roi_mm)[3], (*o.roi_mm)[4], (*o.roi_mm)[5]};
+  } else {
+    lo_mm = o.seed_mm - Eigen::Vector3d::Constant(o.roi_half_size_mm);
+    hi_mm = o.seed_mm + Eigen::Vector3d::Constant(o.roi_half_size_mm);
+  }
+  std::array<int, 6> box{g.nx, -1, g.ny, -1, g.nz, -1};
+  for (int c = 0; c < 8; ++c) {
+    const Eigen::Vector3d p(c & 1 ? hi_mm[0] : lo_mm[0], c & 2 ? hi_mm[1] : lo_mm[1], c & 4 ? hi_mm[2] : lo_mm[2]);
+    const Eigen::Vector3d q = index_of(v, p);
+    for (int a = 0; a < 3; ++a) {
+      box[static_cast<std::size_t>(2 * a)] = std::min(box[static_cast<std::size_t>(2 * a)], static_cast<int>(std::floor(q[a])));
+      box[static_cast<std::size_t>(2 * a + 1)] = std::max(box[static_cast<std::size_t>(2 * a + 1)], static_cast<int>(std::ceil(q[a])));
+    }
+  }
+  const int n[3] = {g.nx, g.ny, g.nz};
+  for (int a = 0; a < 3; ++a) {
+    box[static_cast<std::size_t>(2 * a)] = std::max(0, box[static_cast<std::size_t>(2 * a)]);
+    box[static_cast<std::size_t>(2 * a + 1)] = std::min(n[a] - 1, box[static_cast<std::size_t>(2 * a + 1)]);
+  }
+  if (sx < box[0] || sx > box[1] || sy < box[2] || sy > box[3] || sz < box[4] || sz > box[5])
+    throw UsageError("--seed lies outside the --roi");
+  const std::vector<float> sm = smooth(v, g, box, o.smoothing_sigma_mm);
+  if (sm[g.idx(sx, sy, sz)] < 0) throw UsageError("--seed lies in an empty part of the volume (no ultrasound there)");
+  // Initial statistics around the seed.
+  double sum = 0, sum2 = 0;
+  std::size_t cnt = 0;
+  const Eigen::Vector3d seed_p = point_of(v, sx, sy, sz);
+  const int rr[3] = {static_cast<int>(std::ceil(o.seed_radius_mm / v.spacing[0])), static_cast<int>(std::ceil(o.seed_radius_mm / v.spacing[1])),
+                     static_cast<int>(std::ceil(o.seed_radius_mm / v.spacing[2]))};
+  for (int z = std::max(box[4], sz - rr[2]); z <= std::min(box[5], sz + rr[2]); ++z)
+    for (int y = std::max(box[2], sy - rr[1]); y <= std::min(box[3], sy + rr[1]); ++y)
+      for (int x = std::max(box[0], sx - rr[0]); x <= std::min(box[1], sx + rr[0]); ++x) {
+        const float val = sm[g.idx(x, y, z)];
+        if (val < 0 || (point_of(v, x, y, z) - seed_p).norm() > o.seed_radius_mm) continue;
+        sum += val; sum2 += val * val; ++cnt;
+      }
+  double mean = sum / std::max<std::size_t>(cnt, 1);
+  double sd = std::sqrt(std::max(0.0, sum2 / std::max<std::size_t>(cnt, 1) - mean * mean));
+  sd = std::max(sd, 2.0);  // a flat seed neighbourhood must still admit speckle
+  std::vector<std::uint8_t> mask(v.voxel_count(), 0);
+  for (int it = 0; it < std::max(1, o.iterations); ++it) {
+    const double lower = mean - o.multiplier * sd, upper = mean + o.multiplier * sd;
+    std::fill(mask.begin(), mask.end(), 0);
+    std::deque<std::array<int, 3>> q{{sx, sy, sz}};
+    mask[g.idx(sx, sy, sz)] = 1;
+    double rs = 0, rs2 = 0;
+    std::size_t rc = 0;
+    s.touches_roi_boundary = false;
+    while (!q.empty()) {
+      const auto [x, y, z] = q.front();
+      q.pop_front();
+      const float val = sm[g.idx(x, y, z)];
+      rs += val; rs2 += val * val; ++rc;
+      if (x == box[0] || x == box[1] || y == box[2] || y == box[3] || z == box[4] || z == box[5]) s.touches_roi_boundary = true;
+      static const int d6[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+      for (const auto& d : d6) {
+        const int X = x + d[0], Y = y + d[1], Z = z + d[2];
+        if (X < box[0] || X > box[1] || Y < box[2] || Y > box[3] || Z < box[4] || Z > box[5]) continue;
+        const std::size_t j = g.idx(X, Y, Z);
+        if (mask[j]) continue;
+        const float vv = sm[j];
+        if (vv < 0 || vv < lower || vv > upper) continue;
+        mask[j] = 1;
+        q.push_back({X, Y, Z});
+      }
+    }
+    s.lower = lower;
+    s.upper = upper;
+    mean = rs / rc;
+    sd = std::max(2.0, std::sqrt(std::max(0.0, rs2 / rc - mean * mean)));
+  }
+  s.mean_intensity = mean;
+  s.sd_intensity = sd;
+  // Closing (dilate then erode, 6-neighbourhood, within the ROI) and enclosed-hole filling.
+  auto morph = [&](bool dilate) {
+    std::vector<std::uint8_t> out = mask;
+    for (int z = box[4]; z <= box[5]; ++z)
+      for (int y = box[2]; y <= box[3]; ++y)
+        for (int x = box[0]; x <= box[1]; ++x) {
+          bool any = false, all = true;
+          for (int dz = -1; dz <= 1; ++dz)
+            for (int dy = -1; dy <= 1; ++dy)
+              for (int dx = -1; dx <= 1; ++dx) {
+                if (std::abs(dx) + std::abs(dy) + std::abs(dz) > 1) continue;
+                const int X = x + dx, Y = y + dy, Z = z + dz;
+                const bool m = X >= box[0] && X <= box[1] && Y >= box[2] && Y <= box[3] && Z >= box[4] && Z <= box[5] && mask[g.idx(X, Y, Z)];
+                any |= m;
+                all &= m;
+              }
+          out[g.idx(x, y, z)] = dilate ? any : all;
+        }
+    mask.swap(out);
+  };
+  for (int r = 0; r < o.closing_radius_voxels; ++r) morph(true);
+  for (int r = 0; r < o.closing_radius_voxels; ++r) morph(false);
+  {
+    std::vector<std::uint8_t> outside(v.voxel_count(), 0);
+    std::deque<std::array<int, 3>> q;
+    for (int z = box[4]; z <= box[5]; ++z)
+      for (int y = box[2]; y <= box[3]; ++y)
+        for (int x = box[0]; x <= box[1]; ++x)
+          if ((x == box[0] || x == box[1] || y == box[2] || y == box[3] || z == box[4] || z == box[5]) && !mask[g.idx(x, y, z)]) {
+            outside[g.idx(x, y, z)] = 1;
+            q.push_back({x, y, z});
+          }
+    while (!q.empty()) {
+      const auto [x, y, z] = q.front();
+      q.pop_front();
+      static const int d6[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+      for (const auto& d : d6) {
+        const int X = x + d[0], Y = y + d[1], Z = z + d[2];
+        if (X < box[0] || X > box[1] || Y < box[2] || Y > box[3] || Z < box[4] || Z > box[5]) continue;
+        const std::size_t j = g.idx(X, Y, Z);
+        if (outside[j] || mask[j]) continue;
+        outside[j] = 1;
+        q.push_back({X, Y, Z});
+      }
+    }
+    for (int z = box[4]; z <= box[5]; ++z)
+      for (int y = box[2]; y <= box[3]; ++y)
+        for (int x = box[0]; x <= box[1]; ++x)
+          if (!outside[g.idx(x, y, z)]) mask[g.idx(x, y, z)] = 1;
+  }
+  // Measurements.
+  const double voxel_mm3 = v.spacing[0] * v.spacing[1] * v.spacing[2] * std::abs(v.direction.determinant());
+  std::vector<Eigen::Vector3d> pts;
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (int z = box[4]; z <= box[5]; ++z)
+    for (int y = box[2]; y <= box[3]; ++y)
+      for (int x = box[0]; x <= box[1]; ++x)
+        if (mask[g.idx(x, y, z)]) {
+          pts.push_back(point_of(v, x, y, z));
+          c += pts.back();
+        }
+  s.voxels = pts.size();
+  s.mask = std::move(mask);
+  if (pts.empty()) return s;
+  c /= static_cast<double>(pts.size());
+  s.centroid_mm = c;
+  s.mask_volume_cm3 = s.voxels * voxel_mm3 / 1000.0;
+  s.equivalent_diameter_mm = std::cbrt(6.0 * s.voxels * voxel_mm3 / M_PI);
+  // Boxes around voxel cubes: extents of the voxel centres plus one voxel.
+  auto box_extent = [&](const Eigen::Matrix3d& axes, const Eigen::Vector3d& pad) {
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+    for (const auto& p : pts) {
+      const Eigen::Vector3d q = axes.transpose() * (p - c);
+      lo = lo.cwiseMin(q);
+      hi = hi.cwiseMax(q);
+    }
+    return Eigen::Vector3d(hi - lo + pad);
+  };
+  const Eigen::Vector3d aabb = box_extent(v.direction, v.spacing);
+  s.aabb_volume_cm3 = aabb.prod() / 1000.0;
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& p : pts) cov += (p - c) * (p - c).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+  const Eigen::Matrix3d axes = es.eigenvectors();
+  Eigen::Vector3d pad;
+  for (int a = 0; a < 3; ++a) pad[a] = (v.direction.transpose() * axes.col(a)).cwiseAbs().dot(v.spacing);
+  const Eigen::Vector3d obb = box_extent(axes, pad);
+  s.obb_volume_cm3 = obb.prod() / 1000.0;
+  if (s.obb_volume_cm3 < s.aabb_volume_cm3) {
+    s.bbox_volume_cm3 = s.obb_volume_cm3;
+    s.bbox_extent_mm = obb;
+  } else {
+    s.bbox_volume_cm3 = s.aabb_volume_cm3;
+    s.bbox_extent_mm = aabb;
+  }
+  return s;
+}
+
+void write_mpr_png(const std::string& path, const io::ImageFile& v, const LesionSegmentation& seg,
+                   const LesionSegmentationOptions& o, bool force) {
+  const Grid g{v.size[0], v.size[1], v.size[2]};
+  const Eigen::Vector3d ci = index_of(v, seg.voxels ? seg.centroid_mm : o.seed_mm);
+  const int c[3] = {std::clamp(static_cast<int>(std::lround(ci[0])), 0, g.nx - 1), std::clamp(static_cast<int>(std::lround(ci[1])), 0, g.ny - 1),
+                    std::clamp(static_cast<int>(std::lround(ci[2])), 0, g.nz - 1)};
+  // Field of view: the ROI half size around the centre, in voxels per axis.
+  const double half = o.roi_half_size_mm;
+  const double px_mm = std::min({v.spacing[0], v.spacing[1], v.spacing[2]}) / 2.0;  // output pixel size
+  std::vector<cv::Mat> panels;
+  const char* names[3] = {"axial (z)", "coronal (y)", "sagittal (x)"};
+  for (int fixed = 2; fixed >= 0; --fixed) {
+    const int u = fixed == 0 ? 1 : 0, w = fixed == 2 ? 1 : 2;  // in-plane axes
+    const int size_px = static_cast<int>(std::round(2 * half / px_mm));
+    cv::Mat grey(size_px, size_px, CV_8UC1, cv::Scalar(0)), m(size_px, size_px, CV_8UC1, cv::Scalar(0));
+    for (int r = 0; r < size_px; ++r)
+      for (int q = 0; q < size_px; ++q) {
+        int idx[3];
+        idx[fixed] = c[fixed];
+        idx[u] = c[u] + static_cast<int>(std::floor((q * px_mm - half) / v.spacing[u] + 0.5));
+        idx[w] = c[w] + static_cast<int>(std::floor((r * px_mm - half) / v.spacing[w] + 0.5));
+        if (idx[u] < 0 || idx[u] >= (u == 0 ? g.nx : u == 1 ? g.ny : g.nz) || idx[w] < 0 || idx[w] >= (w == 1 ? g.ny : g.nz)) continue;
+        const std::size_t j = g.idx(idx[0], idx[1], idx[2]);
+        grey.at<std::uint8_t>(r, q) = v.voxels[j];
+        m.at<std::uint8_t>(r, q) = seg.mask.empty() ? 0 : seg.mask[j] * 255;
+      }
+    cv::Mat colour;
+    cv::cvtColor(grey, colour, cv::COLOR_GRAY2BGR);
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(m, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+    cv::drawContours(colour, contours, -1, cv::Scalar(0, 0, 255), 2);
+    cv::putText(colour, names[2 - fixed], cv::Point(8, 22), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 255, 255), 1);
+    panels.push_back(colour);
+  }
+  cv::Mat all;
+  cv::hconcat(panels, all);
+  char caption[160];
+  std::snprintf(caption, sizeof caption, "mask %.2f cm3  bbox %.2f cm3  d_eq %.1f mm", seg.mask_volume_cm3, seg.bbox_volume_cm3,
+                seg.equivalent_diameter_mm);
+  cv::putText(all, caption, cv::Point(8, all.rows - 10), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 255, 0), 1);
+  AtomicOutput out(path, force);
+  if (!cv::imwrite(out.temp_path(), all)) throw RuntimeFailure(path + ": cannot write PNG");
+  out.commit();
+}
+
+}  // namespace robus::volume

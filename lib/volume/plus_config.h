@@ -1,0 +1,63 @@
+#pragma once
+// The parts of a PLUS toolkit configuration file (PlusDeviceSet_*.xml) that volume
+// reconstruction needs: the CoordinateDefinitions transforms and the VolumeReconstruction
+// element (with its HoleFilling kernels). A small XML reader (elements and attributes; text,
+// comments and processing instructions are skipped) keeps this free of a new dependency.
+#include <Eigen/Core>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace robus::volume {
+
+struct XmlElement {
+  std::string name;
+  std::vector<std::pair<std::string, std::string>> attributes;
+  std::vector<std::unique_ptr<XmlElement>> children;
+  int line = 0;
+  const std::string* attribute(const std::string& key) const;
+  const XmlElement* child(const std::string& name) const;  // first direct child of that name
+  const XmlElement* find(const std::string& name) const;   // first descendant (depth first)
+};
+
+// Parse XML text; throws InputError(path, "line N: ...") when malformed.
+std::unique_ptr<XmlElement> parse_xml(const std::string& text, const std::string& path);
+
+struct PlusHoleFillingKernel {
+  std::string type;                 // STICK, GAUSSIAN, GAUSSIAN_ACCUMULATION, DISTANCE_WEIGHT_INVERSE, NEAREST_NEIGHBOR
+  int size = 3;                     // cube side (voxels) of neighbourhood kernels
+  double stdev = 0.6667;            // Gaussian sigma (voxels)
+  double minimum_known_ratio = 0.5; // share of known voxels a neighbourhood kernel needs
+  int stick_length_limit = 9;       // voxels
+  int number_of_sticks_to_use = 1;
+};
+
+struct PlusVolumeReconstruction {
+  std::string image_frame = "Image";
+  std::string reference_frame = "Reference";
+  std::optional<Eigen::Vector3d> output_spacing;  // mm
+  std::optional<Eigen::Vector3d> output_origin;   // mm
+  std::optional<std::array<int, 6>> output_extent;
+  std::optional<std::array<int, 2>> clip_origin, clip_size;  // pixels
+  std::optional<std::array<double, 2>> fan_angles_deg, fan_origin_pixel;
+  std::optional<double> fan_radius_start_pixel, fan_radius_stop_pixel;
+  std::optional<std::string> interpolation;  // LINEAR or NEAREST_NEIGHBOR
+  std::optional<std::string> compounding;    // MEAN, MAXIMUM, LATEST
+  std::optional<bool> fill_holes;
+  std::optional<int> number_of_threads;
+  std::optional<double> pixel_rejection_threshold;
+  int skip_interval = 1;
+  std::vector<PlusHoleFillingKernel> hole_filling;
+};
+
+struct PlusConfig {
+  std::map<std::string, Eigen::Matrix4d> transforms;  // "ImageToProbe" -> matrix (mm)
+  std::optional<PlusVolumeReconstruction> reconstruction;
+};
+
+// Throws InputError naming the file and the element/attribute at fault.
+PlusConfig read_plus_config(const std::string& path);
+
+}  // namespace robus::volume

@@ -1,0 +1,171 @@
+#include "volume/reconstruction.h"
+
+#include <cmath>
+
+#include "core/errors.h"
+#include "core/log.h"
+#include "core/provenance.h"
+#include "volume/plus_config.h"
+
+namespace robus::volume {
+
+const char* interpolation_name(Interpolation i) { return i == Interpolation::kNearest ? "nearest" : "linear"; }
+const char* compounding_name(Compounding c) {
+  return c == Compounding::kMean ? "mean" : c == Compounding::kMaximum ? "max" : "latest";
+}
+
+nlohmann::json ReconstructionResult::to_json() const {
+  return {{"image_frame", image_frame},
+          {"reference_frame", reference_frame},
+          {"frames_total", frames_total},
+          {"frames_inserted", frames_inserted},
+          {"frames_skipped", frames_skipped},
+          {"size", {volume.size[0], volume.size[1], volume.size[2]}},
+          {"origin_mm", {volume.origin[0], volume.origin[1], volume.origin[2]}},
+          {"spacing_mm", {volume.spacing[0], volume.spacing[1], volume.spacing[2]}},
+          {"interpolation", interpolation_name(options.interpolation)},
+          {"compounding", compounding_name(options.compounding)},
+          {"voxels_filled", voxels_filled},
+          {"holes_filled", holes_filled}};
+}
+
+ReconstructionResult reconstruct(const ReconstructionRequest& req,
+                                 const std::function<void(std::size_t, std::size_t)>& progress) {
+  ReconstructionResult res;
+  TrackedFrames tracked = read_tracked_frames(req.input);
+  if (tracked.size() == 0) throw InputError(req.input, "no frames");
+  CompoundOptions& o = res.options;
+  HoleFillingOptions hole;
+  bool fill = false;
+  int skip = 1;
+  std::string image_frame = "Image", reference_frame;
+  if (!req.plus_config.empty()) {
+    const PlusConfig cfg = read_plus_config(req.plus_config);
+    for (const auto& [name, m] : cfg.transforms) {
+      // A per-frame transform of the same name in the file wins (PLUS does the same).
+      if (!tracked.transforms.count(name)) tracked.static_transforms[name] = m;
+    }
+    if (!cfg.reconstruction)
+      throw InputError(req.plus_config, "no <VolumeReconstruction> element");
+    const auto& r = *cfg.reconstruction;
+    image_frame = r.image_frame;
+    reference_frame = r.reference_frame;
+    if (r.output_spacing) o.spacing_mm = *r.output_spacing;
+    if (r.output_origin && r.output_extent) {
+      const auto& e = *r.output_extent;
+      o.origin_mm = Eigen::Vector3d((*r.output_origin)[0] + e[0] * o.spacing_mm[0],
+                                    (*r.output_origin)[1] + e[2] * o.spacing_mm[1],
+                                    (*r.output_origin)[2] + e[4] * o.spacing_mm[2]);
+      o.size = std::array<int, 3>{e[1] - e[0] + 1, e[3] - e[2] + 1, e[5] - e[4] + 1};
+      for (int k : *o.size)
+        if (k <= 0) throw InputError(req.plus_config, "OutputExtent is empty");
+    }
+    if (r.clip_origin && r.clip_size) o.clip = {(*r.clip_origin)[0], (*r.clip_origin)[1], (*r.clip_size)[0], (*r.clip_size)[1]};
+    if (r.fan_angles_deg) {
+      o.fan.angle_left_deg = (*r.fan_angles_deg)[0];
+      o.fan.angle_right_deg = (*r.fan_angles_deg)[1];
+      if (r.fan_origin_pixel) { o.fan.origin_x = (*r.fan_origin_pixel)[0]; o.fan.origin_y = (*r.fan_origin_pixel)[1]; }
+      if (r.fan_radius_start_pixel) o.fan.radius_start = *r.fan_radius_start_pixel;
+      if (r.fan_radius_stop_pixel) o.fan.radius_stop = *r.fan_radius_stop_pixel;
+    }
+    if (r.interpolation) o.interpolation = *r.interpolation == "LINEAR" ? Interpolation::kLinear : Interpolation::kNearest;
+    if (r.compounding)
+      o.compounding = *r.compounding == "MEAN" ? Compounding::kMean : *r.compounding == "MAXIMUM" ? Compounding::kMaximum : Compounding::kLatest;
+    if (r.pixel_rejection_threshold) o.pixel_rejection_threshold = *r.pixel_rejection_threshold;
+    if (r.fill_holes) fill = *r.fill_holes;
+    skip = r.skip_interval;
+    if (fill) {
+      if (r.hole_filling.empty()) throw InputError(req.plus_config, "FillHoles=\"ON\" needs a <HoleFilling> element with kernels");
+      const auto& k = r.hole_filling.front();
+      if (r.hole_filling.size() > 1) log::warn(req.plus_config, ": robus applies the first hole-filling kernel (", k.type, ") only");
+      if (k.type == "STICK") {
+        hole.kernel = HoleKernel::kStick;
+        hole.stick_length_limit = k.stick_length_limit;
+        hole.number_of_sticks_to_use = k.number_of_sticks_to_use;
+      } else if (k.type == "GAUSSIAN" || k.type == "GAUSSIAN_ACCUMULATION") {
+        hole.kernel = HoleKernel::kGaussian;
+        hole.size = k.size;
+        hole.stdev = k.stdev;
+        hole.minimum_known_ratio = k.minimum_known_ratio;
+      } else {
+        throw InputError(req.plus_config, "hole-filling kernel " + k.type + " is not supported (STICK, GAUSSIAN)");
+      }
+    }
+  }
+  if (req.spacing_mm) {
+    if (!(*req.spacing_mm > 0)) throw UsageError("--spacing must be positive");
+    o.spacing_mm = Eigen::Vector3d::Constant(*req.spacing_mm);
+    o.origin_mm.reset();
+    o.size.reset();
+  }
+  if (req.interpolation) o.interpolation = *req.interpolation;
+  if (req.compounding) o.compounding = *req.compounding;
+  if (req.clip) o.clip = *req.clip;
+  if (req.fill_holes) fill = *req.fill_holes;
+  if (req.hole_kernel) hole.kernel = *req.hole_kernel;
+  if (req.image_frame) image_frame = *req.image_frame;
+  if (req.reference_frame) reference_frame = *req.reference_frame;
+  o.threads = req.threads;
+  hole.threads = req.threads;
+  if (o.clip.enabled() && (o.clip.x >= tracked.width || o.clip.y >= tracked.height || o.clip.x < 0 || o.clip.y < 0))
+    throw UsageError("clip rectangle " + std::to_string(o.clip.x) + "," + std::to_string(o.clip.y) + "," +
+                     std::to_string(o.clip.width) + "," + std::to_string(o.clip.height) + " lies outside the " +
+                     std::to_string(tracked.width) + "x" + std::to_string(tracked.height) + " frames");
+  if (reference_frame.empty()) {
+    // No configuration: the frame the poses are expressed in (Reference, else the session's).
+    const auto names = frame_names(tracked);
+    for (const char* candidate : {"Reference", "Phantom", "Tracker"})
+      if (std::find(names.begin(), names.end(), candidate) != names.end()) { reference_frame = candidate; break; }
+    if (reference_frame.empty()) throw InputError(req.input, "cannot tell the reference frame; give --reference");
+  }
+  res.image_frame = image_frame;
+  res.reference_frame = reference_frame;
+  const FrameSelection sel = select_frames(tracked, image_frame, reference_frame, skip);
+  res.frames_total = tracked.size();
+  res.frames_inserted = sel.frames.size();
+  res.frames_skipped = sel.skipped_invalid;
+  if (sel.frames.empty())
+    throw InputError(req.input, "none of the " + std::to_string(tracked.size()) + " frames has a valid " + image_frame +
+                                    "To" + reference_frame + " transform");
+  res.volume = output_geometry(sel.frames, tracked.width, tracked.height, o);
+  const std::size_t total = sel.frames.size();
+  insert_frames(&res.volume, sel.frames, tracked.width, tracked.height, o,
+                [&](std::size_t done) { if (progress) progress(done, total); });
+  if (fill) {
+    const auto h = fill_holes(&res.volume, hole);
+    res.holes_filled = h.holes_filled;
+    res.holes_were_filled = true;
+  }
+  res.voxels_filled = filled_voxels(res.volume);
+  return res;
+}
+
+io::ImageFile volume_image(const Volume& v) {
+  io::ImageFile im;
+  im.size = v.size;
+  im.spacing = v.spacing;
+  im.origin = v.origin;
+  im.voxels = v.voxels;
+  im.fields.emplace_back("AnatomicalOrientation", "RAI");
+  const auto& p = provenance();
+  im.fields.emplace_back("RobusTool", p.tool + " " + p.version);
+  std::string cl = p.command_line;
+  for (auto& c : cl) if (c == '\n' || c == '\r') c = ' ';
+  im.fields.emplace_back("RobusCommandLine", cl);
+  im.fields.emplace_back("RobusCreated", p.created_utc);
+  im.fields.emplace_back("RobusUnits", "mm");
+  return im;
+}
+
+Volume volume_from_image(const io::ImageFile& im) {
+  Volume v;
+  v.size = im.size;
+  v.spacing = im.spacing;
+  v.origin = im.origin;
+  v.voxels = im.voxels;
+  v.accumulation.resize(v.voxels.size());
+  for (std::size_t i = 0; i < v.voxels.size(); ++i) v.accumulation[i] = v.voxels[i] ? 256 : 0;
+  return v;
+}
+
+}  // namespace robus::volume

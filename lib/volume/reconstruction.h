@@ -1,0 +1,52 @@
+#pragma once
+// compound's whole job: tracked frames + (optional) PLUS configuration + command-line
+// overrides -> volume, so that a PLUS user's configuration runs unchanged and every setting
+// can still be changed from the command line.
+#include <functional>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "io/image_file.h"
+#include "volume/compounding.h"
+#include "volume/hole_filling.h"
+
+namespace robus::volume {
+
+struct ReconstructionRequest {
+  std::string input;        // .h5 session (synchronised) or PLUS sequence .mha/.nrrd
+  std::string plus_config;  // optional PLUS XML
+  // Overrides (take precedence over the configuration).
+  std::optional<double> spacing_mm;
+  std::optional<Interpolation> interpolation;
+  std::optional<Compounding> compounding;
+  std::optional<bool> fill_holes;
+  std::optional<HoleKernel> hole_kernel;
+  std::optional<ClipRectangle> clip;
+  std::optional<std::string> image_frame, reference_frame;
+  int threads = 1;
+};
+
+struct ReconstructionResult {
+  Volume volume;
+  CompoundOptions options;
+  std::string image_frame, reference_frame;
+  std::size_t frames_total = 0, frames_inserted = 0, frames_skipped = 0;
+  std::size_t voxels_filled = 0, holes_filled = 0;
+  bool holes_were_filled = false;
+  nlohmann::json to_json() const;
+};
+
+ReconstructionResult reconstruct(const ReconstructionRequest& request,
+                                 const std::function<void(std::size_t done, std::size_t total)>& progress = {});
+
+// The volume as a MetaImage/NRRD image (mm, LPS numbers as PLUS writes them, identity axes).
+io::ImageFile volume_image(const Volume& v);
+// And back (voxels only; accumulation = voxel != 0).
+Volume volume_from_image(const io::ImageFile& im);
+
+const char* interpolation_name(Interpolation i);
+const char* compounding_name(Compounding c);
+
+}  // namespace robus::volume
