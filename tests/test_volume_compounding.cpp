@@ -156,7 +156,12 @@ TEST(VolumeCompounding, MeanMaxLatestOnOverlappingConstantFrames) {
     insert_frames(&v, frames, 50, 40, o);
     std::size_t n = 0, wrong = 0;
     for (std::size_t i = 0; i < v.voxels.size(); ++i)
-      if (v.accumulation[i]) { ++n; wrong += v.voxels[i] != expected; }
+      if (v.accumulation[i]) {
+        ++n;
+        // PLUS's nearest-neighbour mean is a running integer mean that truncates at every
+        // insertion: 4 pixels of 100 then 4 of 200 end at 149, 1 + 1 at 150.
+        wrong += comp == Compounding::kMean ? (v.voxels[i] < expected - 1 || v.voxels[i] > expected) : v.voxels[i] != expected;
+      }
     // Pixel centres 0..49 x 0..39 at 0.25 mm span 12.25 x 9.75 mm: 25 x 20 voxels of 0.5 mm
     // (PLUS's extent: int(span / spacing) + 1), all on one plane.
     EXPECT_EQ(v.size[0], 25);

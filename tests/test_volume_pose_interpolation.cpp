@@ -37,13 +37,16 @@ TEST(VolumePoseInterpolation, TransformInterpolationTestRecording) {
     ++at_samples;
   }
   EXPECT_GT(at_samples, 400u);
-  // 2) Densely between samples (10 ms steps over the whole recording) the pose moves at
-  // most 0.5 mm and 1 degree from one query to the next.
+  // 2) Queried at five times the tracker's rate over the whole recording (the step of PLUS's
+  // own TransformInterpolationTest), the pose moves at most 0.5 mm and 1 degree from one query
+  // to the next.
+  const double rate = (f.size() - 1) / (f.t.back() - f.t.front());
+  const double step = 1.0 / (5.0 * rate);
   double max_mm = 0, max_deg = 0;
   std::size_t queries = 0;
   InterpolatedPose prev;
   bool have_prev = false;
-  for (double t = f.t.front(); t <= f.t.back(); t += 0.01) {
+  for (double t = f.t.front(); t <= f.t.back(); t += step) {
     const auto p = interpolate_pose(s, t);
     if (p.status != PoseStatus::kOk) { have_prev = false; continue; }
     if (have_prev) {
@@ -54,8 +57,8 @@ TEST(VolumePoseInterpolation, TransformInterpolationTestRecording) {
     have_prev = true;
     ++queries;
   }
-  std::printf("TransformInterpolationTest: %zu samples, %zu exact at sample times, %zu queries at 10 ms: max step %.4f mm, %.4f deg\n",
-              f.size(), at_samples, queries, max_mm, max_deg);
+  std::printf("TransformInterpolationTest: %zu samples (%.1f Hz), %zu exact at sample times, %zu queries every %.2f ms: max step %.4f mm, %.4f deg\n",
+              f.size(), rate, at_samples, queries, step * 1000, max_mm, max_deg);
   EXPECT_GT(queries, 500u);
   EXPECT_LE(max_mm, 0.5);
   EXPECT_LE(max_deg, 1.0);
@@ -70,7 +73,7 @@ TEST(VolumePoseInterpolation, LinearTranslationAndShortestArcSlerp) {
   q1.coeffs() = -q1.coeffs();  // same rotation, opposite hemisphere: must still take the short way
   s.orientation = {q0, q1};
   s.valid = {1, 1};
-  const auto p = interpolate_pose(s, 0.25);
+  const auto p = interpolate_pose(s, 0.25, PoseInterpolationOptions{2.0});
   ASSERT_EQ(p.status, PoseStatus::kOk);
   EXPECT_NEAR((p.position - Eigen::Vector3d(2.5, -1, 0.5)).norm(), 0, 1e-12);
   EXPECT_NEAR(angle_deg(p.orientation, q0), 0.15 * 180 / M_PI, 1e-9);

@@ -75,7 +75,8 @@ nlohmann::json LesionSegmentation::to_json() const {
           {"obb_volume_cm3", obb_volume_cm3},
           {"equivalent_diameter_mm", equivalent_diameter_mm},
           {"centroid_mm", {centroid_mm[0], centroid_mm[1], centroid_mm[2]}},
-          {"intensity", {{"mean", mean_intensity}, {"sd", sd_intensity}, {"lower", lower}, {"upper", upper}}},
+          {"intensity", {{"mean", mean_intensity}, {"sd", sd_intensity}, {"lower", lower}, {"upper", upper},
+                         {"surrounding", surrounding_intensity}, {"threshold", threshold}}},
           {"touches_roi_boundary", touches_roi_boundary}};
 }
 
@@ -161,6 +162,68 @@ LesionSegmentation segment_lesion(const io::ImageFile& v, const LesionSegmentati
     s.upper = upper;
     mean = rs / rc;
     sd = std::max(2.0, std::sqrt(std::max(0.0, rs2 / rc - mean * mean)));
+  }
+  // The confidence-connected core sits inside the blurred edge. The edge itself is where the
+  // smoothed intensity crosses the midpoint between the lesion and the tissue around it (the
+  // midpoint of a symmetric blur is the true boundary): estimate the surrounding tissue from a
+  // shell 2-6 mm outside the core, then grow again from the seed against that midpoint.
+  {
+    std::vector<int> layer(v.voxel_count(), -1);
+    std::deque<std::array<int, 3>> q;
+    for (int z = box[4]; z <= box[5]; ++z)
+      for (int y = box[2]; y <= box[3]; ++y)
+        for (int x = box[0]; x <= box[1]; ++x)
+          if (mask[g.idx(x, y, z)]) { layer[g.idx(x, y, z)] = 0; q.push_back({x, y, z}); }
+    const double step_mm = std::min({v.spacing[0], v.spacing[1], v.spacing[2]});
+    const int inner = static_cast<int>(std::ceil(o.shell_inner_mm / step_mm)), outer = static_cast<int>(std::ceil(o.shell_outer_mm / step_mm));
+    double os = 0;
+    std::size_t oc = 0;
+    while (!q.empty()) {
+      const auto [x, y, z] = q.front();
+      q.pop_front();
+      const int l = layer[g.idx(x, y, z)];
+      if (l >= inner) {
+        const float val = sm[g.idx(x, y, z)];
+        if (val >= 0) { os += val; ++oc; }
+      }
+      if (l >= outer) continue;
+      static const int d6[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+      for (const auto& d : d6) {
+        const int X = x + d[0], Y = y + d[1], Z = z + d[2];
+        if (X < box[0] || X > box[1] || Y < box[2] || Y > box[3] || Z < box[4] || Z > box[5]) continue;
+        const std::size_t j = g.idx(X, Y, Z);
+        if (layer[j] >= 0) continue;
+        layer[j] = l + 1;
+        q.push_back({X, Y, Z});
+      }
+    }
+    if (oc > 0) {
+      const double outside = os / oc;
+      const double threshold = 0.5 * (mean + outside);
+      const bool brighter = mean > outside;
+      s.surrounding_intensity = outside;
+      s.threshold = threshold;
+      std::fill(mask.begin(), mask.end(), 0);
+      std::deque<std::array<int, 3>> g2{{sx, sy, sz}};
+      mask[g.idx(sx, sy, sz)] = 1;
+      s.touches_roi_boundary = false;
+      while (!g2.empty()) {
+        const auto [x, y, z] = g2.front();
+        g2.pop_front();
+        if (x == box[0] || x == box[1] || y == box[2] || y == box[3] || z == box[4] || z == box[5]) s.touches_roi_boundary = true;
+        static const int d6[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+        for (const auto& d : d6) {
+          const int X = x + d[0], Y = y + d[1], Z = z + d[2];
+          if (X < box[0] || X > box[1] || Y < box[2] || Y > box[3] || Z < box[4] || Z > box[5]) continue;
+          const std::size_t j = g.idx(X, Y, Z);
+          if (mask[j]) continue;
+          const float vv = sm[j];
+          if (vv < 0 || (brighter ? vv < threshold : vv > threshold)) continue;
+          mask[j] = 1;
+          g2.push_back({X, Y, Z});
+        }
+      }
+    }
   }
   s.mean_intensity = mean;
   s.sd_intensity = sd;

@@ -1,7 +1,9 @@
 #pragma once
 // Seeded 3-D lesion segmentation in a compounded volume: confidence-connected region growing
-// on a speckle-smoothed copy (normalised Gaussian convolution that ignores empty voxels),
-// followed by a morphological closing and filling of enclosed holes; and the measurements the
+// on a speckle-smoothed copy (normalised Gaussian convolution that ignores empty voxels) finds
+// the lesion core; the surrounding tissue is measured in a shell around it and the final
+// region grows from the seed up to the midpoint between lesion and surroundings (where a
+// blurred edge really is), followed by a morphological closing and filling of enclosed holes; and the measurements the
 // paper reports (mask volume, minimum bounding box, equivalent diameter, centroid).
 #include <Eigen/Core>
 #include <array>
@@ -26,6 +28,8 @@ struct LesionSegmentationOptions {
   double multiplier = 2.5;           // accept |I - mean| <= multiplier * sd
   int iterations = 4;                // re-estimate mean and sd over the region
   int closing_radius_voxels = 1;
+  // Shell around the core where the surrounding tissue is measured (mm from the core).
+  double shell_inner_mm = 2.0, shell_outer_mm = 6.0;
 };
 
 struct LesionSegmentation {
@@ -39,6 +43,7 @@ struct LesionSegmentation {
   double equivalent_diameter_mm = 0;
   Eigen::Vector3d centroid_mm = Eigen::Vector3d::Zero();
   double mean_intensity = 0, sd_intensity = 0, lower = 0, upper = 0;
+  double surrounding_intensity = 0, threshold = 0;  // edge: midpoint of lesion and surroundings
   bool touches_roi_boundary = false;
   nlohmann::json to_json() const;
 };
