@@ -1,5 +1,6 @@
 // compound: a 3-D volume from tracked ultrasound frames (pixel-based reconstruction as PLUS's
 // volume reconstructor; a PLUS configuration runs unchanged).
+#include <cmath>
 #include <sstream>
 
 #include "core/atomic_output.h"
@@ -34,6 +35,9 @@ int main(int argc, char** argv) {
   cmd.cli().add_option("--image-frame", image, "Image coordinate frame (default Image)");
   cmd.cli().add_option("--threads", req.threads, "Threads (any number gives the same volume)")
       ->capture_default_str()->check(CLI::Range(1, 256));
+  std::string extent;
+  cmd.cli().add_option("--extent", extent, "Output box X0,Y0,Z0,X1,Y1,Z1 in the reference frame (mm); default the frames' bounding box");
+  cmd.cli().add_option("--mask", req.mask, "auto (the probe's footprint; empty frames skipped) or a PNG of the pixels to insert");
   cmd.cli().add_option("--report", report, "Write a JSON report (- for stdout)");
 
   return cmd.main(argc, argv, [&] {
@@ -65,6 +69,20 @@ int main(int argc, char** argv) {
         throw robus::UsageError("--clip: expected X,Y,W,H with positive W and H, got '" + clip + "'");
       req.clip = robus::volume::ClipRectangle{v[0], v[1], v[2], v[3]};
     }
+    if (!extent.empty()) {
+      std::stringstream ss(extent);
+      std::string tok;
+      std::vector<double> e;
+      while (std::getline(ss, tok, ',')) {
+        char* end = nullptr;
+        const double x = std::strtod(tok.c_str(), &end);
+        if (tok.empty() || *end != '\0' || !std::isfinite(x)) throw robus::UsageError("--extent: '" + tok + "' is not a number");
+        e.push_back(x);
+      }
+      if (e.size() != 6 || e[0] == e[3] || e[1] == e[4] || e[2] == e[5])
+        throw robus::UsageError("--extent: expected X0,Y0,Z0,X1,Y1,Z1 (mm) spanning a box, got '" + extent + "'");
+      req.extent_mm = std::array<double, 6>{e[0], e[1], e[2], e[3], e[4], e[5]};
+    }
     std::unique_ptr<robus::ProgressBar> bar;
     const auto res = robus::volume::reconstruct(req, [&](std::size_t done, std::size_t total) {
       if (!bar) bar = std::make_unique<robus::ProgressBar>("compound", total);
@@ -74,7 +92,7 @@ int main(int argc, char** argv) {
     robus::io::write_image_file(cmd.output(), robus::volume::volume_image(res.volume), cmd.force());
     const auto& v = res.volume;
     robus::log::info(res.frames_inserted, " of ", res.frames_total, " frames inserted (", res.frames_skipped,
-                     " without a valid ", res.image_frame, "To", res.reference_frame, "); volume ", v.size[0], "x",
+                     " without a valid ", res.image_frame, "To", res.reference_frame, ", ", res.frames_empty, " empty); volume ", v.size[0], "x",
                      v.size[1], "x", v.size[2], " at ", v.spacing[0], " mm, ", res.voxels_filled, " voxels filled",
                      res.holes_were_filled ? (" (" + std::to_string(res.holes_filled) + " by hole filling)") : std::string());
     if (!report.empty()) {

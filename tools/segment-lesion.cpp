@@ -34,7 +34,7 @@ int main(int argc, char** argv) {
   std::string input, seed, roi, report, mpr;
   robus::volume::LesionSegmentationOptions options;
   cmd.cli().add_option("VOLUME", input, "Volume (.mha or .nrrd, mm)")->required();
-  cmd.add_output("Mask: .mha or .nrrd (1 = lesion)");
+  cmd.add_output("Mask on the ROI grid: .mha or .nrrd (1 = lesion)");
   cmd.cli().add_option("--seed", seed, "Seed point X,Y,Z in the volume's physical coordinates (mm)")->required();
   cmd.cli().add_option("--roi", roi, "Region of interest X0,Y0,Z0,X1,Y1,Z1 (mm); default a cube of --roi-half-size around the seed");
   cmd.cli().add_option("--roi-half-size", options.roi_half_size_mm, "Half size of the default ROI cube (mm)")
@@ -66,7 +66,7 @@ int main(int argc, char** argv) {
     const auto volume = robus::io::read_image_file(input);
     const auto seg = robus::volume::segment_lesion(volume, options);
     if (seg.voxels == 0) throw robus::RuntimeFailure("segmentation is empty");
-    robus::io::ImageFile mask = volume;
+    robus::io::ImageFile mask = seg.grid;  // the ROI's grid: same spacing and axes as the volume
     mask.voxels = seg.mask;
     mask.fields.clear();
     mask.fields.emplace_back("AnatomicalOrientation", "RAI");

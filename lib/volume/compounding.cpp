@@ -49,6 +49,7 @@ struct Context {
   double fan_ox, fan_oy, fan_left, fan_right, fan_r0sq, fan_r1sq;
   bool reject;
   double reject_threshold;
+  const std::uint8_t* mask;  // nullptr = every pixel
 };
 
 inline bool in_fan(const Context& c, int x, int y) {
@@ -91,6 +92,7 @@ void insert_nearest(const Context& c, const FrameToInsert& f, const Eigen::Matri
     const std::uint8_t* row = f.pixels + static_cast<std::size_t>(y) * c.width;
     for (int x = lo; x <= hi; ++x) {
       if (c.fan && !in_fan(c, x, y)) continue;
+      if (c.mask && !c.mask[static_cast<std::size_t>(y) * c.width + x]) continue;
       const std::uint8_t in = row[x];
       if (c.reject && in < c.reject_threshold) continue;
       const double px = (m00 * x + by0) + m03;
@@ -152,6 +154,7 @@ void insert_linear(const Context& c, const FrameToInsert& f, const Eigen::Matrix
     const std::uint8_t* row = f.pixels + static_cast<std::size_t>(y) * c.width;
     for (int x = lo; x <= hi; ++x) {
       if (c.fan && !in_fan(c, x, y)) continue;
+      if (c.mask && !c.mask[static_cast<std::size_t>(y) * c.width + x]) continue;
       const std::uint8_t in = row[x];
       if (c.reject && in < c.reject_threshold) continue;
       const double px = (m00 * x + by0) + m03;
@@ -283,6 +286,9 @@ void insert_frames(Volume* v, const std::vector<FrameToInsert>& frames, int widt
     c.fan_r0sq = o.fan.radius_start * o.fan.radius_start;
     c.fan_r1sq = o.fan.radius_stop * o.fan.radius_stop;
   }
+  if (!o.pixel_mask.empty() && o.pixel_mask.size() != static_cast<std::size_t>(width) * height)
+    throw RuntimeFailure("pixel mask size does not match the frames");
+  c.mask = o.pixel_mask.empty() ? nullptr : o.pixel_mask.data();
   c.reject = std::isfinite(o.pixel_rejection_threshold);
   c.reject_threshold = o.pixel_rejection_threshold;
   std::vector<Eigen::Matrix4d> m(frames.size());
@@ -332,6 +338,30 @@ FrameSelection select_frames(const TrackedFrames& tracked, const std::string& im
                                          "; is the ImageToProbe calibration missing? give --plus-config)");
   }
   return sel;
+}
+
+std::vector<std::uint8_t> footprint_mask(const std::vector<const std::uint8_t*>& frames, int width, int height,
+                                         double min_share) {
+  const std::size_t n = static_cast<std::size_t>(width) * height;
+  std::vector<std::uint32_t> count(n, 0);
+  for (const auto* f : frames)
+    for (std::size_t i = 0; i < n; ++i) count[i] += f[i] != 0;
+  std::vector<std::uint8_t> mask(n, 0);
+  const double need = std::max(1.0, min_share * frames.size());
+  for (std::size_t i = 0; i < n; ++i) mask[i] = count[i] >= need;
+  return mask;
+}
+
+bool frame_is_empty(const std::uint8_t* frame, int width, int height, const std::vector<std::uint8_t>& mask,
+                    double min_share) {
+  const std::size_t n = static_cast<std::size_t>(width) * height;
+  std::size_t inside = 0, lit = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!mask.empty() && !mask[i]) continue;
+    ++inside;
+    lit += frame[i] != 0;
+  }
+  return inside == 0 || lit < min_share * inside;
 }
 
 std::size_t filled_voxels(const Volume& v) {

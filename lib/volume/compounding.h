@@ -57,8 +57,20 @@ struct CompoundOptions {
   ExtentRule extent_rule = ExtentRule::kTruncate;
   // Pixels darker than this are not inserted (PLUS PixelRejectionThreshold); off by default.
   double pixel_rejection_threshold = -std::numeric_limits<double>::infinity();
+  // Per-pixel mask (height x width, non-zero = insert), e.g. the probe's footprint; empty = all.
+  std::vector<std::uint8_t> pixel_mask;
   int threads = 1;
 };
+
+// The footprint of the probe: pixels that are non-zero in at least `min_share` of the frames
+// (the fan of a curvilinear probe, without its black surround).
+std::vector<std::uint8_t> footprint_mask(const std::vector<const std::uint8_t*>& frames, int width, int height,
+                                         double min_share = 0.05);
+
+// A frame is empty (probe not in contact: no image) when fewer than `min_share` of its masked
+// pixels are non-zero.
+bool frame_is_empty(const std::uint8_t* frame, int width, int height, const std::vector<std::uint8_t>& mask,
+                    double min_share = 0.01);
 
 struct Volume {
   std::array<int, 3> size{0, 0, 0};

@@ -66,6 +66,9 @@ std::vector<float> smooth(const io::ImageFile& v, const Grid& g, const std::arra
 
 }  // namespace
 
+// The segmentation proper, on a volume that is the ROI (see segment_lesion).
+LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentationOptions& o);
+
 nlohmann::json LesionSegmentation::to_json() const {
   return {{"voxels", voxels},
           {"mask_volume_cm3", mask_volume_cm3},
@@ -80,7 +83,7 @@ nlohmann::json LesionSegmentation::to_json() const {
           {"touches_roi_boundary", touches_roi_boundary}};
 }
 
-LesionSegmentation segment_lesion(const io::ImageFile& v, const LesionSegmentationOptions& o) {
+LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentationOptions& o) {
   const Grid g{v.size[0], v.size[1], v.size[2]};
   LesionSegmentation s;
   const Eigen::Vector3d si = index_of(v, o.seed_mm);
@@ -325,6 +328,56 @@ LesionSegmentation segment_lesion(const io::ImageFile& v, const LesionSegmentati
   return s;
 }
 
+LesionSegmentation segment_lesion(const io::ImageFile& v, const LesionSegmentationOptions& o) {
+  // Work on the ROI only (a compounded abdomen is hundreds of millions of voxels).
+  const Eigen::Vector3d si = index_of(v, o.seed_mm);
+  for (int a = 0; a < 3; ++a)
+    if (!(si[a] > -0.5 && si[a] < v.size[static_cast<std::size_t>(a)] - 0.5))
+      throw UsageError("--seed " + std::to_string(o.seed_mm[0]) + "," + std::to_string(o.seed_mm[1]) + "," +
+                       std::to_string(o.seed_mm[2]) + " mm lies outside the volume");
+  Eigen::Vector3d lo_mm, hi_mm;
+  if (o.roi_mm) {
+    lo_mm = {(*o.roi_mm)[0], (*o.roi_mm)[1], (*o.roi_mm)[2]};
+    hi_mm = {(*o.roi_mm)[3], (*o.roi_mm)[4], (*o.roi_mm)[5]};
+  } else {
+    lo_mm = o.seed_mm - Eigen::Vector3d::Constant(o.roi_half_size_mm);
+    hi_mm = o.seed_mm + Eigen::Vector3d::Constant(o.roi_half_size_mm);
+  }
+  std::array<int, 6> box{v.size[0], -1, v.size[1], -1, v.size[2], -1};
+  for (int c = 0; c < 8; ++c) {
+    const Eigen::Vector3d p(c & 1 ? hi_mm[0] : lo_mm[0], c & 2 ? hi_mm[1] : lo_mm[1], c & 4 ? hi_mm[2] : lo_mm[2]);
+    const Eigen::Vector3d q = index_of(v, p);
+    for (int a = 0; a < 3; ++a) {
+      auto& b0 = box[static_cast<std::size_t>(2 * a)];
+      auto& b1 = box[static_cast<std::size_t>(2 * a + 1)];
+      b0 = std::min(b0, static_cast<int>(std::floor(q[a])));
+      b1 = std::max(b1, static_cast<int>(std::ceil(q[a])));
+    }
+  }
+  for (int a = 0; a < 3; ++a) {
+    box[static_cast<std::size_t>(2 * a)] = std::max(0, box[static_cast<std::size_t>(2 * a)]);
+    box[static_cast<std::size_t>(2 * a + 1)] = std::min(v.size[static_cast<std::size_t>(a)] - 1, box[static_cast<std::size_t>(2 * a + 1)]);
+    if (box[static_cast<std::size_t>(2 * a)] > box[static_cast<std::size_t>(2 * a + 1)]) throw UsageError("--roi does not overlap the volume");
+  }
+  io::ImageFile sub;
+  sub.size = {box[1] - box[0] + 1, box[3] - box[2] + 1, box[5] - box[4] + 1};
+  sub.spacing = v.spacing;
+  sub.direction = v.direction;
+  sub.origin = point_of(v, box[0], box[2], box[4]);
+  sub.voxels.resize(sub.voxel_count());
+  for (int z = 0; z < sub.size[2]; ++z)
+    for (int y = 0; y < sub.size[1]; ++y) {
+      const std::size_t src = static_cast<std::size_t>(box[0]) + static_cast<std::size_t>(v.size[0]) * (static_cast<std::size_t>(box[2] + y) + static_cast<std::size_t>(v.size[1]) * (box[4] + z));
+      std::copy_n(v.voxels.begin() + static_cast<std::ptrdiff_t>(src), sub.size[0],
+                  sub.voxels.begin() + static_cast<std::ptrdiff_t>(static_cast<std::size_t>(sub.size[0]) * (y + static_cast<std::size_t>(sub.size[1]) * z)));
+    }
+  LesionSegmentation s = segment_in_roi(sub, o);
+  s.grid = std::move(sub);
+  s.grid.voxels.clear();
+  s.grid.voxels.shrink_to_fit();
+  return s;
+}
+
 void write_mpr_png(const std::string& path, const io::ImageFile& v, const LesionSegmentation& seg,
                    const LesionSegmentationOptions& o, bool force) {
   const Grid g{v.size[0], v.size[1], v.size[2]};
@@ -349,7 +402,11 @@ void write_mpr_png(const std::string& path, const io::ImageFile& v, const Lesion
         if (idx[u] < 0 || idx[u] >= (u == 0 ? g.nx : u == 1 ? g.ny : g.nz) || idx[w] < 0 || idx[w] >= (w == 1 ? g.ny : g.nz)) continue;
         const std::size_t j = g.idx(idx[0], idx[1], idx[2]);
         grey.at<std::uint8_t>(r, q) = v.voxels[j];
-        m.at<std::uint8_t>(r, q) = seg.mask.empty() ? 0 : seg.mask[j] * 255;
+        // The mask lives on the ROI grid (same spacing and axes, shifted origin).
+        const Eigen::Vector3d mi = index_of(seg.grid, point_of(v, idx[0], idx[1], idx[2]));
+        const int mx = static_cast<int>(std::lround(mi[0])), my = static_cast<int>(std::lround(mi[1])), mz = static_cast<int>(std::lround(mi[2]));
+        if (!seg.mask.empty() && mx >= 0 && my >= 0 && mz >= 0 && mx < seg.grid.size[0] && my < seg.grid.size[1] && mz < seg.grid.size[2])
+          m.at<std::uint8_t>(r, q) = seg.mask[static_cast<std::size_t>(mx) + static_cast<std::size_t>(seg.grid.size[0]) * (my + static_cast<std::size_t>(seg.grid.size[1]) * mz)] * 255;
       }
     cv::Mat colour;
     cv::cvtColor(grey, colour, cv::COLOR_GRAY2BGR);

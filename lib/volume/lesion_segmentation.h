@@ -33,7 +33,8 @@ struct LesionSegmentationOptions {
 };
 
 struct LesionSegmentation {
-  std::vector<std::uint8_t> mask;    // 1 inside, same grid as the volume
+  std::vector<std::uint8_t> mask;    // 1 inside, on `grid` (the ROI of the volume)
+  io::ImageFile grid;                // geometry of the mask (voxels empty)
   std::size_t voxels = 0;
   double mask_volume_cm3 = 0;
   double bbox_volume_cm3 = 0;        // the smaller of the axis-aligned and principal-axes boxes

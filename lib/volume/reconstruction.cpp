@@ -1,6 +1,7 @@
 #include "volume/reconstruction.h"
 
 #include <cmath>
+#include <opencv2/imgcodecs.hpp>
 
 #include "core/errors.h"
 #include "core/log.h"
@@ -20,6 +21,7 @@ nlohmann::json ReconstructionResult::to_json() const {
           {"frames_total", frames_total},
           {"frames_inserted", frames_inserted},
           {"frames_skipped", frames_skipped},
+          {"frames_empty", frames_empty},
           {"size", {volume.size[0], volume.size[1], volume.size[2]}},
           {"origin_mm", {volume.origin[0], volume.origin[1], volume.origin[2]}},
           {"spacing_mm", {volume.spacing[0], volume.spacing[1], volume.spacing[2]}},
@@ -127,9 +129,39 @@ ReconstructionResult reconstruct(const ReconstructionRequest& req,
   if (sel.frames.empty())
     throw InputError(req.input, "none of the " + std::to_string(tracked.size()) + " frames has a valid " + image_frame +
                                     "To" + reference_frame + " transform");
-  res.volume = output_geometry(sel.frames, tracked.width, tracked.height, o);
-  const std::size_t total = sel.frames.size();
-  insert_frames(&res.volume, sel.frames, tracked.width, tracked.height, o,
+  std::vector<FrameToInsert> frames = sel.frames;
+  if (!req.mask.empty()) {
+    if (req.mask == "auto") {
+      std::vector<const std::uint8_t*> px;
+      for (const auto& f : frames) px.push_back(f.pixels);
+      o.pixel_mask = footprint_mask(px, tracked.width, tracked.height);
+      std::vector<FrameToInsert> kept;
+      for (const auto& f : frames)
+        if (!frame_is_empty(f.pixels, tracked.width, tracked.height, o.pixel_mask)) kept.push_back(f);
+      res.frames_empty = frames.size() - kept.size();
+      frames.swap(kept);
+    } else {
+      const cv::Mat m = cv::imread(req.mask, cv::IMREAD_GRAYSCALE);
+      if (m.empty()) throw InputError(req.mask, "cannot read the mask image (PNG expected)");
+      if (m.cols != tracked.width || m.rows != tracked.height)
+        throw InputError(req.mask, "mask is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) + ", the frames are " +
+                                       std::to_string(tracked.width) + "x" + std::to_string(tracked.height));
+      o.pixel_mask.assign(m.datastart, m.dataend);
+    }
+    if (frames.empty()) throw InputError(req.input, "every frame is empty (no image content inside the mask)");
+  }
+  if (req.extent_mm) {
+    const auto& e = *req.extent_mm;
+    o.origin_mm = Eigen::Vector3d(std::min(e[0], e[3]), std::min(e[1], e[4]), std::min(e[2], e[5]));
+    std::array<int, 3> size{};
+    for (int k = 0; k < 3; ++k)
+      size[static_cast<std::size_t>(k)] = static_cast<int>(std::abs(e[static_cast<std::size_t>(k + 3)] - e[static_cast<std::size_t>(k)]) / o.spacing_mm[k]) + 1;
+    o.size = size;
+  }
+  res.frames_inserted = frames.size();
+  res.volume = output_geometry(frames, tracked.width, tracked.height, o);
+  const std::size_t total = frames.size();
+  insert_frames(&res.volume, frames, tracked.width, tracked.height, o,
                 [&](std::size_t done) { if (progress) progress(done, total); });
   if (fill) {
     const auto h = fill_holes(&res.volume, hole);

@@ -25,6 +25,11 @@ struct ReconstructionRequest {
   std::optional<HoleKernel> hole_kernel;
   std::optional<ClipRectangle> clip;
   std::optional<std::string> image_frame, reference_frame;
+  // Output box (mm: x0, y0, z0, x1, y1, z1) instead of the frames' bounding box.
+  std::optional<std::array<double, 6>> extent_mm;
+  // "auto": insert only the probe's footprint (pixels non-zero in >= 5 % of frames) and skip
+  // empty frames (no contact); else a PNG whose non-zero pixels are inserted; "" = all pixels.
+  std::string mask;
   int threads = 1;
 };
 
@@ -32,7 +37,7 @@ struct ReconstructionResult {
   Volume volume;
   CompoundOptions options;
   std::string image_frame, reference_frame;
-  std::size_t frames_total = 0, frames_inserted = 0, frames_skipped = 0;
+  std::size_t frames_total = 0, frames_inserted = 0, frames_skipped = 0, frames_empty = 0;
   std::size_t voxels_filled = 0, holes_filled = 0;
   bool holes_were_filled = false;
   nlohmann::json to_json() const;
