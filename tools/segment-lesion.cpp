@@ -41,8 +41,9 @@ int main(int argc, char** argv) {
       ->capture_default_str()->check(CLI::PositiveNumber);
   cmd.cli().add_option("--smoothing", options.smoothing_sigma_mm, "Gaussian sigma of the speckle smoothing (mm)")
       ->capture_default_str()->check(CLI::NonNegativeNumber);
-  cmd.cli().add_option("--multiplier", options.multiplier, "Accept voxels within this many SD of the region mean")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+  std::string polarity = "auto";
+  cmd.cli().add_option("--polarity", polarity, "bright (echogenic), dark (cyst, hypoechoic) or auto")
+      ->capture_default_str()->check(CLI::IsMember({"auto", "bright", "dark"}));
   cmd.cli().add_option("--report", report, "Measurements JSON (- for stdout)");
   cmd.cli().add_option("--mpr", mpr, "PNG of three orthogonal slices with the contour");
 
@@ -56,6 +57,9 @@ int main(int argc, char** argv) {
       if (robus::file_extension(mpr) != "png") throw robus::UsageError(mpr + ": --mpr must end in .png");
       robus::check_output_writable(mpr, cmd.force());
     }
+    options.polarity = polarity == "bright" ? robus::volume::LesionPolarity::kBright
+                       : polarity == "dark"  ? robus::volume::LesionPolarity::kDark
+                                             : robus::volume::LesionPolarity::kAuto;
     const auto s = parse_list("--seed", seed, 3);
     options.seed_mm = {s[0], s[1], s[2]};
     if (!roi.empty()) {

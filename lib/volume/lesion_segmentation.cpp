@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <deque>
+#include <queue>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -80,6 +81,8 @@ nlohmann::json LesionSegmentation::to_json() const {
           {"centroid_mm", {centroid_mm[0], centroid_mm[1], centroid_mm[2]}},
           {"intensity", {{"mean", mean_intensity}, {"sd", sd_intensity}, {"lower", lower}, {"upper", upper},
                          {"surrounding", surrounding_intensity}, {"threshold", threshold}}},
+          {"polarity", bright ? "bright" : "dark"},
+          {"stability", stability},
           {"touches_roi_boundary", touches_roi_boundary}};
 }
 
@@ -118,58 +121,113 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
     throw UsageError("--seed lies outside the --roi");
   const std::vector<float> sm = smooth(v, g, box, o.smoothing_sigma_mm);
   if (sm[g.idx(sx, sy, sz)] < 0) throw UsageError("--seed lies in an empty part of the volume (no ultrasound there)");
-  // Initial statistics around the seed.
-  double sum = 0, sum2 = 0;
-  std::size_t cnt = 0;
+  // Seed statistics: the mean within seed_radius_mm, against the ROI's median, decides whether
+  // the lesion is brighter or darker than its surroundings.
   const Eigen::Vector3d seed_p = point_of(v, sx, sy, sz);
-  const int rr[3] = {static_cast<int>(std::ceil(o.seed_radius_mm / v.spacing[0])), static_cast<int>(std::ceil(o.seed_radius_mm / v.spacing[1])),
-                     static_cast<int>(std::ceil(o.seed_radius_mm / v.spacing[2]))};
-  for (int z = std::max(box[4], sz - rr[2]); z <= std::min(box[5], sz + rr[2]); ++z)
-    for (int y = std::max(box[2], sy - rr[1]); y <= std::min(box[3], sy + rr[1]); ++y)
-      for (int x = std::max(box[0], sx - rr[0]); x <= std::min(box[1], sx + rr[0]); ++x) {
+  double seed_sum = 0;
+  std::size_t seed_n = 0;
+  std::vector<float> known_values;
+  for (int z = box[4]; z <= box[5]; ++z)
+    for (int y = box[2]; y <= box[3]; ++y)
+      for (int x = box[0]; x <= box[1]; ++x) {
         const float val = sm[g.idx(x, y, z)];
-        if (val < 0 || (point_of(v, x, y, z) - seed_p).norm() > o.seed_radius_mm) continue;
-        sum += val; sum2 += val * val; ++cnt;
+        if (val < 0) continue;
+        known_values.push_back(val);
+        if ((point_of(v, x, y, z) - seed_p).norm() <= o.seed_radius_mm) { seed_sum += val; ++seed_n; }
       }
-  double mean = sum / std::max<std::size_t>(cnt, 1);
-  double sd = std::sqrt(std::max(0.0, sum2 / std::max<std::size_t>(cnt, 1) - mean * mean));
-  sd = std::max(sd, 2.0);  // a flat seed neighbourhood must still admit speckle
-  std::vector<std::uint8_t> mask(v.voxel_count(), 0);
-  for (int it = 0; it < std::max(1, o.iterations); ++it) {
-    const double lower = mean - o.multiplier * sd, upper = mean + o.multiplier * sd;
-    std::fill(mask.begin(), mask.end(), 0);
-    std::deque<std::array<int, 3>> q{{sx, sy, sz}};
-    mask[g.idx(sx, sy, sz)] = 1;
-    double rs = 0, rs2 = 0;
-    std::size_t rc = 0;
-    s.touches_roi_boundary = false;
-    while (!q.empty()) {
-      const auto [x, y, z] = q.front();
-      q.pop_front();
-      const float val = sm[g.idx(x, y, z)];
-      rs += val; rs2 += val * val; ++rc;
-      if (x == box[0] || x == box[1] || y == box[2] || y == box[3] || z == box[4] || z == box[5]) s.touches_roi_boundary = true;
+  const double seed_mean = seed_sum / std::max<std::size_t>(seed_n, 1);
+  std::nth_element(known_values.begin(), known_values.begin() + static_cast<std::ptrdiff_t>(known_values.size() / 2), known_values.end());
+  const double roi_median = known_values[known_values.size() / 2];
+  const bool brighter = o.polarity == LesionPolarity::kBright || (o.polarity == LesionPolarity::kAuto && seed_mean >= roi_median);
+  // Work on intensities where the lesion is the bright side.
+  auto level_of = [&](std::size_t j) { return brighter ? sm[j] : 255.f - sm[j]; };
+  // Priority flood from the seed: level[j] = the best (maximin) intensity of any path from the
+  // seed to j, so the connected component of {I >= T} that holds the seed is {level >= T} for
+  // every threshold T at once.
+  std::vector<float> level(v.voxel_count(), -1.f);
+  std::size_t start_voxel = 0;
+  {
+    using Item = std::pair<float, std::size_t>;
+    std::priority_queue<Item> heap;
+    // Start at the seed voxel (of the smoothed volume).
+    const std::size_t s0 = g.idx(sx, sy, sz);
+    start_voxel = s0;
+    level[s0] = level_of(s0);
+    heap.push({level[s0], s0});
+    const std::size_t nxy = static_cast<std::size_t>(g.nx) * g.ny;
+    while (!heap.empty()) {
+      const auto [lv, j] = heap.top();
+      heap.pop();
+      if (lv < level[j]) continue;
+      const int x = static_cast<int>(j % g.nx), y = static_cast<int>((j / g.nx) % g.ny), z = static_cast<int>(j / nxy);
       static const int d6[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
       for (const auto& d : d6) {
         const int X = x + d[0], Y = y + d[1], Z = z + d[2];
         if (X < box[0] || X > box[1] || Y < box[2] || Y > box[3] || Z < box[4] || Z > box[5]) continue;
-        const std::size_t j = g.idx(X, Y, Z);
-        if (mask[j]) continue;
-        const float vv = sm[j];
-        if (vv < 0 || vv < lower || vv > upper) continue;
-        mask[j] = 1;
-        q.push_back({X, Y, Z});
+        const std::size_t k = g.idx(X, Y, Z);
+        if (sm[k] < 0) continue;
+        const float nl = std::min(lv, level_of(k));
+        if (nl > level[k]) {
+          level[k] = nl;
+          heap.push({nl, k});
+        }
       }
     }
-    s.lower = lower;
-    s.upper = upper;
-    mean = rs / rc;
-    sd = std::max(2.0, std::sqrt(std::max(0.0, rs2 / rc - mean * mean)));
   }
-  // The confidence-connected core sits inside the blurred edge. The edge itself is where the
-  // smoothed intensity crosses the midpoint between the lesion and the tissue around it (the
-  // midpoint of a symmetric blur is the true boundary): estimate the surrounding tissue from a
-  // shell 2-6 mm outside the core, then grow again from the seed against that midpoint.
+  // Region volume as a function of the threshold, and the highest threshold at which the
+  // region reaches the ROI boundary (a region that does has leaked).
+  float boundary_level = -1.f;
+  constexpr int kBins = 1024;  // quarter grey levels over 0..256
+  std::vector<std::size_t> hist(kBins + 1, 0);
+  for (int z = box[4]; z <= box[5]; ++z)
+    for (int y = box[2]; y <= box[3]; ++y)
+      for (int x = box[0]; x <= box[1]; ++x) {
+        const float lv = level[g.idx(x, y, z)];
+        if (lv < 0) continue;
+        hist[static_cast<std::size_t>(std::clamp(static_cast<int>(lv * 4), 0, kBins))]++;
+        if (x == box[0] || x == box[1] || y == box[2] || y == box[3] || z == box[4] || z == box[5]) boundary_level = std::max(boundary_level, lv);
+      }
+  std::vector<std::size_t> volume_at(kBins + 2, 0);  // voxels with level >= bin/4
+  for (int b = kBins; b >= 0; --b) volume_at[static_cast<std::size_t>(b)] = volume_at[static_cast<std::size_t>(b + 1)] + hist[static_cast<std::size_t>(b)];
+  // Most stable region (MSER-like): the threshold whose region changes least, relative to its
+  // size, over +-delta grey levels; only regions that stay inside the ROI and have at least
+  // min_voxels count. A blurred edge is steepest (the region most stable) at its midpoint.
+  const double voxel_volume = v.spacing.prod();
+  const std::size_t min_voxels = std::max<std::size_t>(8, static_cast<std::size_t>(o.min_volume_mm3 / voxel_volume));
+  const int lo_bin = std::max(0, static_cast<int>(std::floor(boundary_level * 4)) + 1);
+  const int hi_bin = std::min(kBins, static_cast<int>(level[start_voxel] * 4));
+  const int delta = std::max(1, static_cast<int>(std::lround(o.stability_delta * 4)));
+  double best_q = 1e300;
+  int best_bin = -1;
+  for (int b = lo_bin; b <= hi_bin; ++b) {
+    const std::size_t vol = volume_at[static_cast<std::size_t>(b)];
+    if (vol < min_voxels) continue;
+    const std::size_t lower = volume_at[static_cast<std::size_t>(std::max(0, b - delta))];
+    const std::size_t upper = volume_at[static_cast<std::size_t>(std::min(kBins + 1, b + delta))];
+    const double q = double(lower - upper) / double(vol);
+    if (q < best_q) { best_q = q; best_bin = b; }
+  }
+  if (best_bin < 0)
+    throw RuntimeFailure("no region around the seed stays inside the ROI (every threshold from the seed's " +
+                         std::to_string(level[start_voxel]) + " down to the boundary's " + std::to_string(boundary_level) +
+                         " leaks): move the seed, enlarge --roi or smooth more (--smoothing)");
+  s.touches_roi_boundary = false;
+  const float threshold = best_bin / 4.0f;
+  std::vector<std::uint8_t> mask(v.voxel_count(), 0);
+  double in_sum = 0;
+  std::size_t in_n = 0;
+  for (std::size_t j = 0; j < mask.size(); ++j)
+    if (level[j] >= threshold) { mask[j] = 1; in_sum += sm[j]; ++in_n; }
+  const double mean = in_sum / std::max<std::size_t>(in_n, 1);
+  double ssd = 0;
+  for (std::size_t j = 0; j < mask.size(); ++j) if (mask[j]) ssd += (sm[j] - mean) * (sm[j] - mean);
+  const double sd = std::sqrt(ssd / std::max<std::size_t>(in_n, 1));
+  s.threshold = brighter ? threshold : 255.0 - threshold;
+  s.lower = brighter ? s.threshold : 0;
+  s.upper = brighter ? 255 : s.threshold;
+  s.stability = best_q;
+  s.bright = brighter;
+  // Surroundings: a 2-6 mm shell outside the region, for the contrast in the report.
   {
     std::vector<int> layer(v.voxel_count(), -1);
     std::deque<std::array<int, 3>> q;
@@ -200,33 +258,7 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
         q.push_back({X, Y, Z});
       }
     }
-    if (oc > 0) {
-      const double outside = os / oc;
-      const double threshold = 0.5 * (mean + outside);
-      const bool brighter = mean > outside;
-      s.surrounding_intensity = outside;
-      s.threshold = threshold;
-      std::fill(mask.begin(), mask.end(), 0);
-      std::deque<std::array<int, 3>> g2{{sx, sy, sz}};
-      mask[g.idx(sx, sy, sz)] = 1;
-      s.touches_roi_boundary = false;
-      while (!g2.empty()) {
-        const auto [x, y, z] = g2.front();
-        g2.pop_front();
-        if (x == box[0] || x == box[1] || y == box[2] || y == box[3] || z == box[4] || z == box[5]) s.touches_roi_boundary = true;
-        static const int d6[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
-        for (const auto& d : d6) {
-          const int X = x + d[0], Y = y + d[1], Z = z + d[2];
-          if (X < box[0] || X > box[1] || Y < box[2] || Y > box[3] || Z < box[4] || Z > box[5]) continue;
-          const std::size_t j = g.idx(X, Y, Z);
-          if (mask[j]) continue;
-          const float vv = sm[j];
-          if (vv < 0 || (brighter ? vv < threshold : vv > threshold)) continue;
-          mask[j] = 1;
-          g2.push_back({X, Y, Z});
-        }
-      }
-    }
+    s.surrounding_intensity = oc ? os / oc : 0;
   }
   s.mean_intensity = mean;
   s.sd_intensity = sd;

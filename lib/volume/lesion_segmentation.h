@@ -1,9 +1,12 @@
 #pragma once
-// Seeded 3-D lesion segmentation in a compounded volume: confidence-connected region growing
-// on a speckle-smoothed copy (normalised Gaussian convolution that ignores empty voxels) finds
-// the lesion core; the surrounding tissue is measured in a shell around it and the final
-// region grows from the seed up to the midpoint between lesion and surroundings (where a
-// blurred edge really is), followed by a morphological closing and filling of enclosed holes; and the measurements the
+// Seeded 3-D lesion segmentation in a compounded volume, by region growing on intensity:
+// the volume is speckle-smoothed (normalised Gaussian convolution that ignores empty voxels);
+// a priority flood from the seed gives, for every threshold at once, the connected region of
+// voxels at least that bright (or dark) that holds the seed; the threshold chosen is the one
+// whose region is the most stable (smallest relative volume change over +-delta grey levels,
+// as in MSER) among regions that stay inside the ROI -- a blurred edge is steepest, hence the
+// region most stable, at its midpoint. Then a morphological closing and filling of enclosed
+// holes; and the measurements the
 // paper reports (mask volume, minimum bounding box, equivalent diameter, centroid).
 #include <Eigen/Core>
 #include <array>
@@ -17,6 +20,8 @@
 
 namespace robus::volume {
 
+enum class LesionPolarity { kAuto, kBright, kDark };
+
 struct LesionSegmentationOptions {
   Eigen::Vector3d seed_mm = Eigen::Vector3d::Zero();       // physical point in the lesion
   // Region of interest in mm (min corner, max corner); default a cube of roi_half_size_mm
@@ -24,9 +29,10 @@ struct LesionSegmentationOptions {
   std::optional<std::array<double, 6>> roi_mm;
   double roi_half_size_mm = 25.0;
   double smoothing_sigma_mm = 1.0;   // speckle suppression before growing
-  double seed_radius_mm = 3.0;       // initial statistics: voxels within this of the seed
-  double multiplier = 2.5;           // accept |I - mean| <= multiplier * sd
-  int iterations = 4;                // re-estimate mean and sd over the region
+  double seed_radius_mm = 3.0;       // seed statistics: voxels within this of the seed
+  LesionPolarity polarity = LesionPolarity::kAuto;  // auto: seed mean against the ROI median
+  double stability_delta = 4.0;      // grey levels either side of a threshold for its stability
+  double min_volume_mm3 = 20.0;      // smallest region considered
   int closing_radius_voxels = 1;
   // Shell around the core where the surrounding tissue is measured (mm from the core).
   double shell_inner_mm = 2.0, shell_outer_mm = 6.0;
@@ -44,7 +50,9 @@ struct LesionSegmentation {
   double equivalent_diameter_mm = 0;
   Eigen::Vector3d centroid_mm = Eigen::Vector3d::Zero();
   double mean_intensity = 0, sd_intensity = 0, lower = 0, upper = 0;
-  double surrounding_intensity = 0, threshold = 0;  // edge: midpoint of lesion and surroundings
+  double surrounding_intensity = 0, threshold = 0;  // mean of the 2-6 mm shell; chosen threshold
+  double stability = 0;              // relative volume change over +-delta at the threshold
+  bool bright = true;
   bool touches_roi_boundary = false;
   nlohmann::json to_json() const;
 };
