@@ -73,28 +73,36 @@ inline void column_range(double mz0, double bz, double zlo, double zhi, int x0, 
   *hi = static_cast<int>(hb);
 }
 
-void insert_nearest(const Context& c, const FrameToInsert& f, const Eigen::Matrix4d& m, Slab slab) {
+// Nearest-neighbour insertion of one frame into a slab. Consecutive pixels of a row mostly
+// land in the same voxel (pixels are several times smaller than voxels), so the voxel being
+// updated is kept in registers until the row moves on: the same sequence of updates as PLUS,
+// without a store and reload per pixel.
+template <Compounding kMode, bool kPixelChecks>
+void insert_nearest_mode(const Context& c, const FrameToInsert& f, const Eigen::Matrix4d& m, Slab slab) {
   Volume& v = *c.v;
   const int nx = v.size[0], ny = v.size[1], nz = v.size[2];
-  const std::size_t sx = 1, sy = static_cast<std::size_t>(nx), sz = static_cast<std::size_t>(nx) * ny;
-  (void)sx;
+  const std::size_t sy = static_cast<std::size_t>(nx), sz = static_cast<std::size_t>(nx) * ny;
   std::uint8_t* out = v.voxels.data();
   std::uint16_t* acc = v.accumulation.data();
-  const Compounding mode = c.o->compounding;
   const double m00 = m(0, 0), m01 = m(0, 1), m03 = m(0, 3);
   const double m10 = m(1, 0), m11 = m(1, 1), m13 = m(1, 3);
   const double m20 = m(2, 0), m21 = m(2, 1), m23 = m(2, 3);
   const bool whole = slab.z0 == 0 && slab.z1 == nz;
+  constexpr std::size_t kNone = ~std::size_t{0};
   for (int y = c.clip_y0; y <= c.clip_y1; ++y) {
     const double by0 = m01 * y, by1 = m11 * y, by2 = m21 * y;
     int lo = c.clip_x0, hi = c.clip_x1;
     if (!whole) column_range(m20, by2 + m23, slab.z0 - 0.5, slab.z1 - 0.5, c.clip_x0, c.clip_x1, &lo, &hi);
     const std::uint8_t* row = f.pixels + static_cast<std::size_t>(y) * c.width;
+    std::size_t cur = kNone;
+    int o = 0, a = 0;  // the cached voxel's value and accumulation
     for (int x = lo; x <= hi; ++x) {
-      if (c.fan && !in_fan(c, x, y)) continue;
-      if (c.mask && !c.mask[static_cast<std::size_t>(y) * c.width + x]) continue;
-      const std::uint8_t in = row[x];
-      if (c.reject && in < c.reject_threshold) continue;
+      if (kPixelChecks) {
+        if (c.fan && !in_fan(c, x, y)) continue;
+        if (c.mask && !c.mask[static_cast<std::size_t>(y) * c.width + x]) continue;
+        if (c.reject && row[x] < c.reject_threshold) continue;
+      }
+      const int in = row[x];
       const double px = (m00 * x + by0) + m03;
       const double py = (m10 * x + by1) + m13;
       const double pz = (m20 * x + by2) + m23;
@@ -102,37 +110,58 @@ void insert_nearest(const Context& c, const FrameToInsert& f, const Eigen::Matri
       if ((ix | (nx - 1 - ix) | iy | (ny - 1 - iy) | iz | (nz - 1 - iz)) < 0) continue;
       if (iz < slab.z0 || iz >= slab.z1) continue;
       const std::size_t idx = static_cast<std::size_t>(ix) + iy * sy + iz * sz;
-      const int a = acc[idx];
-      switch (mode) {
-        case Compounding::kMean:
-          if (a <= kAccumulationThreshold) {
-            const int na = a + kWholePixel;
-            if ((a & 0xff) == 0) {
-              const int n = a >> 8;  // whole pixels so far
-              out[idx] = static_cast<std::uint8_t>(kReciprocals.divide(static_cast<std::uint32_t>(in + out[idx] * n), n + 1));
-            } else {
-              out[idx] = static_cast<std::uint8_t>((in * kWholePixel + out[idx] * a) / na);
-            }
-            acc[idx] = static_cast<std::uint16_t>(na < kAccumulationMax ? na : kAccumulationMax);
+      if (idx != cur) {
+        if (cur != kNone) {
+          out[cur] = static_cast<std::uint8_t>(o);
+          acc[cur] = static_cast<std::uint16_t>(a);
+        }
+        cur = idx;
+        o = out[idx];
+        a = acc[idx];
+      }
+      if (kMode == Compounding::kMean) {
+        if (a <= kAccumulationThreshold) {
+          const int na = a + kWholePixel;
+          if ((a & 0xff) == 0) {
+            const int n = a >> 8;  // whole pixels so far
+            o = static_cast<int>(kReciprocals.divide(static_cast<std::uint32_t>(in + o * n), n + 1));
           } else {
-            // Saturated: PLUS's recursive filter (new pixel 255/256, old 1/256), truncated.
-            out[idx] = static_cast<std::uint8_t>(0.99609375 * in + 0.00390625 * out[idx]);
+            o = (in * kWholePixel + o * a) / na;
           }
-          break;
-        case Compounding::kMaximum: {
-          if (in > out[idx]) out[idx] = in;
-          const int na = a + kWholePixel;
-          acc[idx] = static_cast<std::uint16_t>(na < kAccumulationMax ? na : kAccumulationMax);
-          break;
+          a = na < kAccumulationMax ? na : kAccumulationMax;
+        } else {
+          // Saturated: PLUS's recursive filter (new pixel 255/256, old 1/256), truncated.
+          o = static_cast<std::uint8_t>(0.99609375 * in + 0.00390625 * o);
         }
-        case Compounding::kLatest: {
-          out[idx] = in;
-          const int na = a + kWholePixel;
-          acc[idx] = static_cast<std::uint16_t>(na < kAccumulationMax ? na : kAccumulationMax);
-          break;
+      } else {
+        if (kMode == Compounding::kMaximum) {
+          if (in > o) o = in;
+        } else {
+          o = in;
         }
+        const int na = a + kWholePixel;
+        a = na < kAccumulationMax ? na : kAccumulationMax;
       }
     }
+    if (cur != kNone) {
+      out[cur] = static_cast<std::uint8_t>(o);
+      acc[cur] = static_cast<std::uint16_t>(a);
+    }
+  }
+}
+
+void insert_nearest(const Context& c, const FrameToInsert& f, const Eigen::Matrix4d& m, Slab slab) {
+  const bool checks = c.fan || c.mask || c.reject;
+  switch (c.o->compounding) {
+    case Compounding::kMean:
+      return checks ? insert_nearest_mode<Compounding::kMean, true>(c, f, m, slab)
+                    : insert_nearest_mode<Compounding::kMean, false>(c, f, m, slab);
+    case Compounding::kMaximum:
+      return checks ? insert_nearest_mode<Compounding::kMaximum, true>(c, f, m, slab)
+                    : insert_nearest_mode<Compounding::kMaximum, false>(c, f, m, slab);
+    case Compounding::kLatest:
+      return checks ? insert_nearest_mode<Compounding::kLatest, true>(c, f, m, slab)
+                    : insert_nearest_mode<Compounding::kLatest, false>(c, f, m, slab);
   }
 }
 
