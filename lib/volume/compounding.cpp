@@ -1,5 +1,7 @@
 #include "volume/compounding.h"
 
+#include <immintrin.h>
+
 #include <algorithm>
 #include <cmath>
 #include <thread>
@@ -165,72 +167,169 @@ void insert_nearest(const Context& c, const FrameToInsert& f, const Eigen::Matri
   }
 }
 
-void insert_linear(const Context& c, const FrameToInsert& f, const Eigen::Matrix4d& m, Slab slab) {
+// Reverse trilinear splat of one frame into a slab. Consecutive pixels of a row mostly fall
+// in the same cell of 8 voxels, so the cell's values and accumulations are kept in registers
+// until the row leaves the cell: the same updates, in the same order, as PLUS.
+// MEAN update of the 8 corners of a cell by one pixel of value `in` with weights w (PLUS's
+// arithmetic: r = acc / 256, a = w + r, value = round((w * in + r * value) / a),
+// acc = round(256 a) saturated). The corners are distinct voxels, so PLUS's last-to-first
+// order does not matter; round(v) = floor(v + 1.5 * 2^36 + 0.5) - 1.5 * 2^36 is PLUS's fast
+// rounding, exact in doubles.
+inline void mean_corners(double* o, double* a, const double* w, const double* own, int in) {
+  const double din = in;
+  for (int j = 0; j < 8; ++j) {
+    const double fj = w[j];
+    if (fj == 0 || own[j] == 0) continue;
+    const double r = a[j] * (1.0 / kWholePixel);  // exact: a power of two
+    const double na = fj + r;
+    o[j] = std::floor((fj * din + r * o[j]) / na + 103079215104.5) - 103079215104.0;
+    const double na256 = na * kWholePixel;
+    a[j] = na256 < kAccumulationMax ? std::floor(na256 + 103079215104.5) - 103079215104.0 : double(kAccumulationMax);
+  }
+}
+
+__attribute__((target("avx2"))) inline void mean_corners_avx2(double* o, double* a, const double* w, const double* own,
+                                                              int in) {
+  const __m256d din = _mm256_set1_pd(in), inv = _mm256_set1_pd(1.0 / kWholePixel), whole = _mm256_set1_pd(kWholePixel);
+  const __m256d big = _mm256_set1_pd(103079215104.5), bigi = _mm256_set1_pd(103079215104.0);
+  const __m256d amax = _mm256_set1_pd(kAccumulationMax), zero = _mm256_setzero_pd();
+  for (int h = 0; h < 8; h += 4) {
+    const __m256d fj = _mm256_load_pd(w + h), ov = _mm256_load_pd(o + h), av = _mm256_load_pd(a + h);
+    const __m256d r = _mm256_mul_pd(av, inv);
+    const __m256d na = _mm256_add_pd(fj, r);
+    const __m256d q = _mm256_div_pd(_mm256_add_pd(_mm256_mul_pd(fj, din), _mm256_mul_pd(r, ov)), na);
+    const __m256d oq = _mm256_sub_pd(_mm256_floor_pd(_mm256_add_pd(q, big)), bigi);
+    const __m256d na256 = _mm256_mul_pd(na, whole);
+    const __m256d ar = _mm256_sub_pd(_mm256_floor_pd(_mm256_add_pd(na256, big)), bigi);
+    const __m256d aq = _mm256_blendv_pd(amax, ar, _mm256_cmp_pd(na256, amax, _CMP_LT_OQ));
+    const __m256d use = _mm256_and_pd(_mm256_cmp_pd(fj, zero, _CMP_NEQ_UQ), _mm256_cmp_pd(_mm256_load_pd(own + h), zero, _CMP_NEQ_UQ));
+    _mm256_store_pd(o + h, _mm256_blendv_pd(ov, oq, use));
+    _mm256_store_pd(a + h, _mm256_blendv_pd(av, aq, use));
+  }
+}
+
+template <Compounding kMode, bool kPixelChecks, bool kAvx2>
+__attribute__((always_inline)) inline void insert_linear_body(const Context& c, const FrameToInsert& f,
+                                                              const Eigen::Matrix4d& m, Slab slab) {
   Volume& v = *c.v;
   const int nx = v.size[0], ny = v.size[1], nz = v.size[2];
   const std::size_t sy = static_cast<std::size_t>(nx), sz = static_cast<std::size_t>(nx) * ny;
   std::uint8_t* out = v.voxels.data();
   std::uint16_t* acc = v.accumulation.data();
-  const Compounding mode = c.o->compounding;
   const double m00 = m(0, 0), m01 = m(0, 1), m03 = m(0, 3);
   const double m10 = m(1, 0), m11 = m(1, 1), m13 = m(1, 3);
   const double m20 = m(2, 0), m21 = m(2, 1), m23 = m(2, 3);
   const bool whole = slab.z0 == 0 && slab.z1 == nz;
+  constexpr std::size_t kNone = ~std::size_t{0};
   for (int y = c.clip_y0; y <= c.clip_y1; ++y) {
     const double by0 = m01 * y, by1 = m11 * y, by2 = m21 * y;
     int lo = c.clip_x0, hi = c.clip_x1;
     if (!whole) column_range(m20, by2 + m23, slab.z0 - 1, slab.z1, c.clip_x0, c.clip_x1, &lo, &hi);
     const std::uint8_t* row = f.pixels + static_cast<std::size_t>(y) * c.width;
+    // The cached cell: key = index of corner 0 and which axes have a second corner.
+    std::size_t key = kNone;
+    std::size_t idx[8];
+    bool own[8];  // corner is a distinct voxel of this slab (loaded, updated, stored)
+    // Values and accumulations as doubles (exact small integers): the 8 corner updates are
+    // independent lanes that the compiler turns into vector arithmetic.
+    alignas(64) double o[8], a[8], ownd[8];
+    auto flush = [&] {
+      if (key == kNone) return;
+      for (int j = 0; j < 8; ++j)
+        if (own[j]) {
+          out[idx[j]] = static_cast<std::uint8_t>(static_cast<int>(o[j]));
+          acc[idx[j]] = static_cast<std::uint16_t>(static_cast<int>(a[j]));
+        }
+    };
     for (int x = lo; x <= hi; ++x) {
-      if (c.fan && !in_fan(c, x, y)) continue;
-      if (c.mask && !c.mask[static_cast<std::size_t>(y) * c.width + x]) continue;
-      const std::uint8_t in = row[x];
-      if (c.reject && in < c.reject_threshold) continue;
+      if (kPixelChecks) {
+        if (c.fan && !in_fan(c, x, y)) continue;
+        if (c.mask && !c.mask[static_cast<std::size_t>(y) * c.width + x]) continue;
+        if (c.reject && row[x] < c.reject_threshold) continue;
+      }
+      const int in = row[x];
       const double px = (m00 * x + by0) + m03;
       const double py = (m10 * x + by1) + m13;
       const double pz = (m20 * x + by2) + m23;
       const int x0 = fast_floor(px), y0 = fast_floor(py), z0 = fast_floor(pz);
       const double fx = px - x0, fy = py - y0, fz = pz - z0;
-      const int x1 = x0 + (fx != 0), y1 = y0 + (fy != 0), z1 = z0 + (fz != 0);
+      const int ex = fx != 0, ey = fy != 0, ez = fz != 0;
+      const int x1 = x0 + ex, y1 = y0 + ey, z1 = z0 + ez;
       if ((x0 | (nx - 1 - x1) | y0 | (ny - 1 - y1) | z0 | (nz - 1 - z1)) < 0) continue;
       if (z1 < slab.z0 || z0 >= slab.z1) continue;
+      const std::size_t base = static_cast<std::size_t>(x0) + y0 * sy + z0 * sz;
+      const std::size_t k = (base << 3) | static_cast<std::size_t>(ex << 2 | ey << 1 | ez);
+      if (k != key) {
+        flush();
+        key = k;
+        // Corner j: bit 2 = x1, bit 1 = y1, bit 0 = z1 (PLUS's corner order).
+        for (int j = 0; j < 8; ++j) {
+          const int dx = j >> 2 & 1, dy = j >> 1 & 1, dz = j & 1;
+          const int cz = z0 + dz * ez;
+          own[j] = (!dx || ex) && (!dy || ey) && (!dz || ez) && cz >= slab.z0 && cz < slab.z1;
+          idx[j] = base + static_cast<std::size_t>(dx * ex) + static_cast<std::size_t>(dy * ey) * sy + static_cast<std::size_t>(dz * ez) * sz;
+          ownd[j] = own[j] ? 1.0 : 0.0;
+          o[j] = own[j] ? out[idx[j]] : 0.0;
+          a[j] = own[j] ? acc[idx[j]] : 0.0;
+        }
+      }
       const double rx = 1 - fx, ry = 1 - fy, rz = 1 - fz;
       const double ryrz = ry * rz, ryfz = ry * fz, fyrz = fy * rz, fyfz = fy * fz;
-      const double w[8] = {rx * ryrz, rx * ryfz, rx * fyrz, rx * fyfz, fx * ryrz, fx * ryfz, fx * fyrz, fx * fyfz};
-      const int cx[8] = {x0, x0, x0, x0, x1, x1, x1, x1};
-      const int cy[8] = {y0, y0, y1, y1, y0, y0, y1, y1};
-      const int cz[8] = {z0, z1, z0, z1, z0, z1, z0, z1};
+      alignas(32) const double w[8] = {rx * ryrz, rx * ryfz, rx * fyrz, rx * fyfz, fx * ryrz, fx * ryfz, fx * fyrz, fx * fyfz};
+      if (kMode == Compounding::kMean) {
+        if (kAvx2) mean_corners_avx2(o, a, w, ownd, in);
+        else mean_corners(o, a, w, ownd, in);
+        continue;
+      }
       // PLUS visits the corners from the last to the first.
       for (int j = 7; j >= 0; --j) {
-        if (w[j] == 0) continue;
-        if (cz[j] < slab.z0 || cz[j] >= slab.z1) continue;
-        const std::size_t idx = static_cast<std::size_t>(cx[j]) + cy[j] * sy + cz[j] * sz;
-        double a = acc[idx];
+        if (w[j] == 0 || !own[j]) continue;
         const double fj = w[j];
-        switch (mode) {
-          case Compounding::kMean: {
-            const double r = acc[idx] / static_cast<double>(kWholePixel);
-            a = fj + r;
-            out[idx] = static_cast<std::uint8_t>(fast_round((fj * in + r * out[idx]) / a));
-            a *= kWholePixel;
-            break;
+        double na = a[j];
+        if (kMode == Compounding::kMaximum) {
+          if (fj >= 0.125 && in > o[j]) {
+            o[j] = in;
+            na = fj * kWholePixel;
           }
-          case Compounding::kMaximum:
-            if (fj >= 0.125 && in > out[idx]) {
-              out[idx] = in;
-              a = fj * kWholePixel;
-            }
-            break;
-          case Compounding::kLatest:
-            if (fj >= 0.125) {
-              out[idx] = in;
-              a = fj * kWholePixel;
-            }
-            break;
+        } else {
+          if (fj >= 0.125) {
+            o[j] = in;
+            na = fj * kWholePixel;
+          }
         }
-        acc[idx] = a < kAccumulationMax ? static_cast<std::uint16_t>(fast_round(a)) : static_cast<std::uint16_t>(kAccumulationMax);
+        a[j] = na < kAccumulationMax ? fast_round(na) : kAccumulationMax;
       }
     }
+    flush();
+  }
+}
+
+template <Compounding kMode, bool kPixelChecks>
+void insert_linear_mode(const Context& c, const FrameToInsert& f, const Eigen::Matrix4d& m, Slab slab) {
+  insert_linear_body<kMode, kPixelChecks, false>(c, f, m, slab);
+}
+
+// The same code compiled for AVX2 (4-wide double division and rounding), chosen at run time.
+__attribute__((target("avx2"))) void insert_linear_mean_avx2(const Context& c, const FrameToInsert& f,
+                                                             const Eigen::Matrix4d& m, Slab slab, bool checks) {
+  if (checks) insert_linear_body<Compounding::kMean, true, true>(c, f, m, slab);
+  else insert_linear_body<Compounding::kMean, false, true>(c, f, m, slab);
+}
+
+void insert_linear(const Context& c, const FrameToInsert& f, const Eigen::Matrix4d& m, Slab slab) {
+  const bool checks = c.fan || c.mask || c.reject;
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  if (c.o->compounding == Compounding::kMean && avx2) return insert_linear_mean_avx2(c, f, m, slab, checks);
+  switch (c.o->compounding) {
+    case Compounding::kMean:
+      return checks ? insert_linear_mode<Compounding::kMean, true>(c, f, m, slab)
+                    : insert_linear_mode<Compounding::kMean, false>(c, f, m, slab);
+    case Compounding::kMaximum:
+      return checks ? insert_linear_mode<Compounding::kMaximum, true>(c, f, m, slab)
+                    : insert_linear_mode<Compounding::kMaximum, false>(c, f, m, slab);
+    case Compounding::kLatest:
+      return checks ? insert_linear_mode<Compounding::kLatest, true>(c, f, m, slab)
+                    : insert_linear_mode<Compounding::kLatest, false>(c, f, m, slab);
   }
 }
 
