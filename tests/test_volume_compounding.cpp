@@ -139,6 +139,22 @@ TEST(VolumeCompounding, TwoThreadsGiveTheSameVolumeAsOne) {
     }
 }
 
+TEST(VolumeCompounding, VectorAndPortableCodeGiveTheSameVolume) {
+  const Sweep s = make_sweep(160, 120, 30, 9);
+  for (auto interp : {Interpolation::kNearest, Interpolation::kLinear})
+    for (auto comp : {Compounding::kMean, Compounding::kMaximum, Compounding::kLatest}) {
+      CompoundOptions o;
+      o.interpolation = interp;
+      o.compounding = comp;
+      set_vector_instructions(false);
+      const Volume portable = run(s, o);
+      set_vector_instructions(true);
+      const Volume vector = run(s, o);
+      EXPECT_EQ(portable.voxels, vector.voxels) << interpolation_name(interp) << " " << compounding_name(comp);
+      EXPECT_EQ(portable.accumulation, vector.accumulation) << interpolation_name(interp) << " " << compounding_name(comp);
+    }
+}
+
 TEST(VolumeCompounding, MeanMaxLatestOnOverlappingConstantFrames) {
   // Two identical poses: frame A all 100, frame B all 200 -> mean 150, max 200, latest 200.
   TrackedFrames f;
@@ -212,6 +228,11 @@ TEST(VolumeHoleFilling, StickAndGaussianFillGapsBetweenSparseFrames) {
     EXPECT_EQ(before, 6u * 20 * 20);  // 16 planes, frames on every third
     EXPECT_EQ(filled_voxels(v), v.count()) << "all gaps between frames filled";
     EXPECT_EQ(r.holes_filled, v.count() - before);
+    Volume again = output_geometry(frames, 40, 40, o);
+    insert_frames(&again, frames, 40, 40, o);
+    h.threads = 2;
+    fill_holes(&again, h);
+    EXPECT_EQ(again.voxels, v.voxels) << "two threads fill the same";
     if (kernel == HoleKernel::kStick) {
       // Plane z=1 lies between frames 0 (50) and 1 (70), a third of the way: 56.7 -> 57.
       EXPECT_EQ(v.voxels[10 + 20 * (10 + 20 * 1)], 57);

@@ -3,6 +3,7 @@
 #include <immintrin.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <thread>
 
@@ -36,6 +37,12 @@ struct Reciprocals {
   std::uint32_t divide(std::uint32_t x, int d) const { return static_cast<std::uint32_t>((x * m[static_cast<std::size_t>(d)]) >> 32); }
 };
 const Reciprocals kReciprocals;
+
+std::atomic<bool> g_vector_instructions{true};
+bool use_avx2() {
+  static const bool supported = __builtin_cpu_supports("avx2");
+  return supported && g_vector_instructions.load(std::memory_order_relaxed);
+}
 
 struct Slab {
   int z0, z1;  // voxel planes [z0, z1)
@@ -75,12 +82,44 @@ inline void column_range(double mz0, double bz, double zlo, double zhi, int x0, 
   *hi = static_cast<int>(hb);
 }
 
+// Voxel index (or -1 outside the volume/slab) of pixels x0..x0+3 of a row, 4 at a time:
+// PLUS's per-pixel arithmetic (m0 * x + b) + m3 and fast rounding, in AVX2 doubles.
+__attribute__((target("avx2"))) inline void nearest_indices_avx2(int x0, int count, const double* mrow, const double* brow,
+                                                                const int* n, Slab slab, std::int32_t* out_idx) {
+  const __m256d big = _mm256_set1_pd(103079215104.5), bigi = _mm256_set1_pd(103079215104.0);
+  const __m256d m0 = _mm256_set1_pd(mrow[0]), m1 = _mm256_set1_pd(mrow[1]), m2 = _mm256_set1_pd(mrow[2]);
+  const __m256d b0 = _mm256_set1_pd(brow[0]), b1 = _mm256_set1_pd(brow[1]), b2 = _mm256_set1_pd(brow[2]);
+  const __m256d t0 = _mm256_set1_pd(brow[3]), t1 = _mm256_set1_pd(brow[4]), t2 = _mm256_set1_pd(brow[5]);
+  const __m256d zero = _mm256_setzero_pd();
+  const __m256d hx = _mm256_set1_pd(n[0] - 1), hy = _mm256_set1_pd(n[1] - 1);
+  const __m256d zlo = _mm256_set1_pd(slab.z0), zhi = _mm256_set1_pd(slab.z1 - 1);
+  const __m256d sy = _mm256_set1_pd(n[0]), sz = _mm256_set1_pd(static_cast<double>(n[0]) * n[1]);
+  const __m256d step = _mm256_set_pd(3, 2, 1, 0);
+  for (int k = 0; k < count; k += 4) {
+    const __m256d xv = _mm256_add_pd(_mm256_set1_pd(x0 + k), step);
+    const __m256d px = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(m0, xv), b0), t0);
+    const __m256d py = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(m1, xv), b1), t1);
+    const __m256d pz = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(m2, xv), b2), t2);
+    const __m256d ix = _mm256_sub_pd(_mm256_floor_pd(_mm256_add_pd(px, big)), bigi);
+    const __m256d iy = _mm256_sub_pd(_mm256_floor_pd(_mm256_add_pd(py, big)), bigi);
+    const __m256d iz = _mm256_sub_pd(_mm256_floor_pd(_mm256_add_pd(pz, big)), bigi);
+    __m256d ok = _mm256_and_pd(_mm256_cmp_pd(ix, zero, _CMP_GE_OQ), _mm256_cmp_pd(ix, hx, _CMP_LE_OQ));
+    ok = _mm256_and_pd(ok, _mm256_and_pd(_mm256_cmp_pd(iy, zero, _CMP_GE_OQ), _mm256_cmp_pd(iy, hy, _CMP_LE_OQ)));
+    ok = _mm256_and_pd(ok, _mm256_and_pd(_mm256_cmp_pd(iz, zlo, _CMP_GE_OQ), _mm256_cmp_pd(iz, zhi, _CMP_LE_OQ)));
+    const __m256d idx = _mm256_add_pd(_mm256_add_pd(ix, _mm256_mul_pd(iy, sy)), _mm256_mul_pd(iz, sz));
+    const __m256d sel = _mm256_blendv_pd(_mm256_set1_pd(-1.0), idx, ok);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(out_idx + k), _mm256_cvtpd_epi32(sel));
+  }
+}
+
 // Nearest-neighbour insertion of one frame into a slab. Consecutive pixels of a row mostly
 // land in the same voxel (pixels are several times smaller than voxels), so the voxel being
 // updated is kept in registers until the row moves on: the same sequence of updates as PLUS,
-// without a store and reload per pixel.
-template <Compounding kMode, bool kPixelChecks>
-void insert_nearest_mode(const Context& c, const FrameToInsert& f, const Eigen::Matrix4d& m, Slab slab) {
+// without a store and reload per pixel. With AVX2 the voxel indices of a row are computed
+// four pixels at a time first.
+template <Compounding kMode, bool kPixelChecks, bool kAvx2>
+__attribute__((always_inline)) inline void insert_nearest_body(const Context& c, const FrameToInsert& f,
+                                                               const Eigen::Matrix4d& m, Slab slab) {
   Volume& v = *c.v;
   const int nx = v.size[0], ny = v.size[1], nz = v.size[2];
   const std::size_t sy = static_cast<std::size_t>(nx), sz = static_cast<std::size_t>(nx) * ny;
@@ -91,11 +130,62 @@ void insert_nearest_mode(const Context& c, const FrameToInsert& f, const Eigen::
   const double m20 = m(2, 0), m21 = m(2, 1), m23 = m(2, 3);
   const bool whole = slab.z0 == 0 && slab.z1 == nz;
   constexpr std::size_t kNone = ~std::size_t{0};
+  std::vector<std::int32_t> row_idx(kAvx2 ? static_cast<std::size_t>(c.width + 8) : 0);
+  const double mrow[3] = {m00, m10, m20};
+  const int dims[3] = {nx, ny, nz};
   for (int y = c.clip_y0; y <= c.clip_y1; ++y) {
     const double by0 = m01 * y, by1 = m11 * y, by2 = m21 * y;
     int lo = c.clip_x0, hi = c.clip_x1;
     if (!whole) column_range(m20, by2 + m23, slab.z0 - 0.5, slab.z1 - 0.5, c.clip_x0, c.clip_x1, &lo, &hi);
+    if (lo > hi) continue;
+    if (kAvx2) {
+      const double brow[6] = {by0, by1, by2, m03, m13, m23};
+      nearest_indices_avx2(lo, hi - lo + 1, mrow, brow, dims, slab, row_idx.data());
+    }
     const std::uint8_t* row = f.pixels + static_cast<std::size_t>(y) * c.width;
+    if (kAvx2 && !kPixelChecks) {
+      // Runs of pixels in the same voxel: load the voxel once, fold the run, store once.
+      const std::int32_t* ri = row_idx.data() - lo;
+      int x = lo;
+      while (x <= hi) {
+        const std::int32_t k = ri[x];
+        int e = x + 1;
+        while (e <= hi && ri[e] == k) ++e;
+        if (k >= 0) {
+          const std::size_t idx = static_cast<std::size_t>(k);
+          int o = out[idx], a = acc[idx];
+          for (int p = x; p < e; ++p) {
+            const int in = row[p];
+            if (kMode == Compounding::kMean) {
+              if (a <= kAccumulationThreshold) {
+                const int na = a + kWholePixel;
+                if ((a & 0xff) == 0) {
+                  const int n = a >> 8;
+                  o = static_cast<int>(kReciprocals.divide(static_cast<std::uint32_t>(in + o * n), n + 1));
+                } else {
+                  o = (in * kWholePixel + o * a) / na;
+                }
+                a = na < kAccumulationMax ? na : kAccumulationMax;
+              } else {
+                o = static_cast<std::uint8_t>(0.99609375 * in + 0.00390625 * o);
+              }
+            } else {
+              if (kMode == Compounding::kMaximum) {
+                if (in > o) o = in;
+              } else {
+                o = in;
+              }
+              const int na = a + kWholePixel;
+              a = na < kAccumulationMax ? na : kAccumulationMax;
+            }
+          }
+          out[idx] = static_cast<std::uint8_t>(o);
+          acc[idx] = static_cast<std::uint16_t>(a);
+        }
+        x = e;
+      }
+      continue;
+    }
     std::size_t cur = kNone;
     int o = 0, a = 0;  // the cached voxel's value and accumulation
     for (int x = lo; x <= hi; ++x) {
@@ -105,13 +195,20 @@ void insert_nearest_mode(const Context& c, const FrameToInsert& f, const Eigen::
         if (c.reject && row[x] < c.reject_threshold) continue;
       }
       const int in = row[x];
-      const double px = (m00 * x + by0) + m03;
-      const double py = (m10 * x + by1) + m13;
-      const double pz = (m20 * x + by2) + m23;
-      const int ix = fast_round(px), iy = fast_round(py), iz = fast_round(pz);
-      if ((ix | (nx - 1 - ix) | iy | (ny - 1 - iy) | iz | (nz - 1 - iz)) < 0) continue;
-      if (iz < slab.z0 || iz >= slab.z1) continue;
-      const std::size_t idx = static_cast<std::size_t>(ix) + iy * sy + iz * sz;
+      std::size_t idx;
+      if (kAvx2) {
+        const std::int32_t k = row_idx[static_cast<std::size_t>(x - lo)];
+        if (k < 0) continue;
+        idx = static_cast<std::size_t>(k);
+      } else {
+        const double px = (m00 * x + by0) + m03;
+        const double py = (m10 * x + by1) + m13;
+        const double pz = (m20 * x + by2) + m23;
+        const int ix = fast_round(px), iy = fast_round(py), iz = fast_round(pz);
+        if ((ix | (nx - 1 - ix) | iy | (ny - 1 - iy) | iz | (nz - 1 - iz)) < 0) continue;
+        if (iz < slab.z0 || iz >= slab.z1) continue;
+        idx = static_cast<std::size_t>(ix) + iy * sy + iz * sz;
+      }
       if (idx != cur) {
         if (cur != kNone) {
           out[cur] = static_cast<std::uint8_t>(o);
@@ -152,8 +249,27 @@ void insert_nearest_mode(const Context& c, const FrameToInsert& f, const Eigen::
   }
 }
 
+template <Compounding kMode, bool kPixelChecks>
+void insert_nearest_mode(const Context& c, const FrameToInsert& f, const Eigen::Matrix4d& m, Slab slab) {
+  insert_nearest_body<kMode, kPixelChecks, false>(c, f, m, slab);
+}
+
+template <Compounding kMode>
+__attribute__((target("avx2"))) void insert_nearest_avx2(const Context& c, const FrameToInsert& f, const Eigen::Matrix4d& m,
+                                                         Slab slab, bool checks) {
+  if (checks) insert_nearest_body<kMode, true, true>(c, f, m, slab);
+  else insert_nearest_body<kMode, false, true>(c, f, m, slab);
+}
+
 void insert_nearest(const Context& c, const FrameToInsert& f, const Eigen::Matrix4d& m, Slab slab) {
   const bool checks = c.fan || c.mask || c.reject;
+  if (use_avx2()) {
+    switch (c.o->compounding) {
+      case Compounding::kMean: return insert_nearest_avx2<Compounding::kMean>(c, f, m, slab, checks);
+      case Compounding::kMaximum: return insert_nearest_avx2<Compounding::kMaximum>(c, f, m, slab, checks);
+      case Compounding::kLatest: return insert_nearest_avx2<Compounding::kLatest>(c, f, m, slab, checks);
+    }
+  }
   switch (c.o->compounding) {
     case Compounding::kMean:
       return checks ? insert_nearest_mode<Compounding::kMean, true>(c, f, m, slab)
@@ -318,8 +434,7 @@ __attribute__((target("avx2"))) void insert_linear_mean_avx2(const Context& c, c
 
 void insert_linear(const Context& c, const FrameToInsert& f, const Eigen::Matrix4d& m, Slab slab) {
   const bool checks = c.fan || c.mask || c.reject;
-  static const bool avx2 = __builtin_cpu_supports("avx2");
-  if (c.o->compounding == Compounding::kMean && avx2) return insert_linear_mean_avx2(c, f, m, slab, checks);
+  if (c.o->compounding == Compounding::kMean && use_avx2()) return insert_linear_mean_avx2(c, f, m, slab, checks);
   switch (c.o->compounding) {
     case Compounding::kMean:
       return checks ? insert_linear_mode<Compounding::kMean, true>(c, f, m, slab)
@@ -491,6 +606,8 @@ bool frame_is_empty(const std::uint8_t* frame, int width, int height, const std:
   }
   return inside == 0 || lit < min_share * inside;
 }
+
+void set_vector_instructions(bool enabled) { g_vector_instructions = enabled; }
 
 std::size_t filled_voxels(const Volume& v) {
   std::size_t n = 0;

@@ -109,4 +109,8 @@ FrameSelection select_frames(const TrackedFrames& tracked, const std::string& im
 
 std::size_t filled_voxels(const Volume& v);
 
+// Vector instructions (AVX2, chosen at run time when the CPU has them) give bit-identical
+// volumes; tests switch them off to check that against the portable code.
+void set_vector_instructions(bool enabled);
+
 }  // namespace robus::volume

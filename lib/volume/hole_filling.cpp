@@ -1,6 +1,7 @@
 #include "volume/hole_filling.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <thread>
 
@@ -11,6 +12,10 @@ namespace {
 // One direction of each of the 13 lines through a voxel.
 constexpr int kSticks[13][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1},  {1, 1, 0},  {1, -1, 0}, {1, 0, 1}, {1, 0, -1},
                                 {0, 1, 1}, {0, 1, -1}, {1, 1, 1}, {1, 1, -1}, {1, -1, 1}, {1, -1, -1}};
+
+// Length of one step along each stick (voxels).
+const double kStickStep[13] = {1, 1, 1, M_SQRT2, M_SQRT2, M_SQRT2, M_SQRT2, M_SQRT2, M_SQRT2,
+                               1.7320508075688772, 1.7320508075688772, 1.7320508075688772, 1.7320508075688772};
 
 struct Candidate {
   double length;
@@ -49,6 +54,9 @@ HoleFillingResult fill_holes(Volume* v, const HoleFillingOptions& o) {
   auto known = [&](int x, int y, int z) {
     return x >= 0 && y >= 0 && z >= 0 && x < nx && y < ny && z < nz && acc[x + y * sy + z * sz] > 0;
   };
+  std::array<std::ptrdiff_t, 13> offsets{};
+  for (int k = 0; k < 13; ++k)
+    offsets[static_cast<std::size_t>(k)] = kSticks[k][0] + kSticks[k][1] * static_cast<std::ptrdiff_t>(sy) + kSticks[k][2] * static_cast<std::ptrdiff_t>(sz);
   // Gaussian weights of the kernel cube.
   const int half = std::max(0, o.size / 2);
   std::vector<double> gw;
@@ -70,19 +78,31 @@ HoleFillingResult fill_holes(Volume* v, const HoleFillingOptions& o) {
           if (o.kernel == HoleKernel::kStick) {
             cands.clear();
             const int limit = o.stick_length_limit;
-            for (const auto& d : kSticks) {
+            // Away from the borders every probe is in the volume: step by linear offsets.
+            const bool interior = x >= limit && y >= limit && z >= limit && x < nx - limit && y < ny - limit && z < nz - limit;
+            for (int k = 0; k < 13; ++k) {
+              const auto& d = kSticks[k];
               int a = 0, b = 0;  // steps to the known voxel on each side
-              for (int s = 1; s < limit; ++s)
-                if (known(x + s * d[0], y + s * d[1], z + s * d[2])) { a = s; break; }
-              if (!a) continue;
-              for (int s = 1; s + a <= limit; ++s)
-                if (known(x - s * d[0], y - s * d[1], z - s * d[2])) { b = s; break; }
+              if (interior) {
+                const std::ptrdiff_t off = offsets[static_cast<std::size_t>(k)];
+                const std::ptrdiff_t i0 = static_cast<std::ptrdiff_t>(idx);
+                for (int st = 1; st < limit; ++st)
+                  if (acc[static_cast<std::size_t>(i0 + st * off)]) { a = st; break; }
+                if (!a) continue;
+                for (int st = 1; st + a <= limit; ++st)
+                  if (acc[static_cast<std::size_t>(i0 - st * off)]) { b = st; break; }
+              } else {
+                for (int st = 1; st < limit; ++st)
+                  if (known(x + st * d[0], y + st * d[1], z + st * d[2])) { a = st; break; }
+                if (!a) continue;
+                for (int st = 1; st + a <= limit; ++st)
+                  if (known(x - st * d[0], y - st * d[1], z - st * d[2])) { b = st; break; }
+              }
               if (!b) continue;
               const double va = src[(x + a * d[0]) + (y + a * d[1]) * sy + (z + a * d[2]) * sz];
               const double vb = src[(x - b * d[0]) + (y - b * d[1]) * sy + (z - b * d[2]) * sz];
               // The nearer end weighs more.
-              const double len = (a + b) * std::sqrt(double(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
-              cands.push_back({len, (va * b + vb * a) / (a + b)});
+              cands.push_back({(a + b) * kStickStep[k], (va * b + vb * a) / (a + b)});
             }
             if (cands.empty()) continue;
             const std::size_t use = std::min<std::size_t>(cands.size(), static_cast<std::size_t>(std::max(1, o.number_of_sticks_to_use)));
