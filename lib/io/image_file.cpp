@@ -59,6 +59,9 @@ std::vector<std::uint8_t> inflate_all(const std::string& path, const char* data,
   const int rc = inflate(&zs, Z_FINISH);
   const std::size_t produced = expected - zs.avail_out;
   inflateEnd(&zs);
+  if (rc == Z_STREAM_END && produced != expected)
+    throw InputError(path, "compressed data is corrupt or truncated (" + std::to_string(produced) + " of " +
+                               std::to_string(expected) + " bytes the header declares)");
   if (rc != Z_STREAM_END) {
     if (rc == Z_BUF_ERROR && zs.avail_out == 0)
       throw InputError(path, "compressed data holds more than the " + std::to_string(expected) +

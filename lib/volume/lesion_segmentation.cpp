@@ -391,6 +391,11 @@ LesionSegmentation segment_lesion(const io::ImageFile& v, const LesionSegmentati
     box[static_cast<std::size_t>(2 * a + 1)] = std::min(v.size[static_cast<std::size_t>(a)] - 1, box[static_cast<std::size_t>(2 * a + 1)]);
     if (box[static_cast<std::size_t>(2 * a)] > box[static_cast<std::size_t>(2 * a + 1)]) throw UsageError("--roi does not overlap the volume");
   }
+  for (int a = 0; a < 3; ++a) {
+    const long si_a = std::lround(si[a]);
+    if (si_a < box[static_cast<std::size_t>(2 * a)] || si_a > box[static_cast<std::size_t>(2 * a + 1)])
+      throw UsageError("--seed lies outside the --roi");
+  }
   io::ImageFile sub;
   sub.size = {box[1] - box[0] + 1, box[3] - box[2] + 1, box[5] - box[4] + 1};
   sub.spacing = v.spacing;

@@ -1,0 +1,110 @@
+# compound end to end on PLUS's N-wire freehand sweep with its PLUS configuration (against the
+# volume PLUS reconstructed), threads, formats, options, and refusals of bad input.
+source "$(dirname "$0")/lib.sh"
+C="$BIN/compound"
+PLUS="$SRC/examples/plus"
+SEQ="$PLUS/NwirePhantomFreehand.igs.mha"
+CFG="$PLUS/PlusDeviceSet_NwirePhantomFreehand_vtkVolumeReconstructorTest2.xml"
+REF="$PLUS/NwirePhantomFreehandReconstructed.mha"
+
+cat > "$WORK/vol.py" <<'PY'
+import sys, zlib, gzip, numpy as np
+def read(p):
+    b = open(p, "rb").read()
+    if b.startswith(b"NRRD"):
+        i = b.index(b"\n\n") + 2
+        h = {}
+        for l in b[:i].decode().splitlines()[1:]:
+            if ": " in l and not l.startswith("#"): k, v = l.split(": ", 1); h[k] = v
+        dims = [int(x) for x in h["sizes"].split()]
+        d = gzip.decompress(b[i:]) if h["encoding"] == "gzip" else b[i:]
+        org = np.array([float(x) for x in h["space origin"].strip("()").split(",")])
+        sp = np.array([float(v.strip("()").split(",")[k]) for k, v in enumerate(h["space directions"].split())])
+    else:
+        i = b.index(b"ElementDataFile = LOCAL\n") + 24
+        h = dict(l.split(" = ", 1) for l in b[:i].decode("latin1").splitlines() if " = " in l)
+        dims = [int(x) for x in h["DimSize"].split()]
+        d = zlib.decompress(b[i:]) if h.get("CompressedData") == "True" else b[i:]
+        org = np.array([float(x) for x in h["Offset"].split()])
+        sp = np.array([float(x) for x in h["ElementSpacing"].split()])
+    return np.frombuffer(d, np.uint8)[: np.prod(dims)].reshape(dims[::-1]), org, sp
+PY
+
+# Figure 1: PLUS's configuration unchanged -> PLUS's volume, voxel for voxel.
+"$C" "$SEQ" --plus-config "$CFG" -o "$WORK/n1.mha" --report "$WORK/n1.json" -q && pass || fail "N-wire run"
+/usr/bin/python3 - "$WORK/n1.mha" "$REF" "$WORK/n1.json" <<'PY' && pass || fail "N-wire equals PLUS"
+import sys, json, numpy as np
+sys.path.insert(0, sys.argv[1].rsplit("/", 1)[0]); from vol import read
+a, oa, sa = read(sys.argv[1]); r, orr, sr = read(sys.argv[2])
+assert a.shape == r.shape == (74, 104, 101), (a.shape, r.shape)
+assert np.allclose(oa, orr, atol=1e-3) and np.allclose(sa, 0.5), (oa, orr, sa)
+nz = r > 0
+both = nz & (a > 0)
+cov = both.sum() / nz.sum(); mad = np.abs(a[both].astype(int) - r[both]).mean()
+print(f"N-wire: PLUS non-empty {nz.sum()}, robus fills {both.sum()} (share {cov:.4f}), MAD {mad:.4f}, differing voxels {np.count_nonzero(a != r)}")
+assert cov >= 0.995 and mad <= 1.0 and np.count_nonzero(a != r) == 0
+j = json.load(open(sys.argv[3]))
+assert j["frames_inserted"] == 97 and j["interpolation"] == "linear" and j["compounding"] == "mean", j
+PY
+# Two threads: the same volume (bytes of the voxel data) as one; NRRD holds the same voxels.
+"$C" "$SEQ" --plus-config "$CFG" -o "$WORK/n2.nrrd" --threads 2 -q && pass || fail "2 threads nrrd"
+"$C" "$SEQ" --plus-config "$CFG" -o "$WORK/nn1.mha" --interpolation nearest --compounding max --report "$WORK/nn1.json" -q && \
+"$C" "$SEQ" --plus-config "$CFG" -o "$WORK/nn2.mha" --interpolation nearest --compounding max --threads 2 -q && pass || fail "nearest max"
+/usr/bin/python3 - "$WORK" <<'PY' && pass || fail "threads and formats agree"
+import sys, numpy as np
+sys.path.insert(0, sys.argv[1]); from vol import read
+w = sys.argv[1]
+a, oa, _ = read(f"{w}/n1.mha"); b, ob, _ = read(f"{w}/n2.nrrd")
+assert np.array_equal(a, b) and np.allclose(oa, ob), "nrrd, 2 threads"
+c, _, _ = read(f"{w}/nn1.mha"); d, _, _ = read(f"{w}/nn2.mha")
+assert np.array_equal(c, d) and (c > 0).sum() > 5000
+assert (c.astype(int) >= 0).all() and c.max() >= a.max(), "max compounding is at least the mean"
+PY
+# Options: spacing, clip, hole filling (fills more voxels), extent.
+"$C" "$SEQ" --plus-config "$CFG" -o "$WORK/s1.mha" --spacing 1 --report "$WORK/s1.json" -q && pass || fail "--spacing"
+"$C" "$SEQ" --plus-config "$CFG" -o "$WORK/h.mha" --interpolation nearest --fill-holes --report "$WORK/h.json" -q && pass || fail "--fill-holes"
+"$C" "$SEQ" --plus-config "$CFG" -o "$WORK/c.mha" --clip 300,100,200,200 --report "$WORK/c.json" -q && pass || fail "--clip"
+"$C" "$SEQ" --plus-config "$CFG" -o "$WORK/e.mha" --extent -10,-120,-40,10,-100,-20 --report "$WORK/e.json" -q && pass || fail "--extent"
+/usr/bin/python3 - "$WORK" <<'PY' && pass || fail "option figures"
+import json, sys
+w = sys.argv[1]
+n1, s1, h, c, e, nn1 = (json.load(open(f"{w}/{k}.json")) for k in ("n1", "s1", "h", "c", "e", "nn1"))
+assert s1["size"] == [51, 52, 37] and s1["spacing_mm"] == [1, 1, 1], s1["size"]
+assert h["holes_filled"] > 10000 and h["voxels_filled"] == nn1["voxels_filled"] + h["holes_filled"], (h, nn1)
+assert all(cs < ns for cs, ns in zip(c["size"], n1["size"])), (c["size"], n1["size"])
+assert e["size"] == [41, 41, 41] and e["origin_mm"] == [-10, -120, -40], e
+PY
+
+# Bad input: exit 2, a clear message, no volume left behind.
+/usr/bin/python3 - "$SEQ" "$CFG" "$WORK" <<'PY'
+import sys, re
+seq, cfg, w = sys.argv[1:]
+b = open(seq, "rb").read(); i = b.index(b"ElementDataFile = LOCAL\n") + 24
+head, data = b[:i].decode("latin1"), b[i:]
+put = lambda n, h, d=data: open(f"{w}/{n}", "wb").write(h.encode("latin1") + d)
+put("noref.mha", re.sub(r"Seq_Frame\d+_ReferenceToTrackerTransform(Status)? = [^\n]*\n", "", head))
+put("short.mha", head.replace("DimSize = 820 616 97", "DimSize = 820 620 97"))
+put("sing.mha", re.sub(r"(Seq_Frame\d+_ProbeToTrackerTransform) = [^\n]*", r"\1 = 1 0 0 0 0 1 0 0 0 0 0 0 0 0 0 1", head))
+x = open(cfg).read()
+open(f"{w}/broken.xml", "w").write(x.replace("</CoordinateDefinitions>", ""))
+open(f"{w}/mode.xml", "w").write(x.replace('CompoundingMode="MEAN"', 'CompoundingMode="MEDIAN"'))
+open(f"{w}/singular.xml", "w").write(re.sub(r'Matrix="-0.0094[^"]*"', 'Matrix="0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1"', x))
+open(f"{w}/norecon.xml", "w").write(re.sub(r"<VolumeReconstruction[^>]*/>", "", x))
+PY
+expect_exit 2 "$WORK/b1.mha" "no transform chain from Image to Reference" -- "$C" "$WORK/noref.mha" --plus-config "$CFG" -o "$WORK/b1.mha"
+expect_exit 2 "$WORK/b2.mha" "no transform chain from Image to Reference" -- "$C" "$SEQ" -o "$WORK/b2.mha" --reference Reference
+expect_exit 2 "$WORK/b3.mha" "short.mha: compressed data is corrupt or truncated" -- "$C" "$WORK/short.mha" --plus-config "$CFG" -o "$WORK/b3.mha"
+expect_exit 2 "$WORK/b4.mha" "sing.mha: Seq_Frame0000_ProbeToTrackerTransform: matrix is not invertible" -- "$C" "$WORK/sing.mha" --plus-config "$CFG" -o "$WORK/b4.mha"
+expect_exit 2 "$WORK/b5.mha" "broken.xml: line" -- "$C" "$SEQ" --plus-config "$WORK/broken.xml" -o "$WORK/b5.mha"
+expect_exit 2 "$WORK/b6.mha" "CompoundingMode=\"MEDIAN\" is not one of" -- "$C" "$SEQ" --plus-config "$WORK/mode.xml" -o "$WORK/b6.mha"
+expect_exit 2 "$WORK/b7.mha" "singular.xml: line" -- "$C" "$SEQ" --plus-config "$WORK/singular.xml" -o "$WORK/b7.mha"
+expect_exit 2 "$WORK/b8.mha" "no <VolumeReconstruction> element" -- "$C" "$SEQ" --plus-config "$WORK/norecon.xml" -o "$WORK/b8.mha"
+expect_exit 2 "$WORK/b9.mha" "absent.xml: cannot open" -- "$C" "$SEQ" --plus-config "$WORK/absent.xml" -o "$WORK/b9.mha"
+expect_exit 2 "$WORK/b10.mha" "lies outside the 820x616 frames" -- "$C" "$SEQ" --plus-config "$CFG" -o "$WORK/b10.mha" --clip 900,10,20,20
+expect_exit 2 "$WORK/b11.mha" "--clip: expected X,Y,W,H" -- "$C" "$SEQ" --plus-config "$CFG" -o "$WORK/b11.mha" --clip 1,2,3
+expect_exit 2 "$WORK/b12.png" "output must end in .mha or .nrrd" -- "$C" "$SEQ" --plus-config "$CFG" -o "$WORK/b12.png"
+printf 'x' > "$WORK/tiny.png"
+/usr/bin/python3 -c "from PIL import Image; Image.new('L', (100, 100), 255).save('$WORK/mask.png')"
+expect_exit 2 "$WORK/b13.mha" "mask is 100x100, the frames are 820x616" -- "$C" "$SEQ" --plus-config "$CFG" -o "$WORK/b13.mha" --mask "$WORK/mask.png"
+expect_exit 2 "" "output exists" -- "$C" "$SEQ" --plus-config "$CFG" -o "$WORK/n1.mha"
+finish
