@@ -141,9 +141,50 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
   const bool brighter = o.polarity == LesionPolarity::kBright || (o.polarity == LesionPolarity::kAuto && seed_mean >= roi_median);
   // Work on intensities where the lesion is the bright side.
   auto level_of = [&](std::size_t j) { return brighter ? sm[j] : 255.f - sm[j]; };
-  // Priority flood from the seed: level[j] = the best (maximin) intensity of any path from the
-  // seed to j, so the connected component of {I >= T} that holds the seed is {level >= T} for
-  // every threshold T at once.
+  // Enclosure level from the ROI boundary (a minimax flood, as in watershed): enclosure[j] is
+  // the lowest, over all paths from the boundary to j, of the brightest voxel on the path, so
+  // {enclosure >= T} is every voxel walled in by voxels at least T bright -- a bright blob
+  // and a bright ring with its interior (an echogenic rim) alike.
+  std::vector<float> enclosure(v.voxel_count(), -1.f);
+  {
+    using Item = std::pair<float, std::size_t>;
+    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
+    for (int z = box[4]; z <= box[5]; ++z)
+      for (int y = box[2]; y <= box[3]; ++y)
+        for (int x = box[0]; x <= box[1]; ++x) {
+          const std::size_t j = g.idx(x, y, z);
+          if (sm[j] < 0) continue;
+          if (x == box[0] || x == box[1] || y == box[2] || y == box[3] || z == box[4] || z == box[5]) {
+            enclosure[j] = level_of(j);
+            heap.push({enclosure[j], j});
+          }
+        }
+    std::vector<std::uint8_t> done(v.voxel_count(), 0);
+    const std::size_t nxy = static_cast<std::size_t>(g.nx) * g.ny;
+    while (!heap.empty()) {
+      const auto [lv, j] = heap.top();
+      heap.pop();
+      if (done[j]) continue;
+      done[j] = 1;
+      const int x = static_cast<int>(j % g.nx), y = static_cast<int>((j / g.nx) % g.ny), z = static_cast<int>(j / nxy);
+      static const int d6[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+      for (const auto& d : d6) {
+        const int X = x + d[0], Y = y + d[1], Z = z + d[2];
+        if (X < box[0] || X > box[1] || Y < box[2] || Y > box[3] || Z < box[4] || Z > box[5]) continue;
+        const std::size_t k = g.idx(X, Y, Z);
+        if (sm[k] < 0 || done[k]) continue;
+        const float nl = std::max(lv, level_of(k));
+        if (enclosure[k] < 0 || nl < enclosure[k]) {
+          enclosure[k] = nl;
+          heap.push({nl, k});
+        }
+      }
+    }
+    // Empty voxels (no ultrasound) inside the ROI neither wall in nor leak: they stay out.
+  }
+  // Priority flood from the seed over the enclosure levels: level[j] = the best (maximin)
+  // enclosure of any path from the seed to j, so the connected region of {enclosure >= T} that
+  // holds the seed is {level >= T} for every threshold T at once.
   std::vector<float> level(v.voxel_count(), -1.f);
   std::size_t start_voxel = 0;
   {
@@ -152,7 +193,7 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
     // Start at the seed voxel (of the smoothed volume).
     const std::size_t s0 = g.idx(sx, sy, sz);
     start_voxel = s0;
-    level[s0] = level_of(s0);
+    level[s0] = enclosure[s0];
     heap.push({level[s0], s0});
     const std::size_t nxy = static_cast<std::size_t>(g.nx) * g.ny;
     while (!heap.empty()) {
@@ -166,7 +207,7 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
         if (X < box[0] || X > box[1] || Y < box[2] || Y > box[3] || Z < box[4] || Z > box[5]) continue;
         const std::size_t k = g.idx(X, Y, Z);
         if (sm[k] < 0) continue;
-        const float nl = std::min(lv, level_of(k));
+        const float nl = std::min(lv, enclosure[k]);
         if (nl > level[k]) {
           level[k] = nl;
           heap.push({nl, k});
@@ -423,7 +464,8 @@ void write_mpr_png(const std::string& path, const io::ImageFile& v, const Lesion
                     std::clamp(static_cast<int>(std::lround(ci[2])), 0, g.nz - 1)};
   // Field of view: the ROI half size around the centre, in voxels per axis.
   const double half = o.roi_half_size_mm;
-  const double px_mm = std::min({v.spacing[0], v.spacing[1], v.spacing[2]}) / 2.0;  // output pixel size
+  // Output pixels: at least two per voxel and panels of at least 256 pixels.
+  const double px_mm = std::min(std::min({v.spacing[0], v.spacing[1], v.spacing[2]}) / 2.0, 2 * half / 256.0);
   std::vector<cv::Mat> panels;
   const char* names[3] = {"axial (z)", "coronal (y)", "sagittal (x)"};
   for (int fixed = 2; fixed >= 0; --fixed) {
@@ -453,12 +495,15 @@ void write_mpr_png(const std::string& path, const io::ImageFile& v, const Lesion
     cv::putText(colour, names[2 - fixed], cv::Point(8, 22), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 255, 255), 1);
     panels.push_back(colour);
   }
-  cv::Mat all;
-  cv::hconcat(panels, all);
-  char caption[160];
-  std::snprintf(caption, sizeof caption, "mask %.2f cm3  bbox %.2f cm3  d_eq %.1f mm", seg.mask_volume_cm3, seg.bbox_volume_cm3,
-                seg.equivalent_diameter_mm);
-  cv::putText(all, caption, cv::Point(8, all.rows - 10), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 255, 0), 1);
+  cv::Mat row;
+  cv::hconcat(panels, row);
+  cv::Mat all(row.rows + 30, row.cols, CV_8UC3, cv::Scalar(0, 0, 0));
+  row.copyTo(all(cv::Rect(0, 0, row.cols, row.rows)));
+  char caption[200];
+  std::snprintf(caption, sizeof caption, "mask %.2f cm3   min. bounding box %.2f cm3   equivalent diameter %.1f mm   centroid (%.1f, %.1f, %.1f) mm",
+                seg.mask_volume_cm3, seg.bbox_volume_cm3, seg.equivalent_diameter_mm, seg.centroid_mm[0], seg.centroid_mm[1],
+                seg.centroid_mm[2]);
+  cv::putText(all, caption, cv::Point(8, all.rows - 10), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 255, 0), 1);
   AtomicOutput out(path, force);
   if (!cv::imwrite(out.temp_path(), all)) throw RuntimeFailure(path + ": cannot write PNG");
   out.commit();

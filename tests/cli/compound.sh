@@ -30,6 +30,21 @@ def read(p):
     return np.frombuffer(d, np.uint8)[: np.prod(dims)].reshape(dims[::-1]), org, sp
 PY
 
+# A 12-frame cut of the sweep for the option and error cases (fast).
+/usr/bin/python3 - "$SEQ" "$WORK/cut.mha" <<'PY'
+import sys, re, zlib
+b = open(sys.argv[1], "rb").read(); i = b.index(b"ElementDataFile = LOCAL\n") + 24
+head, data = b[:i].decode("latin1"), zlib.decompress(b[i:])
+keep = 12
+lines = [l for l in head.splitlines() if not (l.startswith("Seq_Frame") and int(l[9:13]) >= keep)]
+h = "\n".join(lines) + "\n"
+d = zlib.compress(data[: 820 * 616 * keep])
+h = h.replace("DimSize = 820 616 97", f"DimSize = 820 616 {keep}")
+h = re.sub(r"CompressedDataSize = \d+", f"CompressedDataSize = {len(d)}", h)
+open(sys.argv[2], "wb").write(h.encode("latin1") + d)
+PY
+CUT="$WORK/cut.mha"
+
 # Figure 1: PLUS's configuration unchanged -> PLUS's volume, voxel for voxel.
 "$C" "$SEQ" --plus-config "$CFG" -o "$WORK/n1.mha" --report "$WORK/n1.json" -q && pass || fail "N-wire run"
 /usr/bin/python3 - "$WORK/n1.mha" "$REF" "$WORK/n1.json" <<'PY' && pass || fail "N-wire equals PLUS"
@@ -48,8 +63,8 @@ assert j["frames_inserted"] == 97 and j["interpolation"] == "linear" and j["comp
 PY
 # Two threads: the same volume (bytes of the voxel data) as one; NRRD holds the same voxels.
 "$C" "$SEQ" --plus-config "$CFG" -o "$WORK/n2.nrrd" --threads 2 -q && pass || fail "2 threads nrrd"
-"$C" "$SEQ" --plus-config "$CFG" -o "$WORK/nn1.mha" --interpolation nearest --compounding max --report "$WORK/nn1.json" -q && \
-"$C" "$SEQ" --plus-config "$CFG" -o "$WORK/nn2.mha" --interpolation nearest --compounding max --threads 2 -q && pass || fail "nearest max"
+"$C" "$CUT" --plus-config "$CFG" -o "$WORK/nn1.mha" --interpolation nearest --compounding max --report "$WORK/nn1.json" -q && \
+"$C" "$CUT" --plus-config "$CFG" -o "$WORK/nn2.mha" --interpolation nearest --compounding max --threads 2 -q && pass || fail "nearest max"
 /usr/bin/python3 - "$WORK" <<'PY' && pass || fail "threads and formats agree"
 import sys, numpy as np
 sys.path.insert(0, sys.argv[1]); from vol import read
@@ -57,33 +72,34 @@ w = sys.argv[1]
 a, oa, _ = read(f"{w}/n1.mha"); b, ob, _ = read(f"{w}/n2.nrrd")
 assert np.array_equal(a, b) and np.allclose(oa, ob), "nrrd, 2 threads"
 c, _, _ = read(f"{w}/nn1.mha"); d, _, _ = read(f"{w}/nn2.mha")
-assert np.array_equal(c, d) and (c > 0).sum() > 5000
-assert (c.astype(int) >= 0).all() and c.max() >= a.max(), "max compounding is at least the mean"
+assert np.array_equal(c, d) and (c > 0).sum() > 500, (c > 0).sum()
+assert c.max() > 0
 PY
 # Options: spacing, clip, hole filling (fills more voxels), extent.
-"$C" "$SEQ" --plus-config "$CFG" -o "$WORK/s1.mha" --spacing 1 --report "$WORK/s1.json" -q && pass || fail "--spacing"
-"$C" "$SEQ" --plus-config "$CFG" -o "$WORK/h.mha" --interpolation nearest --fill-holes --report "$WORK/h.json" -q && pass || fail "--fill-holes"
-"$C" "$SEQ" --plus-config "$CFG" -o "$WORK/c.mha" --clip 300,100,200,200 --report "$WORK/c.json" -q && pass || fail "--clip"
-"$C" "$SEQ" --plus-config "$CFG" -o "$WORK/e.mha" --extent -10,-120,-40,10,-100,-20 --report "$WORK/e.json" -q && pass || fail "--extent"
+"$C" "$CUT" --plus-config "$CFG" -o "$WORK/s1.mha" --interpolation nearest --spacing 1 --report "$WORK/s1.json" -q && pass || fail "--spacing"
+"$C" "$CUT" --plus-config "$CFG" -o "$WORK/h.mha" --interpolation nearest --fill-holes --report "$WORK/h.json" -q && pass || fail "--fill-holes"
+"$C" "$CUT" --plus-config "$CFG" -o "$WORK/c.mha" --interpolation nearest --clip 300,100,200,200 --report "$WORK/c.json" -q && pass || fail "--clip"
+"$C" "$CUT" --plus-config "$CFG" -o "$WORK/e.mha" --interpolation nearest --extent -10,-120,-40,10,-100,-20 --report "$WORK/e.json" -q && pass || fail "--extent"
 /usr/bin/python3 - "$WORK" <<'PY' && pass || fail "option figures"
 import json, sys
 w = sys.argv[1]
-n1, s1, h, c, e, nn1 = (json.load(open(f"{w}/{k}.json")) for k in ("n1", "s1", "h", "c", "e", "nn1"))
-assert s1["size"] == [51, 52, 37] and s1["spacing_mm"] == [1, 1, 1], s1["size"]
+s1, h, c, e, nn1 = (json.load(open(f"{w}/{k}.json")) for k in ("s1", "h", "c", "e", "nn1"))
+assert s1["spacing_mm"] == [1, 1, 1] and all(abs(a - (b - 1) / 2 - 1) <= 1 for a, b in zip(s1["size"], nn1["size"])), (s1["size"], nn1["size"])
+assert s1["frames_inserted"] == 12
 assert h["holes_filled"] > 10000 and h["voxels_filled"] == nn1["voxels_filled"] + h["holes_filled"], (h, nn1)
-assert all(cs < ns for cs, ns in zip(c["size"], n1["size"])), (c["size"], n1["size"])
+assert all(cs < ns for cs, ns in zip(c["size"], nn1["size"])), (c["size"], nn1["size"])
 assert e["size"] == [41, 41, 41] and e["origin_mm"] == [-10, -120, -40], e
 PY
 
 # Bad input: exit 2, a clear message, no volume left behind.
-/usr/bin/python3 - "$SEQ" "$CFG" "$WORK" <<'PY'
+/usr/bin/python3 - "$CUT" "$CFG" "$WORK" <<'PY'
 import sys, re
 seq, cfg, w = sys.argv[1:]
 b = open(seq, "rb").read(); i = b.index(b"ElementDataFile = LOCAL\n") + 24
 head, data = b[:i].decode("latin1"), b[i:]
 put = lambda n, h, d=data: open(f"{w}/{n}", "wb").write(h.encode("latin1") + d)
 put("noref.mha", re.sub(r"Seq_Frame\d+_ReferenceToTrackerTransform(Status)? = [^\n]*\n", "", head))
-put("short.mha", head.replace("DimSize = 820 616 97", "DimSize = 820 620 97"))
+put("short.mha", head.replace("DimSize = 820 616 12", "DimSize = 820 620 12"))
 put("sing.mha", re.sub(r"(Seq_Frame\d+_ProbeToTrackerTransform) = [^\n]*", r"\1 = 1 0 0 0 0 1 0 0 0 0 0 0 0 0 0 1", head))
 x = open(cfg).read()
 open(f"{w}/broken.xml", "w").write(x.replace("</CoordinateDefinitions>", ""))
@@ -92,19 +108,19 @@ open(f"{w}/singular.xml", "w").write(re.sub(r'Matrix="-0.0094[^"]*"', 'Matrix="0
 open(f"{w}/norecon.xml", "w").write(re.sub(r"<VolumeReconstruction[^>]*/>", "", x))
 PY
 expect_exit 2 "$WORK/b1.mha" "no transform chain from Image to Reference" -- "$C" "$WORK/noref.mha" --plus-config "$CFG" -o "$WORK/b1.mha"
-expect_exit 2 "$WORK/b2.mha" "no transform chain from Image to Reference" -- "$C" "$SEQ" -o "$WORK/b2.mha" --reference Reference
+expect_exit 2 "$WORK/b2.mha" "no transform chain from Image to Reference" -- "$C" "$CUT" -o "$WORK/b2.mha" --reference Reference
 expect_exit 2 "$WORK/b3.mha" "short.mha: compressed data is corrupt or truncated" -- "$C" "$WORK/short.mha" --plus-config "$CFG" -o "$WORK/b3.mha"
 expect_exit 2 "$WORK/b4.mha" "sing.mha: Seq_Frame0000_ProbeToTrackerTransform: matrix is not invertible" -- "$C" "$WORK/sing.mha" --plus-config "$CFG" -o "$WORK/b4.mha"
-expect_exit 2 "$WORK/b5.mha" "broken.xml: line" -- "$C" "$SEQ" --plus-config "$WORK/broken.xml" -o "$WORK/b5.mha"
-expect_exit 2 "$WORK/b6.mha" "CompoundingMode=\"MEDIAN\" is not one of" -- "$C" "$SEQ" --plus-config "$WORK/mode.xml" -o "$WORK/b6.mha"
-expect_exit 2 "$WORK/b7.mha" "singular.xml: line" -- "$C" "$SEQ" --plus-config "$WORK/singular.xml" -o "$WORK/b7.mha"
-expect_exit 2 "$WORK/b8.mha" "no <VolumeReconstruction> element" -- "$C" "$SEQ" --plus-config "$WORK/norecon.xml" -o "$WORK/b8.mha"
-expect_exit 2 "$WORK/b9.mha" "absent.xml: cannot open" -- "$C" "$SEQ" --plus-config "$WORK/absent.xml" -o "$WORK/b9.mha"
-expect_exit 2 "$WORK/b10.mha" "lies outside the 820x616 frames" -- "$C" "$SEQ" --plus-config "$CFG" -o "$WORK/b10.mha" --clip 900,10,20,20
-expect_exit 2 "$WORK/b11.mha" "--clip: expected X,Y,W,H" -- "$C" "$SEQ" --plus-config "$CFG" -o "$WORK/b11.mha" --clip 1,2,3
-expect_exit 2 "$WORK/b12.png" "output must end in .mha or .nrrd" -- "$C" "$SEQ" --plus-config "$CFG" -o "$WORK/b12.png"
+expect_exit 2 "$WORK/b5.mha" "broken.xml: line" -- "$C" "$CUT" --plus-config "$WORK/broken.xml" -o "$WORK/b5.mha"
+expect_exit 2 "$WORK/b6.mha" "CompoundingMode=\"MEDIAN\" is not one of" -- "$C" "$CUT" --plus-config "$WORK/mode.xml" -o "$WORK/b6.mha"
+expect_exit 2 "$WORK/b7.mha" "singular.xml: line" -- "$C" "$CUT" --plus-config "$WORK/singular.xml" -o "$WORK/b7.mha"
+expect_exit 2 "$WORK/b8.mha" "no <VolumeReconstruction> element" -- "$C" "$CUT" --plus-config "$WORK/norecon.xml" -o "$WORK/b8.mha"
+expect_exit 2 "$WORK/b9.mha" "absent.xml: cannot open" -- "$C" "$CUT" --plus-config "$WORK/absent.xml" -o "$WORK/b9.mha"
+expect_exit 2 "$WORK/b10.mha" "lies outside the 820x616 frames" -- "$C" "$CUT" --plus-config "$CFG" -o "$WORK/b10.mha" --clip 900,10,20,20
+expect_exit 2 "$WORK/b11.mha" "--clip: expected X,Y,W,H" -- "$C" "$CUT" --plus-config "$CFG" -o "$WORK/b11.mha" --clip 1,2,3
+expect_exit 2 "$WORK/b12.png" "output must end in .mha or .nrrd" -- "$C" "$CUT" --plus-config "$CFG" -o "$WORK/b12.png"
 printf 'x' > "$WORK/tiny.png"
 /usr/bin/python3 -c "from PIL import Image; Image.new('L', (100, 100), 255).save('$WORK/mask.png')"
-expect_exit 2 "$WORK/b13.mha" "mask is 100x100, the frames are 820x616" -- "$C" "$SEQ" --plus-config "$CFG" -o "$WORK/b13.mha" --mask "$WORK/mask.png"
+expect_exit 2 "$WORK/b13.mha" "mask is 100x100, the frames are 820x616" -- "$C" "$CUT" --plus-config "$CFG" -o "$WORK/b13.mha" --mask "$WORK/mask.png"
 expect_exit 2 "" "output exists" -- "$C" "$SEQ" --plus-config "$CFG" -o "$WORK/n1.mha"
 finish

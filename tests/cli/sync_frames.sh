@@ -62,8 +62,19 @@ assert r['frames_valid']==7 and r['invalid_neighbour']==1 and r['frames_excluded
 import json; r=json.load(open('$WORK/gap2.json'))
 assert r['gap'] >= 1 and r['frames_valid'] < 7, r" && pass || fail "--max-gap"
 
-# Malformed input: exit 2, the file named, no output left.
-M="$PLUS/NwirePhantomFreehand.igs.mha"
+# Malformed input: exit 2, the file named, no output left. A 12-frame cut keeps it fast.
+/usr/bin/python3 - "$PLUS/NwirePhantomFreehand.igs.mha" "$WORK/cut.mha" <<'PY'
+import sys, re, zlib
+b = open(sys.argv[1], "rb").read(); i = b.index(b"ElementDataFile = LOCAL\n") + 24
+head, data = b[:i].decode("latin1"), zlib.decompress(b[i:])
+keep = 12
+h = "\n".join(l for l in head.splitlines() if not (l.startswith("Seq_Frame") and int(l[9:13]) >= keep)) + "\n"
+d = zlib.compress(data[: 820 * 616 * keep])
+h = h.replace("DimSize = 820 616 97", f"DimSize = 820 616 {keep}")
+h = re.sub(r"CompressedDataSize = \d+", f"CompressedDataSize = {len(d)}", h)
+open(sys.argv[2], "wb").write(h.encode("latin1") + d)
+PY
+M="$WORK/cut.mha"
 /usr/bin/python3 - "$M" "$WORK" <<'PY'
 import sys, re
 src, w = sys.argv[1], sys.argv[2]
@@ -76,7 +87,7 @@ put("truncated.mha", head, data[: len(data) // 2])
 put("nots.mha", head.replace("Seq_Frame0005_Timestamp", "Seq_Frame0005_Timestump"))
 put("badmat.mha", re.sub(r"Seq_Frame0004_ProbeToTrackerTransform = [^\n]*", "Seq_Frame0004_ProbeToTrackerTransform = 1 0 0", head))
 put("singular.mha", re.sub(r"Seq_Frame0004_ProbeToTrackerTransform = [^\n]*", "Seq_Frame0004_ProbeToTrackerTransform = 0 0 0 1 0 0 0 2 0 0 0 3 0 0 0 1", head))
-put("dims.mha", head.replace("DimSize = 820 616 97", "DimSize = 820 616 98"))
+put("dims.mha", head.replace("DimSize = 820 616 12", "DimSize = 820 616 13"))
 put("type.mha", head.replace("MET_UCHAR", "MET_FLOAT"))
 put("back.mha", re.sub(r"Seq_Frame0010_Timestamp = [^\n]*", "Seq_Frame0010_Timestamp = 1.0", head))
 PY
