@@ -30,7 +30,7 @@ assert abs(r["mask_volume_cm3"] - truth) < 0.1 * truth, r
 assert abs(r["equivalent_diameter_mm"] - 20) < 1.0 and abs(r["bbox_volume_cm3"] - 8) < 1.2, r
 assert max(abs(a - b) for a, b in zip(r["centroid_mm"], [64, 86, 5])) < 0.5, r["centroid_mm"]
 assert r["provenance"]["tool"] == "segment-lesion"
-im = Image.open(sys.argv[2]); assert im.size[0] > 3 * im.size[1] * 0.9, im.size
+im = Image.open(sys.argv[2]); assert im.size[0] >= 2.5 * im.size[1] and im.size[1] >= 256, im.size
 a = np.asarray(im.convert("RGB")).astype(int)
 assert ((a[..., 0] > 200) & (a[..., 1] < 60)).sum() > 100, "red contour drawn"
 b = open(sys.argv[3], "rb").read(); i = b.index(b"ElementDataFile = LOCAL\n") + 24
