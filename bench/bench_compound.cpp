@@ -1,11 +1,13 @@
 // compound throughput (Google Benchmark): frames/s inserting the 97 real 820x616 frames of
 // PLUS's N-wire freehand sweep (examples/plus) into a 0.5 mm volume, whole frames (no clip),
 // MEAN compounding; nearest and linear, with and without stick hole filling (the filling time
-// is counted against the frames), one and two threads. items_per_second = frames/s.
+// is counted against the frames), one and two threads. items_per_second = frames/s; the volume
+// (1.5 M voxels) is allocated once and cleared before each pass.
 // PLUS's reconstructor on this machine (one thread, same frames and spacing): nearest 326,
 // nearest + stick hole filling 105, linear 46 frames/s.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <string>
 
 #include "volume/compounding.h"
@@ -50,8 +52,14 @@ void BM_Compound(benchmark::State& state, rv::Interpolation interpolation, bool 
   h.kernel = rv::HoleKernel::kStick;
   h.threads = o.threads;
   std::size_t filled = 0;
+  // One volume, cleared before every pass: the time is the insertion (and filling), not the
+  // operating system handing out fresh pages (expensive on this virtual machine).
+  rv::Volume v = f.geometry;
+  v.voxels.assign(v.count(), 0);
+  v.accumulation.assign(v.count(), 0);
   for (auto _ : state) {
-    rv::Volume v = f.geometry;
+    std::fill(v.voxels.begin(), v.voxels.end(), 0);
+    std::fill(v.accumulation.begin(), v.accumulation.end(), 0);
     rv::insert_frames(&v, f.selection.frames, f.tracked.width, f.tracked.height, o);
     if (fill) rv::fill_holes(&v, h);
     filled = rv::filled_voxels(v);
