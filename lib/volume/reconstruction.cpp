@@ -189,15 +189,5 @@ io::ImageFile volume_image(const Volume& v) {
   return im;
 }
 
-Volume volume_from_image(const io::ImageFile& im) {
-  Volume v;
-  v.size = im.size;
-  v.spacing = im.spacing;
-  v.origin = im.origin;
-  v.voxels = im.voxels;
-  v.accumulation.resize(v.voxels.size());
-  for (std::size_t i = 0; i < v.voxels.size(); ++i) v.accumulation[i] = v.voxels[i] ? 256 : 0;
-  return v;
-}
 
 }  // namespace robus::volume

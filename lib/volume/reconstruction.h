@@ -48,8 +48,6 @@ ReconstructionResult reconstruct(const ReconstructionRequest& request,
 
 // The volume as a MetaImage/NRRD image (mm, LPS numbers as PLUS writes them, identity axes).
 io::ImageFile volume_image(const Volume& v);
-// And back (voxels only; accumulation = voxel != 0).
-Volume volume_from_image(const io::ImageFile& im);
 
 const char* interpolation_name(Interpolation i);
 const char* compounding_name(Compounding c);
