@@ -117,6 +117,37 @@ __attribute__((target("avx2"))) inline void nearest_indices_avx2(int x0, int cou
 // updated is kept in registers until the row moves on: the same sequence of updates as PLUS,
 // without a store and reload per pixel. With AVX2 the voxel indices of a row are computed
 // four pixels at a time first.
+// Folds one image pixel `in` into a voxel's value `o` and accumulation `a` (PLUS's nearest
+// paste): MEAN is the running average in whole-pixel weights, exact through the reciprocal
+// table while the weights are whole, PLUS's recursive filter once saturated; MAX and LATEST
+// keep the larger or the newest value. Shared by the vector and portable paths.
+template <Compounding kMode>
+inline void paste_pixel(int in, int& o, int& a) {
+  if (kMode == Compounding::kMean) {
+    if (a <= kAccumulationThreshold) {
+      const int na = a + kWholePixel;
+      if ((a & 0xff) == 0) {
+        const int n = a >> 8;  // whole pixels so far
+        o = static_cast<int>(kReciprocals.divide(static_cast<std::uint32_t>(in + o * n), n + 1));
+      } else {
+        o = (in * kWholePixel + o * a) / na;
+      }
+      a = na < kAccumulationMax ? na : kAccumulationMax;
+    } else {
+      // Saturated: PLUS's recursive filter (new pixel 255/256, old 1/256), truncated.
+      o = static_cast<std::uint8_t>(0.99609375 * in + 0.00390625 * o);
+    }
+  } else {
+    if (kMode == Compounding::kMaximum) {
+      if (in > o) o = in;
+    } else {
+      o = in;
+    }
+    const int na = a + kWholePixel;
+    a = na < kAccumulationMax ? na : kAccumulationMax;
+  }
+}
+
 template <Compounding kMode, bool kPixelChecks, bool kAvx2>
 __attribute__((always_inline)) inline void insert_nearest_body(const Context& c, const FrameToInsert& f,
                                                                const Eigen::Matrix4d& m, Slab slab) {
@@ -156,28 +187,7 @@ __attribute__((always_inline)) inline void insert_nearest_body(const Context& c,
           int o = out[idx], a = acc[idx];
           for (int p = x; p < e; ++p) {
             const int in = row[p];
-            if (kMode == Compounding::kMean) {
-              if (a <= kAccumulationThreshold) {
-                const int na = a + kWholePixel;
-                if ((a & 0xff) == 0) {
-                  const int n = a >> 8;
-                  o = static_cast<int>(kReciprocals.divide(static_cast<std::uint32_t>(in + o * n), n + 1));
-                } else {
-                  o = (in * kWholePixel + o * a) / na;
-                }
-                a = na < kAccumulationMax ? na : kAccumulationMax;
-              } else {
-                o = static_cast<std::uint8_t>(0.99609375 * in + 0.00390625 * o);
-              }
-            } else {
-              if (kMode == Compounding::kMaximum) {
-                if (in > o) o = in;
-              } else {
-                o = in;
-              }
-              const int na = a + kWholePixel;
-              a = na < kAccumulationMax ? na : kAccumulationMax;
-            }
+            paste_pixel<kMode>(in, o, a);
           }
           out[idx] = static_cast<std::uint8_t>(o);
           acc[idx] = static_cast<std::uint16_t>(a);
@@ -218,29 +228,7 @@ __attribute__((always_inline)) inline void insert_nearest_body(const Context& c,
         o = out[idx];
         a = acc[idx];
       }
-      if (kMode == Compounding::kMean) {
-        if (a <= kAccumulationThreshold) {
-          const int na = a + kWholePixel;
-          if ((a & 0xff) == 0) {
-            const int n = a >> 8;  // whole pixels so far
-            o = static_cast<int>(kReciprocals.divide(static_cast<std::uint32_t>(in + o * n), n + 1));
-          } else {
-            o = (in * kWholePixel + o * a) / na;
-          }
-          a = na < kAccumulationMax ? na : kAccumulationMax;
-        } else {
-          // Saturated: PLUS's recursive filter (new pixel 255/256, old 1/256), truncated.
-          o = static_cast<std::uint8_t>(0.99609375 * in + 0.00390625 * o);
-        }
-      } else {
-        if (kMode == Compounding::kMaximum) {
-          if (in > o) o = in;
-        } else {
-          o = in;
-        }
-        const int na = a + kWholePixel;
-        a = na < kAccumulationMax ? na : kAccumulationMax;
-      }
+      paste_pixel<kMode>(in, o, a);
     }
     if (cur != kNone) {
       out[cur] = static_cast<std::uint8_t>(o);
