@@ -73,3 +73,28 @@ TEST(VolumeLesionSegmentation, MprPictureIsWritten) {
   ASSERT_GT(bytes.size(), 100u);
   EXPECT_EQ(bytes.substr(1, 3), "PNG");
 }
+
+// A seed that falls on a dark shadow line through the lesion (a rib's shadow in a robot sweep
+// seen from one direction) still segments the lesion: the flood restarts from the
+// best-enclosed voxel within the seed radius.
+TEST(VolumeLesionSegmentation, SeedOnAShadowLineInsideTheLesion) {
+  Eigen::Vector3d c;
+  auto v = sphere_volume(10.0, 0.5, 13, &c);
+  // A 1.5 mm dark slab through the centre, across the whole volume (x = const).
+  for (int z = 0; z < v.size[2]; ++z)
+    for (int y = 0; y < v.size[1]; ++y)
+      for (int x = 0; x < v.size[0]; ++x) {
+        const double px = v.origin.x() + v.spacing.x() * x;
+        if (std::abs(px - c.x()) <= 0.75)
+          v.voxels[x + v.size[0] * (y + static_cast<std::size_t>(v.size[1]) * z)] = 20;
+      }
+  LesionSegmentationOptions o;
+  o.seed_mm = c;
+  const auto s = segment_lesion(v, o);
+  const double truth = 4.0 / 3.0 * M_PI * 1.0;
+  std::printf("sphere with a shadow line: mask %.3f cm3 (truth %.3f less the slab)\n", s.mask_volume_cm3, truth);
+  // One half of the sphere (the flood cannot cross the dark slab), at least.
+  EXPECT_GT(s.mask_volume_cm3, 0.4 * truth);
+  EXPECT_LT(s.mask_volume_cm3, 1.1 * truth);
+  EXPECT_FALSE(s.touches_roi_boundary);
+}

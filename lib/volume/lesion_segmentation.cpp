@@ -185,13 +185,29 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
   // Priority flood from the seed over the enclosure levels: level[j] = the best (maximin)
   // enclosure of any path from the seed to j, so the connected region of {enclosure >= T} that
   // holds the seed is {level >= T} for every threshold T at once.
-  std::vector<float> level(v.voxel_count(), -1.f);
+  // The flood starts at the seed voxel; if no region from there stays inside the ROI (the
+  // seed fell on a shadow line or a speckle hole inside the lesion), once more from the
+  // best-enclosed voxel within seed_radius_mm of the seed.
+  std::size_t best_enclosed = g.idx(sx, sy, sz);
+  for (int z = box[4]; z <= box[5]; ++z)
+    for (int y = box[2]; y <= box[3]; ++y)
+      for (int x = box[0]; x <= box[1]; ++x) {
+        const std::size_t j = g.idx(x, y, z);
+        if (sm[j] < 0 || (point_of(v, x, y, z) - seed_p).norm() > o.seed_radius_mm) continue;
+        if (enclosure[j] > enclosure[best_enclosed]) best_enclosed = j;
+      }
+  std::vector<float> level;
   std::size_t start_voxel = 0;
+  float boundary_level = -1.f;
+  int best_bin = -1;
+  double best_q = 1e300;
+  constexpr int kBins = 1024;  // quarter grey levels over 0..256
+  std::vector<std::size_t> volume_at(kBins + 2, 0);  // voxels with level >= bin/4
+  for (const std::size_t s0 : {g.idx(sx, sy, sz), best_enclosed}) {
+  level.assign(v.voxel_count(), -1.f);
   {
     using Item = std::pair<float, std::size_t>;
     std::priority_queue<Item> heap;
-    // Start at the seed voxel (of the smoothed volume).
-    const std::size_t s0 = g.idx(sx, sy, sz);
     start_voxel = s0;
     level[s0] = enclosure[s0];
     heap.push({level[s0], s0});
@@ -217,8 +233,7 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
   }
   // Region volume as a function of the threshold, and the highest threshold at which the
   // region reaches the ROI boundary (a region that does has leaked).
-  float boundary_level = -1.f;
-  constexpr int kBins = 1024;  // quarter grey levels over 0..256
+  boundary_level = -1.f;
   std::vector<std::size_t> hist(kBins + 1, 0);
   for (int z = box[4]; z <= box[5]; ++z)
     for (int y = box[2]; y <= box[3]; ++y)
@@ -228,7 +243,7 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
         hist[static_cast<std::size_t>(std::clamp(static_cast<int>(lv * 4), 0, kBins))]++;
         if (x == box[0] || x == box[1] || y == box[2] || y == box[3] || z == box[4] || z == box[5]) boundary_level = std::max(boundary_level, lv);
       }
-  std::vector<std::size_t> volume_at(kBins + 2, 0);  // voxels with level >= bin/4
+  std::fill(volume_at.begin(), volume_at.end(), 0);
   for (int b = kBins; b >= 0; --b) volume_at[static_cast<std::size_t>(b)] = volume_at[static_cast<std::size_t>(b + 1)] + hist[static_cast<std::size_t>(b)];
   // Most stable region (MSER-like): the threshold whose region changes least, relative to its
   // size, over +-delta grey levels; only regions that stay inside the ROI and have at least
@@ -238,8 +253,8 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
   const int lo_bin = std::max(0, static_cast<int>(std::floor(boundary_level * 4)) + 1);
   const int hi_bin = std::min(kBins, static_cast<int>(level[start_voxel] * 4));
   const int delta = std::max(1, static_cast<int>(std::lround(o.stability_delta * 4)));
-  double best_q = 1e300;
-  int best_bin = -1;
+  best_q = 1e300;
+  best_bin = -1;
   for (int b = lo_bin; b <= hi_bin; ++b) {
     const std::size_t vol = volume_at[static_cast<std::size_t>(b)];
     if (vol < min_voxels) continue;
@@ -247,6 +262,8 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
     const std::size_t upper = volume_at[static_cast<std::size_t>(std::min(kBins + 1, b + delta))];
     const double q = double(lower - upper) / double(vol);
     if (q < best_q) { best_q = q; best_bin = b; }
+  }
+  if (best_bin >= 0) break;
   }
   if (best_bin < 0)
     throw RuntimeFailure("no region around the seed stays inside the ROI (every threshold from the seed's " +
