@@ -17,7 +17,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 CONFIG QUIET)
 find_package(HDF5 REQUIRED COMPONENTS C CXX)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_package(ZLIB REQUIRED)
 find_package(Open3D REQUIRED)
 # Debian's mujoco::mujoco target names a missing include directory (/usr/include/libqhull_r):
@@ -25,6 +25,9 @@ find_package(Open3D REQUIRED)
 find_library(MUJOCO_LIBRARY mujoco REQUIRED)
 find_library(URDFDOM_MODEL_LIBRARY urdfdom_model REQUIRED)  # URDF parsing of the robot model
 find_package(Threads REQUIRED)
+# Recording: OpenIGTLink (headers in /usr/include/openigtlink) and hiredis.
+find_library(OPENIGTLINK_LIBRARY OpenIGTLink REQUIRED)
+find_library(HIREDIS_LIBRARY hiredis REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 
@@ -45,7 +48,8 @@ target_include_directories(robus PUBLIC ${CMAKE_SOURCE_DIR}/lib ${CMAKE_BINARY_D
 target_include_directories(robus SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(robus PUBLIC ${HDF5_DEFINITIONS})
 target_link_libraries(robus PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
-  ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES} ${OpenCV_LIBS} ZLIB::ZLIB Threads::Threads Open3D::Open3D ${MUJOCO_LIBRARY} ${URDFDOM_MODEL_LIBRARY})
+  ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES} ${OpenCV_LIBS} ZLIB::ZLIB Threads::Threads Open3D::Open3D ${MUJOCO_LIBRARY} ${URDFDOM_MODEL_LIBRARY}
+  ${OPENIGTLINK_LIBRARY} ${HIREDIS_LIBRARY})
 if(TARGET CLI11::CLI11)
   target_link_libraries(robus PUBLIC CLI11::CLI11)
 endif()

@@ -15,6 +15,8 @@ PACKAGES=(
   libopen3d-dev libcgal-dev libgmp-dev libmpfr-dev
   # the arm: MuJoCo plant and model functions, KDL as the second dynamics implementation
   libmujoco-dev libqhull-dev liborocos-kdl-dev libkdl-parser-dev liburdfdom-dev
+  # recording: OpenIGTLink (PLUS / Slicer), hiredis (SAI keys), a Redis server for the tests
+  libopenigtlink-dev libhiredis-dev redis-server
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # reference implementations and fixture scripts (Debian's python3, not a virtualenv's)

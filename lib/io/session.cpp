@@ -56,6 +56,25 @@ void write_units(H5::Group& g, const std::string& name, const std::string& units
   h5::set_attr(ds, "units", units);
 }
 
+// The device's own clock (optional): kept beside the host-clock `t` of recordings.
+void write_device_time(H5::Group& g, const std::vector<double>& t_device) {
+  if (t_device.empty()) return;
+  h5::write_f64(g, "t_device", t_device, {t_device.size()});
+  H5::DataSet ds = g.openDataSet("t_device");
+  h5::set_attr(ds, "units", "s");
+  h5::set_attr(ds, "meaning", "timestamp of the device's own clock; NaN when the device gave none");
+}
+
+std::vector<double> read_device_time(const H5::Group& g, const std::string& file, std::size_t n,
+                                     const std::string& where) {
+  if (!h5::exists(g, "t_device")) return {};
+  std::vector<hsize_t> shape;
+  auto t = read_f64(g, "t_device", file, {}, &shape);
+  if (shape.size() != 1 || t.size() != n)
+    throw InputError(file, where + "/t_device: expected one value per sample");
+  return t;
+}
+
 std::string check_time(const std::vector<double>& t, const std::string& what) {
   for (std::size_t i = 0; i < t.size(); ++i) {
     if (!std::isfinite(t[i])) return what + "/t[" + std::to_string(i) + "] is not finite";
@@ -97,6 +116,7 @@ std::string validate(const Session& s) {
     if (!(e = check_size(p.position, p.size(), "probe_pose/position")).empty()) return e;
     if (!(e = check_size(p.orientation, p.size(), "probe_pose/orientation")).empty()) return e;
     if (!(e = check_size(p.status, p.size(), "probe_pose/status")).empty()) return e;
+    if (!p.t_device.empty() && !(e = check_size(p.t_device, p.size(), "probe_pose/t_device")).empty()) return e;
     for (std::size_t i = 0; i < p.size(); ++i) {
       if (!p.status[i]) continue;
       if (!p.position[i].allFinite())
@@ -111,10 +131,13 @@ std::string validate(const Session& s) {
     if (!(e = check_time(w.t, "wrench")).empty()) return e;
     if (!(e = check_size(w.force, w.size(), "wrench/force")).empty()) return e;
     if (!(e = check_size(w.torque, w.size(), "wrench/torque")).empty()) return e;
+    if (!w.t_device.empty() && !(e = check_size(w.t_device, w.size(), "wrench/t_device")).empty()) return e;
+    if (!w.sequence.empty() && !(e = check_size(w.sequence, w.size(), "wrench/sequence")).empty()) return e;
   }
   if (s.ultrasound) {
     const auto& u = *s.ultrasound;
     if (!(e = check_time(u.t, "ultrasound")).empty()) return e;
+    if (!u.t_device.empty() && !(e = check_size(u.t_device, u.size(), "ultrasound/t_device")).empty()) return e;
     if (u.width <= 0 || u.height <= 0) {
       if (u.size()) return "ultrasound frames have no size";
     }
@@ -188,6 +211,7 @@ void write_session(const std::string& path, const Session& s, bool force) {
         H5::DataSet ds = g.openDataSet("status");
         h5::set_attr(ds, "meaning", "1 = valid pose, 0 = missing or invalid");
       }
+      write_device_time(g, p.t_device);
     }
     if (s.wrench) {
       const auto& w = *s.wrench;
@@ -199,6 +223,12 @@ void write_session(const std::string& path, const Session& s, bool force) {
       write_units(g, "force", "N");
       h5::write_f64(g, "torque", flatten3(w.torque), {w.size(), 3});
       write_units(g, "torque", "N m");
+      write_device_time(g, w.t_device);
+      if (!w.sequence.empty()) {
+        std::vector<double> seq(w.sequence.begin(), w.sequence.end());
+        h5::write_f64(g, "sequence", seq, {seq.size()});
+        write_units(g, "sequence", "1");
+      }
     }
     if (s.ultrasound) {
       const auto& u = *s.ultrasound;
@@ -211,6 +241,7 @@ void write_session(const std::string& path, const Session& s, bool force) {
       for (int r = 0; r < 4; ++r)
         for (int c = 0; c < 4; ++c) m[static_cast<std::size_t>(r * 4 + c)] = u.image_to_probe(r, c);
       h5::set_attr(g, "image_to_probe", m);
+      write_device_time(g, u.t_device);
     }
     if (s.joint_state) {
       const auto& j = *s.joint_state;
@@ -323,6 +354,7 @@ Session read_session(const std::string& path, const SessionRequirements& req) {
       expect_rows(shape, p.t.size(), path, "/streams/probe_pose/status");
       if (g.attrExists("frame")) p.frame = h5::get_attr_string(g, "frame", path, "/streams/probe_pose");
       if (g.attrExists("body")) p.body = h5::get_attr_string(g, "body", path, "/streams/probe_pose");
+      p.t_device = read_device_time(g, path, p.t.size(), "/streams/probe_pose");
       s.probe_pose = std::move(p);
     }
 
@@ -336,6 +368,12 @@ Session read_session(const std::string& path, const SessionRequirements& req) {
       w.torque = unflatten3(read_f64(g, "torque", path, {3}, &shape));
       expect_rows(shape, w.t.size(), path, "/streams/wrench/torque");
       if (g.attrExists("frame")) w.frame = h5::get_attr_string(g, "frame", path, "/streams/wrench");
+      w.t_device = read_device_time(g, path, w.t.size(), "/streams/wrench");
+      if (h5::exists(g, "sequence")) {
+        auto seq = read_f64(g, "sequence", path, {}, &shape);
+        if (seq.size() != w.t.size()) throw InputError(path, "/streams/wrench/sequence: expected one value per sample");
+        for (double v : seq) w.sequence.push_back(static_cast<std::uint32_t>(v));
+      }
       s.wrench = std::move(w);
     }
 
@@ -361,6 +399,7 @@ Session read_session(const std::string& path, const SessionRequirements& req) {
       if (m.size() != 16) throw InputError(path, "/streams/ultrasound: image_to_probe needs 16 values");
       for (int r = 0; r < 4; ++r)
         for (int c = 0; c < 4; ++c) u.image_to_probe(r, c) = m[static_cast<std::size_t>(r * 4 + c)];
+      u.t_device = read_device_time(g, path, u.t.size(), "/streams/ultrasound");
       s.ultrasound = std::move(u);
     }
 

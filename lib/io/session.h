@@ -30,6 +30,7 @@ struct PoseStream {
   std::vector<std::uint8_t> status;               // 1 = valid, 0 = missing or invalid
   std::string frame = "phantom";                  // frame the poses are expressed in
   std::string body = "probe";                     // what is posed
+  std::vector<double> t_device;                   // optional: the device's own timestamps (s, NaN = none)
   std::size_t size() const { return t.size(); }
 };
 
@@ -38,6 +39,8 @@ struct WrenchStream {
   std::vector<Eigen::Vector3d> force;    // N, force applied by the probe on the tissue
   std::vector<Eigen::Vector3d> torque;   // N m
   std::string frame = "phantom";
+  std::vector<double> t_device;          // optional: the device's own timestamps (s, NaN = none)
+  std::vector<std::uint32_t> sequence;   // optional: the device's sample counter (e.g. RDT sequence)
   std::size_t size() const { return t.size(); }
 };
 
@@ -51,6 +54,7 @@ struct UltrasoundStream {
   // Image-to-probe calibration: maps (column * spacing_x, row * spacing_y, 0, 1) in m to the
   // probe frame (m).
   Eigen::Matrix4d image_to_probe = Eigen::Matrix4d::Identity();
+  std::vector<double> t_device;        // optional: the device's own timestamps (s, NaN = none)
   std::size_t size() const { return t.size(); }
   const std::uint8_t* frame(std::size_t i) const {
     return pixels.data() + i * static_cast<std::size_t>(width) * static_cast<std::size_t>(height);

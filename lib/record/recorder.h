@@ -1,0 +1,59 @@
+#pragma once
+// record-freehand's engine: runs the chosen sources (Net F/T or Redis F/T, OpenIGTLink tracker
+// and images, OpenCV images) on their own threads, stamps every sample on one monotonic host
+// clock, journals them crash-safely, takes narration lines from stdin, prints a live status
+// line, and on stop converts the journal into a session file.
+#include <atomic>
+#include <chrono>
+#include <vector>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "record/calibration.h"
+#include "record/igtl_client.h"
+#include "record/journal.h"
+#include "record/journal_to_session.h"
+#include "record/netft_rdt.h"
+#include "record/opencv_source.h"
+#include "record/redis_ft.h"
+
+namespace robus::record {
+
+struct RecorderOptions {
+  std::string output;                       // SESSION.h5; the journal is OUTPUT + ".journal"
+  bool force = false;
+  std::optional<NetFtOptions> netft;
+  std::optional<RedisFtOptions> redis;
+  std::optional<IgtlOptions> igtl;          // poses and/or images
+  std::optional<OpenCvSourceOptions> opencv;
+  Calibration calibration;
+  double duration_s = 0.0;                  // 0 = until stopped (signal)
+  bool narration_from_stdin = true;
+  // Narration spoken by a script instead of a person (--simulate): (seconds after
+  // scripted_epoch, line), journaled exactly like typed lines.
+  std::vector<std::pair<double, std::string>> scripted_narration;
+  std::chrono::steady_clock::time_point scripted_epoch{};
+  bool status_line = true;                  // on stderr
+  JournalOptions journal;
+  nlohmann::json configuration;             // recorded in /metadata/configuration
+};
+
+struct RecordingResult {
+  ConversionReport report;
+  nlohmann::json counters;                  // per stream: samples, dropped, garbage, ...
+  double duration_s = 0.0;
+  bool stopped_by_signal = false;
+};
+
+std::string journal_path_for(const std::string& output);
+
+// Records until `external_stop` (set by a signal handler) or the duration, then writes the
+// session. The journal stays behind if conversion fails.
+RecordingResult record_freehand(const RecorderOptions& options, const std::atomic<bool>& external_stop);
+
+// Converts a journal a crash left behind into a session file.
+ConversionReport recover_journal(const std::string& journal, const std::string& output, bool force);
+
+}  // namespace robus::record

@@ -1,0 +1,158 @@
+// record-freehand: record an expert's freehand scan - contact force (ATI Net F/T over RDT or the
+// SAI Redis keys), tracked probe pose (OpenIGTLink from PLUS / 3D Slicer), ultrasound images
+// (OpenIGTLink IMAGE or an OpenCV capture) and typed narration - into a session file, crash-safely.
+#include <csignal>
+
+#include "core/atomic_output.h"
+#include "core/command.h"
+#include "core/errors.h"
+#include "core/log.h"
+#include "core/provenance.h"
+#include "io/json_schema.h"
+#include "record/recorder.h"
+#include "record/simulate.h"
+
+using namespace robus;
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_signal(int) { g_stop = true; }
+
+nlohmann::json report_json(const record::RecordingResult* r, const record::ConversionReport& c, const std::string& out) {
+  nlohmann::json j;
+  j["output"] = out;
+  j["wrench_samples"] = c.wrench_samples;
+  j["pose_samples"] = c.pose_samples;
+  j["images"] = c.images;
+  j["annotations"] = c.annotations;
+  j["events"] = c.events;
+  j["last_sample_t_s"] = c.last_t_s;
+  j["clean_stop"] = c.clean_stop;
+  if (!c.tail_problem.empty()) j["journal_tail"] = c.tail_problem;
+  if (r) {
+    j["duration_s"] = r->duration_s;
+    j["counters"] = r->counters;
+    j["stopped_by_signal"] = r->stopped_by_signal;
+  }
+  j["provenance"] = provenance().to_json();
+  return j;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Command cmd("record-freehand",
+              "Record a freehand scan: F/T (netft:// RDT or redis:// SAI keys), tracked pose and images "
+              "(igtl:// PLUS/Slicer, or opencv:DEVICE_OR_FILE), narration typed on stdin. Ctrl-C stops.");
+  auto& cli = cmd.cli();
+  cmd.add_output("Session file SESSION.h5 (journal SESSION.h5.journal while recording)");
+  std::string ft, tracker, images, calibration_path, recover, report_path, image_name;
+  record::IgtlOptions igtl_defaults;
+  std::string probe_name = igtl_defaults.probe_name;
+  double duration = 0.0, time_scale = 1.0;
+  bool simulate = false, no_bias = false, no_narration = false;
+  std::uint64_t seed = 1;
+  cli.add_option("--ft", ft, "F/T source: netft://HOST[:PORT] (RDT, port 49152) or redis://HOST[:PORT][/KEY_PREFIX]");
+  cli.add_option("--tracker", tracker, "Tracker: igtl://HOST[:PORT] (OpenIGTLink TRANSFORM/TDATA, port 18944)");
+  cli.add_option("--probe-name", probe_name, "TRANSFORM device / TDATA element name of the probe marker")
+      ->capture_default_str();
+  cli.add_option("--images", images, "Images: igtl (IMAGE messages on the --tracker connection) or opencv:DEVICE_OR_FILE");
+  cli.add_option("--image-name", image_name, "Only IMAGE messages of this device name (e.g. Image_Reference)");
+  cli.add_option("--calibration", calibration_path, "Calibration JSON (marker_to_probe, sensor_to_probe, tracker_to_phantom, "
+                                                    "image_to_probe, ft counts; schemas/freehand-calibration.schema.json)");
+  cli.add_option("--duration", duration, "Stop after S seconds (default: at Ctrl-C / SIGTERM; with --simulate: the exam)")
+      ->check(CLI::Range(0.0, 1e6));
+  cli.add_flag("--no-bias", no_bias, "Do not send the Net F/T bias (zero) request at start");
+  cli.add_flag("--no-narration", no_narration, "Do not read narration lines from stdin");
+  cli.add_flag("--simulate", simulate, "Record the digital phantom's expert, played in real time through loopback "
+                                       "RDT and OpenIGTLink peers");
+  cli.add_option("--time-scale", time_scale, "With --simulate: scale the exam's duration (1 = about six minutes)")
+      ->capture_default_str()->check(CLI::Range(0.01, 10.0));
+  cli.add_option("--seed", seed, "With --simulate: seed of the exam")->capture_default_str();
+  cli.add_option("--recover", recover, "Convert the journal JOURNAL a killed recording left behind into -o SESSION.h5");
+  cli.add_option("--report", report_path, "Write a JSON summary (counts, drops, events; - for stdout)");
+
+  return cmd.main(argc, argv, [&] {
+    if (!report_path.empty()) check_output_writable(report_path, cmd.force());
+    if (!recover.empty()) {
+      const auto c = record::recover_journal(recover, cmd.output(), cmd.force());
+      log::info("recovered ", cmd.output(), ": ", c.wrench_samples, " force samples, ", c.pose_samples, " poses, ",
+                c.images, " images up to t = ", c.last_t_s, " s", c.tail_problem.empty() ? "" : " (" + c.tail_problem + ")");
+      if (!report_path.empty()) io::write_json_output(report_path, report_json(nullptr, c, cmd.output()), "record-freehand-report", cmd.force());
+      return;
+    }
+    record::RecorderOptions o;
+    o.output = cmd.output();
+    o.force = cmd.force();
+    o.status_line = !cmd.quiet();
+    o.narration_from_stdin = !no_narration && !simulate;
+    o.duration_s = duration;
+    std::unique_ptr<record::SimulatedRig> rig;
+    if (simulate) {
+      if (!ft.empty() || !tracker.empty() || !images.empty() || !calibration_path.empty())
+        throw UsageError("--simulate brings its own sensors: drop --ft, --tracker, --images and --calibration");
+      record::SimulatedRigOptions so;
+      so.seed = seed;
+      so.time_scale = time_scale;
+      log::info("simulating the expert's exam ...");
+      rig = std::make_unique<record::SimulatedRig>(so);
+      o.calibration = rig->calibration();
+      o.netft = record::NetFtOptions{};
+      o.netft->host = "127.0.0.1";
+      o.netft->port = rig->ft_port();
+      o.igtl = record::IgtlOptions{};
+      o.igtl->port = rig->igtl_port();
+      o.igtl->record_images = true;
+      o.scripted_narration = rig->narration();
+      o.scripted_epoch = rig->epoch();
+      const double lead = std::chrono::duration<double>(rig->epoch() - std::chrono::steady_clock::now()).count();
+      if (o.duration_s <= 0) o.duration_s = rig->duration_s() + std::max(0.0, lead) + 0.2;
+      log::info("exam of ", rig->duration_s(), " s on loopback: RDT port ", rig->ft_port(), ", OpenIGTLink port ",
+                rig->igtl_port());
+    } else {
+      if (!calibration_path.empty()) o.calibration = record::read_calibration(calibration_path);
+      if (!ft.empty()) {
+        if (ft.rfind("netft://", 0) == 0) {
+          o.netft = record::parse_netft_url(ft);
+          o.netft->counts_per_force = o.calibration.counts_per_force;
+          o.netft->counts_per_torque = o.calibration.counts_per_torque;
+          o.netft->bias_at_start = !no_bias;
+        } else if (ft.rfind("redis://", 0) == 0) {
+          o.redis = record::parse_redis_url(ft);
+        } else {
+          throw UsageError("--ft " + ft + ": expected netft://HOST[:PORT] or redis://HOST[:PORT][/KEY_PREFIX]");
+        }
+      }
+      if (!tracker.empty()) {
+        if (tracker.rfind("igtl://", 0) != 0) throw UsageError("--tracker " + tracker + ": expected igtl://HOST[:PORT]");
+        o.igtl = record::parse_igtl_url(tracker);
+        o.igtl->probe_name = probe_name;
+      }
+      if (images == "igtl") {
+        if (!o.igtl) throw UsageError("--images igtl takes the images from the --tracker connection: give --tracker igtl://...");
+        o.igtl->record_images = true;
+        o.igtl->image_name = image_name;
+      } else if (images.rfind("opencv:", 0) == 0 && images.size() > 7) {
+        o.opencv = record::OpenCvSourceOptions{images.substr(7)};
+      } else if (!images.empty()) {
+        throw UsageError("--images " + images + ": expected igtl or opencv:DEVICE_OR_FILE");
+      }
+    }
+    o.configuration = {{"tool", "record-freehand"}, {"ft", simulate ? "simulated netft (loopback)" : ft},
+                       {"tracker", simulate ? "simulated igtl (loopback)" : tracker}, {"probe_name", o.igtl ? o.igtl->probe_name : ""},
+                       {"images", simulate ? "simulated igtl (loopback)" : images}, {"simulate", simulate}};
+    if (simulate) o.configuration["exam"] = rig->exam().session.metadata.at("configuration");
+
+    struct sigaction sa {};
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, nullptr);
+    sigaction(SIGTERM, &sa, nullptr);
+    const auto r = record::record_freehand(o, g_stop);
+    log::info("wrote ", o.output, ": ", r.duration_s, " s, ", r.report.wrench_samples, " force samples, ",
+              r.report.pose_samples, " poses, ", r.report.images, " images, ", r.report.annotations, " annotations; ",
+              "dropped ft ", r.counters["ft"]["dropped"].get<std::uint64_t>(), ", events ", r.report.events);
+    if (!report_path.empty()) io::write_json_output(report_path, report_json(&r, r.report, o.output), "record-freehand-report", cmd.force());
+  });
+}
