@@ -22,7 +22,13 @@ struct OpenCvImageSource::Impl {
 OpenCvImageSource::OpenCvImageSource(const OpenCvSourceOptions& options) : o_(options), impl_(new Impl) {
   const bool numeric = !o_.device.empty() && o_.device.find_first_not_of("0123456789") == std::string::npos;
   struct stat st{};
-  is_file_ = !numeric && ::stat(o_.device.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+  const bool exists = ::stat(o_.device.c_str(), &st) == 0;
+  is_file_ = !numeric && exists && S_ISREG(st.st_mode);
+  if (!numeric && !exists) {
+    delete impl_;
+    impl_ = nullptr;
+    throw InputError(o_.device, "no such capture device or video file");
+  }
   const bool ok = numeric ? impl_->cap.open(std::stoi(o_.device)) : impl_->cap.open(o_.device);
   if (!ok || !impl_->cap.isOpened()) {
     delete impl_;

@@ -125,8 +125,9 @@ void RdtSensorPeer::run() {
         } else if (req->first == kRdtStop) {
           streaming = false;
         } else if (req->first == kRdtSetBias) {
-          const double t_now = started_once ? std::chrono::duration<double>(steady::now() - t0).count() : 0.0;
-          bias = wrench_(std::max(0.0, t_now));
+          // The reading at this moment becomes the zero (before time zero: t < 0).
+          const double t_now = started_once || fixed_epoch ? std::chrono::duration<double>(steady::now() - t0).count() : 0.0;
+          bias = wrench_(t_now);
         }
       }
       continue;
@@ -141,8 +142,12 @@ void RdtSensorPeer::run() {
     }
     ++rdt_seq;
     ++emitted;
+    if (o_.garbage_every > 0 && emitted % static_cast<std::uint64_t>(o_.garbage_every) == 0) {
+      const char junk[17] = "not an RDT recrd";
+      ::sendto(fd_, junk, sizeof junk, 0, reinterpret_cast<sockaddr*>(&client), sizeof client);
+    }
     if (o_.skip_every > 0 && emitted % static_cast<std::uint64_t>(o_.skip_every) == 0) continue;
-    const auto w = wrench_(std::max(0.0, t));
+    const auto w = wrench_(t);
     RdtRecord r;
     r.rdt_sequence = rdt_seq;
     r.ft_sequence = ft_seq;
@@ -156,10 +161,6 @@ void RdtSensorPeer::run() {
     if (o_.keep_send_log) {
       std::lock_guard<std::mutex> lock(log_mutex_);
       log_.emplace_back(rdt_seq, realtime_now());
-    }
-    if (o_.garbage_every > 0 && emitted % static_cast<std::uint64_t>(o_.garbage_every) == 0) {
-      const char junk[17] = "not an RDT recrd";
-      ::sendto(fd_, junk, sizeof junk, 0, reinterpret_cast<sockaddr*>(&client), sizeof client);
     }
   }
 }

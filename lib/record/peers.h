@@ -36,7 +36,7 @@ struct RdtPeerOptions {
   std::chrono::steady_clock::time_point epoch{};
 };
 
-// Load on the sensor (Fx Fy Fz N, Tx Ty Tz N m) at `t` seconds after streaming started.
+// Load on the sensor (Fx Fy Fz N, Tx Ty Tz N m) at `t` seconds after the epoch (t < 0: before it).
 using WrenchFunction = std::function<std::array<double, 6>(double t)>;
 
 class RdtSensorPeer {

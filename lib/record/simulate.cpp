@@ -92,6 +92,7 @@ SimulatedRig::SimulatedRig(const SimulatedRigOptions& o) : impl_(new Impl) {
   ro.counts_per_torque = cal.counts_per_torque;
   ro.epoch = epoch;
   ft_ = std::make_unique<RdtSensorPeer>(ro, [&wrench, cal, rotation_at](double t) {
+    if (t < 0) return std::array<double, 6>{};  // before the exam: the probe is held in the air
     const std::size_t i = at_or_before(wrench.t, t);
     const Eigen::Matrix3d R_wp = rotation_at(t);
     const Eigen::Matrix3d R_ps = cal.sensor_to_probe.linear();
