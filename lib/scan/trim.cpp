@@ -357,7 +357,7 @@ TrimResult trim_scan(const io::Session& s, const std::vector<io::Annotation>& gi
         std::snprintf(buf, sizeof buf, "lift-off %.0f mm, %.0f mm through the air, approach (%.1f s)", o.lift_height_m * 1000,
                       travel * 1000, D);
         b.reason = buf;
-        for (double u = pose_dt; u < D; u += pose_dt) {
+        for (double u = 0.0; u < D - 1e-9; u += pose_dt) {
           Eigen::Vector3d p;
           Eigen::Quaterniond q;
           double sc;
@@ -368,7 +368,7 @@ TrimResult trim_scan(const io::Session& s, const std::vector<io::Annotation>& gi
           out.probe_pose->orientation.push_back(q.normalized());
           out.probe_pose->status.push_back(1);
         }
-        for (double u = wrench_dt; u < D; u += wrench_dt) {
+        for (double u = 0.0; u < D - 1e-9; u += wrench_dt) {
           Eigen::Vector3d p;
           Eigen::Quaterniond q;
           double sc;

@@ -1,0 +1,174 @@
+// trim-scan on a synthetic scan with a known structure: an area scanned forward and back along the
+// same line (the way back is redundant), a sliding transition, a second area. Images depend on the
+// probe position, so similar poses give similar dHashes - unless the images are made to differ.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "core/errors.h"
+#include "scan/trim.h"
+
+using namespace robus;
+
+namespace {
+
+constexpr int kW = 32, kH = 32;
+
+// x of the probe (m) and whether it presses, at time t; z = 0 for area A, 0.1 for area B.
+struct Probe {
+  double x, z, force;
+};
+Probe probe_at(double t) {
+  if (t < 2.0) return {0.0, 0.0, 0.0};                                  // in the air
+  if (t < 12.0) return {0.01 * (t - 2.0), 0.0, 10.0};                  // A forward
+  if (t < 22.0) return {0.1 - 0.01 * (t - 12.0), 0.0, 10.0};           // A back (redundant)
+  if (t < 26.0) return {0.0, 0.025 * (t - 22.0), 3.0};                 // sliding transition
+  return {0.01 * (t - 26.0), 0.1, 10.0};                               // B
+}
+
+io::Session synthetic_scan(bool images_differ) {
+  io::Session s;
+  s.probe_pose = io::PoseStream{};
+  s.wrench = io::WrenchStream{};
+  s.ultrasound = io::UltrasoundStream{};
+  auto& u = *s.ultrasound;
+  u.width = kW;
+  u.height = kH;
+  u.spacing_x_m = u.spacing_y_m = 1e-3;
+  std::mt19937 rng(5);
+  const double T = 36.0;
+  for (int k = 0; k * 0.01 < T; ++k) {
+    const double t = k * 0.01;
+    const Probe p = probe_at(t);
+    s.probe_pose->t.push_back(t);
+    s.probe_pose->position.push_back({p.x, 0.0, p.z});
+    s.probe_pose->orientation.push_back(Eigen::Quaterniond::Identity());
+    s.probe_pose->status.push_back(1);
+  }
+  for (int k = 0; k * 0.001 < T; ++k) {
+    const double t = k * 0.001;
+    s.wrench->t.push_back(t);
+    s.wrench->force.push_back({0.0, 0.0, probe_at(t).force});
+    s.wrench->torque.push_back(Eigen::Vector3d::Zero());
+  }
+  for (int k = 0; k * 0.1 < T; ++k) {
+    const double t = k * 0.1;
+    const Probe p = probe_at(t);
+    u.t.push_back(t);
+    for (int r = 0; r < kH; ++r)
+      for (int c = 0; c < kW; ++c) {
+        double v = 128 + 100 * std::sin(2 * M_PI * (c / 32.0 + p.x / 0.04) + (p.z > 0.05 ? 1.5 * r / 32.0 : 0.0));
+        if (images_differ) v = std::uniform_int_distribution<int>(0, 255)(rng);
+        u.pixels.push_back(static_cast<std::uint8_t>(std::clamp(v, 0.0, 255.0)));
+      }
+  }
+  s.annotations = {{2.0, 22.0, "liver", "sagittal", "area A"}, {26.0, 36.0, "kidney", "sagittal", "area B"}};
+  return s;
+}
+
+double removed_time(const scan::TrimResult& r, const std::string& kind) {
+  double d = 0;
+  for (const auto& s : r.removed)
+    if (s.kind == kind) d += s.t_end_s - s.t_start_s;
+  return d;
+}
+
+}  // namespace
+
+TEST(ScanTrim, DropsTransitionsAndTheRedundantWayBack) {
+  const auto s = synthetic_scan(false);
+  scan::TrimOptions o;
+  const auto r = scan::trim_scan(s, {}, o, "synthetic.h5");
+  EXPECT_NEAR(r.full_time_s, 36.0, 0.02);
+  EXPECT_NEAR(removed_time(r, "transition"), 6.0, 1e-6);      // [0, 2] and [22, 26]
+  // The way back re-images the way forward: all but the first seconds after the turn go.
+  EXPECT_GE(removed_time(r, "redundant"), 7.0);
+  EXPECT_LE(removed_time(r, "redundant"), 9.0);
+  double kept_a = 0, kept_b = 0;
+  for (const auto& k : r.kept) (k.organ == "liver" ? kept_a : kept_b) += k.t_end_s - k.t_start_s;
+  EXPECT_GE(kept_a, 10.0);
+  EXPECT_LE(kept_a, 13.0);
+  EXPECT_NEAR(kept_b, 10.0, 1e-6);
+  // One bridge: lift 20 mm, through the air, approach.
+  ASSERT_EQ(r.bridges.size(), 1u);
+  EXPECT_NEAR(r.scan_time_s, kept_a + kept_b, 1e-6);
+  EXPECT_GT(r.trimmed_time_s, r.scan_time_s + 3.0 - 1e-6);
+  // Every area is still covered by the kept poses.
+  ASSERT_EQ(r.coverage.size(), 2u);
+  EXPECT_GE(r.coverage[0].covered_fraction, 0.99);
+  EXPECT_DOUBLE_EQ(r.coverage[1].covered_fraction, 1.0);
+  // Distances: full path = 0.1 + 0.1 (area A) + 0.1 (slide) + 0.1 (B).
+  EXPECT_NEAR(r.full_distance_m, 0.4, 0.002);
+  // Trimmed: the kept contact path (A forward + the kept start of the way back, B) plus the bridge.
+  const double kept_path = 0.1 + 0.01 * (kept_a - 10.0) + 0.1;
+  EXPECT_NEAR(r.trimmed_distance_m, kept_path + r.bridge_distance_m, 0.005);
+  EXPECT_GT(r.bridge_distance_m, 0.04 + 0.1);  // lift + approach + at least the 10 cm between the areas
+}
+
+TEST(ScanTrim, TheTrimmedSessionIsContinuousAndTheBridgeLiftsOff) {
+  const auto s = synthetic_scan(false);
+  scan::TrimOptions o;
+  const auto r = scan::trim_scan(s, {}, o, "synthetic.h5");
+  const io::Session& t = r.trimmed;
+  EXPECT_EQ(io::validate(t), "");
+  ASSERT_TRUE(t.probe_pose && t.wrench && t.ultrasound);
+  const auto& p = *t.probe_pose;
+  // Strictly increasing time, no gap longer than 1.5 pose periods (continuous).
+  for (std::size_t i = 1; i < p.size(); ++i) {
+    ASSERT_GT(p.t[i], p.t[i - 1]);
+    ASSERT_LT(p.t[i] - p.t[i - 1], 0.015) << "at " << p.t[i];
+  }
+  for (std::size_t i = 1; i < t.wrench->size(); ++i) ASSERT_LT(t.wrench->t[i] - t.wrench->t[i - 1], 0.0015);
+  EXPECT_NEAR(p.t.back(), r.trimmed_time_s, 0.02);
+  // The bridge is annotated and in the metadata.
+  const auto& b = r.bridges[0];
+  bool annotated = false;
+  for (const auto& a : t.annotations) annotated |= a.plane == "bridge" && std::abs(a.t_start - b.trimmed_t_start_s) < 1e-9;
+  EXPECT_TRUE(annotated);
+  EXPECT_EQ(t.metadata.at("trim")["segments"].size(), r.kept.size() + r.bridges.size());
+  // Mid-bridge: 20 mm above the skin (probe z is the phantom z here, lift = -z), no force, and
+  // no image frames; the positions never jump more than a few mm per sample.
+  double max_lift = 0, max_force = 0;
+  std::size_t frames_in_bridge = 0;
+  const double b0 = b.trimmed_t_start_s + 1.2, b1 = b.trimmed_t_start_s + 2.0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.t[i] > b0 && p.t[i] < b1) max_lift = std::max(max_lift, -p.position[i].z() + (p.position[i].z() > 0.05 ? 0.1 : 0.0));
+    if (i) {
+      ASSERT_LT((p.position[i] - p.position[i - 1]).norm(), 0.004) << "jump at " << p.t[i];
+    }
+  }
+  for (std::size_t i = 0; i < t.wrench->size(); ++i)
+    if (t.wrench->t[i] > b0 && t.wrench->t[i] < b1) max_force = std::max(max_force, t.wrench->force[i].norm());
+  for (double ti : t.ultrasound->t) frames_in_bridge += ti > b0 && ti < b1;
+  EXPECT_GT(max_lift, 0.015);
+  EXPECT_LT(max_force, 1e-9);
+  EXPECT_EQ(frames_in_bridge, 0u);
+}
+
+TEST(ScanTrim, DissimilarImagesAreNotRedundant) {
+  // Same poses, but the images of the way back do not look like the way forward: keep it.
+  const auto s = synthetic_scan(true);
+  const auto r = scan::trim_scan(s, {}, {}, "synthetic.h5");
+  EXPECT_DOUBLE_EQ(removed_time(r, "redundant"), 0.0);
+  EXPECT_NEAR(r.scan_time_s, 30.0, 1e-6);
+  EXPECT_TRUE(r.bridges.size() == 1u);
+}
+
+TEST(ScanTrim, GivenAnnotationsReplaceTheSessions) {
+  const auto s = synthetic_scan(false);
+  // Only area B is of interest.
+  const auto r = scan::trim_scan(s, {{26.0, 36.0, "kidney", "sagittal", ""}}, {}, "synthetic.h5");
+  EXPECT_NEAR(r.scan_time_s, 10.0, 1e-6);
+  EXPECT_TRUE(r.bridges.empty());
+  EXPECT_NEAR(r.trimmed_time_s, 10.0, 1e-6);
+}
+
+TEST(ScanTrim, RefusesSessionsItCannotTrim) {
+  auto s = synthetic_scan(false);
+  s.annotations.clear();
+  EXPECT_THROW(scan::trim_scan(s, {}, {}, "x.h5"), InputError);
+  s = synthetic_scan(false);
+  s.wrench.reset();
+  EXPECT_THROW(scan::trim_scan(s, {}, {}, "x.h5"), InputError);
+}
