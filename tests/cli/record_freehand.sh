@@ -1,0 +1,131 @@
+# record-freehand end to end: the simulated expert through loopback RDT/OpenIGTLink peers, real
+# peers from record-peer, SIGINT and SIGKILL during a recording (crash safety), bad usage.
+source "$(dirname "$0")/lib.sh"
+R="$BIN/record-freehand"
+PEER="$BIN/record-peer"
+PY=/usr/bin/python3
+
+# 1. --simulate: the expert's exam (time-scale 0.02: about 7 s) through the whole recording path.
+"$R" --simulate --time-scale 0.02 -o "$WORK/sim.h5" --report "$WORK/sim.json" -q && pass || fail "simulate run"
+[ ! -e "$WORK/sim.h5.journal" ] && pass || fail "journal left behind after a clean stop"
+"$BIN/phantom-sim" freehand --time-scale 0.02 --no-images -o "$WORK/exam.h5" -q && pass || fail "reference exam"
+$PY - "$WORK/sim.h5" "$WORK/exam.h5" "$WORK/sim.json" <<'PY' && pass || fail "simulated recording figures"
+import h5py, json, sys, numpy as np
+s, e, rep = h5py.File(sys.argv[1]), h5py.File(sys.argv[2]), json.load(open(sys.argv[3]))
+assert rep["clean_stop"] and rep["counters"]["ft"]["dropped"] == 0 and rep["counters"]["ft"]["garbage"] == 0, rep
+assert s.attrs["format"] == b"robus-session" or s.attrs["format"] == "robus-session"
+assert s["streams/wrench"].attrs["frame"] in (b"phantom", "phantom")
+dur = e["streams/wrench/t"][-1]
+n = len(s["streams/wrench/t"])
+assert n >= 0.97 * 1000 * dur, (n, dur)                      # 1 kHz, nothing lost
+assert len(s["streams/ultrasound/t"]) >= 6 * dur, len(s["streams/ultrasound/t"])
+for k in ("probe_pose", "wrench", "ultrasound"):
+    t = s["streams/%s/t" % k][:]
+    assert np.all(np.diff(t) >= 0), k
+    assert len(s["streams/%s/t_device" % k]) == len(t), k
+# The calibration (not the identity) recovers the expert's probe pose and contact force: find the
+# clock offset on the poses, then compare.
+sp, st = s["streams/probe_pose/position"][:], s["streams/probe_pose/t"][:]
+ep, et = e["streams/probe_pose/position"][:], e["streams/probe_pose/t"][:]
+best = (1e9, 0)
+for off in np.arange(0.0, 0.8, 0.002):
+    i = np.clip(np.searchsorted(et, st - off, side="right") - 1, 0, len(et) - 1)
+    m = np.median(np.linalg.norm(sp - ep[i], axis=1))
+    best = min(best, (m, off))
+assert best[0] < 1e-5, best                                   # float32 mm on the wire: ~0.01 um
+# Forces: align on the force itself (1 ms steps; the exam runs 50x fast, so forces change within
+# milliseconds), skip the time before the exam starts.
+sf, swt = s["streams/wrench/force"][:], s["streams/wrench/t"][:]
+ef, ewt = e["streams/wrench/force"][:], e["streams/wrench/t"][:]
+def ferr(off):
+    m = (swt > off + 0.01) & (swt < off + ewt[-1])
+    i = np.clip(np.searchsorted(ewt, swt[m] - off), 0, len(ewt) - 1)
+    return np.linalg.norm(sf[m] - ef[i], axis=1)
+off = min(np.arange(best[1] - 0.01, best[1] + 0.01, 0.0005), key=lambda o: np.median(ferr(o)))
+err = ferr(off)
+assert np.median(err) < 0.05 and np.percentile(err, 95) < 1.0, (np.median(err), np.percentile(err, 95))
+# Narration became the expert's labelled ranges.
+organs = [o.decode() if isinstance(o, bytes) else o for o in s["annotations/organ"][:]]
+assert organs[:3] == ["liver", "gallbladder", "pancreas"], organs
+PY
+
+# 2. record-peer (separate process) -> record-freehand, with faults: garbage RDT datagrams, lost
+#    records, STATUS messages, bad CRCs, an OpenIGTLink connection that drops; typed narration.
+"$PEER" --duration 8 --garbage-every 100 --skip-every 250 --status-messages --igtl-bad-crc --igtl-drop-at 2.5 \
+  --image-width 160 --image-height 120 > "$WORK/peer.out" &
+PEER_PID=$!
+for i in $(seq 50); do [ -s "$WORK/peer.out" ] && break; sleep 0.1; done
+RP=$($PY -c "import json; print(json.loads(open('$WORK/peer.out').readline())['rdt_port'])")
+IP=$($PY -c "import json; print(json.loads(open('$WORK/peer.out').readline())['igtl_port'])")
+(sleep 1; echo "liver sagittal: right lobe"; sleep 1.5; echo "lesion seen"; sleep 1; echo "end") | \
+  "$R" --ft "netft://127.0.0.1:$RP" --tracker "igtl://127.0.0.1:$IP" --images igtl --duration 5 \
+  -o "$WORK/peer.h5" --report "$WORK/peer.json" -q && pass || fail "record from record-peer"
+wait $PEER_PID
+$PY - "$WORK/peer.h5" "$WORK/peer.json" <<'PY' && pass || fail "faults counted, file intact"
+import h5py, json, sys, numpy as np
+s, r = h5py.File(sys.argv[1]), json.load(open(sys.argv[2]))
+c = r["counters"]
+assert 30 <= c["ft"]["garbage"] <= 60, c["ft"]                    # one per 100 of ~4900 records
+assert 12 <= c["ft"]["dropped"] <= 26, c["ft"]                     # one per 250
+assert c["pose"]["unexpected"] > 0 and c["pose"]["garbage"] >= 1 and c["pose"]["reconnects"] >= 1, c["pose"]
+assert len(s["streams/wrench/t"]) > 4500
+assert len(s["streams/ultrasound/t"]) > 100
+assert s["streams/ultrasound/frames"].shape[1:] == (120, 160)
+org = [o.decode() if isinstance(o, bytes) else o for o in s["annotations/organ"][:]]
+txt = [o.decode() if isinstance(o, bytes) else o for o in s["annotations/text"][:]]
+assert org[0] == "liver" and txt[0] == "right lobe" and "lesion seen" in txt, (org, txt)
+t0, t1 = s["annotations/t_start"][0], s["annotations/t_end"][0]
+assert 0.5 < t0 < 1.5 and 2.8 < t1 < 4.2 and 1.8 < t1 - t0 < 2.9, (t0, t1)
+ev = json.loads(s["metadata/recording"][()])["events"]
+assert any(e["kind"] == "disconnected" for e in ev) and any(e["kind"] == "reconnected" for e in ev), ev
+PY
+
+# 3. SIGINT: a clean stop, the session written, the journal removed.
+"$R" --simulate --time-scale 0.05 -o "$WORK/int.h5" --report "$WORK/int.json" -q &
+PID=$!
+sleep 4
+kill -INT $PID
+wait $PID && pass || fail "SIGINT exit code"
+[ -e "$WORK/int.h5" ] && [ ! -e "$WORK/int.h5.journal" ] && pass || fail "SIGINT: session written, journal removed"
+$PY -c "import json; r=json.load(open('$WORK/int.json')); assert r['stopped_by_signal'] and r['clean_stop'] and r['wrench_samples'] > 2500, r" \
+  && pass || fail "SIGINT report"
+
+# 4. SIGKILL: the journal holds everything older than a second; --recover turns it into a session.
+"$R" --simulate --time-scale 0.05 -o "$WORK/kill.h5" -q &
+PID=$!
+sleep 5
+KILL_T=$($PY -c "import time; print(time.time())")
+kill -KILL $PID
+wait $PID 2>/dev/null
+[ -e "$WORK/kill.h5.journal" ] && [ ! -e "$WORK/kill.h5" ] && pass || fail "SIGKILL leaves the journal"
+"$R" --recover "$WORK/kill.h5.journal" -o "$WORK/kill.h5" --report "$WORK/kill.json" -q && pass || fail "recover"
+$PY - "$WORK/kill.h5" "$WORK/kill.json" "$KILL_T" <<'PY' && pass || fail "recovered session holds all but the last second"
+import h5py, json, sys, numpy as np
+s, r, kill_t = h5py.File(sys.argv[1]), json.load(open(sys.argv[2])), float(sys.argv[3])
+zero = json.loads(s["metadata/clock"][()])["realtime_at_zero_s"]
+assert not r["clean_stop"]
+for k in ("wrench", "probe_pose", "ultrasound"):
+    t = s["streams/%s/t" % k][:]
+    assert t[-1] + zero > kill_t - 1.0, (k, kill_t - (t[-1] + zero))
+w = s["streams/wrench/t"][:]
+# No holes: 1 kHz all the way to the end.
+assert np.max(np.diff(w)) < 0.02 and len(w) > 0.95 * 1000 * (w[-1] - w[0]), (np.max(np.diff(w)), len(w))
+PY
+"$BIN/pod-extract" "$WORK/kill.h5" -o "$WORK/kill_pod.csv" -q && pass || fail "recovered session readable by another tool"
+
+# 5. Bad usage and bad input: exit 2, a clear message, no output.
+expect_exit 2 "$WORK/x1.h5" "no input" -- "$R" -o "$WORK/x1.h5"
+expect_exit 2 "$WORK/x2.h5" "expected netft://HOST[:PORT] or redis://" -- "$R" --ft "udp://1.2.3.4" -o "$WORK/x2.h5"
+expect_exit 2 "$WORK/x3.h5" "expected igtl://HOST[:PORT]" -- "$R" --tracker "http://x" -o "$WORK/x3.h5"
+expect_exit 2 "$WORK/x4.h5" "--images igtl takes the images" -- "$R" --images igtl -o "$WORK/x4.h5"
+expect_exit 2 "$WORK/x5.h5" "absent.avi: no such capture device" -- "$R" --images "opencv:$WORK/absent.avi" -o "$WORK/x5.h5"
+expect_exit 2 "" "output exists" -- "$R" --simulate -o "$WORK/sim.h5"
+printf 'not json' > "$WORK/cal.json"
+expect_exit 2 "$WORK/x6.h5" "cal.json" -- "$R" --ft netft://127.0.0.1 --calibration "$WORK/cal.json" -o "$WORK/x6.h5"
+printf '{"marker_to_probe": [2,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]}' > "$WORK/cal2.json"
+expect_exit 2 "$WORK/x7.h5" "marker_to_probe: the rotation part is not a rotation" -- "$R" --ft netft://127.0.0.1 --calibration "$WORK/cal2.json" -o "$WORK/x7.h5"
+printf 'garbage' > "$WORK/bad.journal"
+expect_exit 2 "$WORK/x8.h5" "bad.journal: not a robus recording journal" -- "$R" --recover "$WORK/bad.journal" -o "$WORK/x8.h5"
+: > "$WORK/x9.h5.journal"
+expect_exit 2 "$WORK/x9.h5" "a journal exists" -- "$R" --ft netft://127.0.0.1 -o "$WORK/x9.h5"
+finish
