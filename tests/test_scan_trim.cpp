@@ -172,3 +172,19 @@ TEST(ScanTrim, RefusesSessionsItCannotTrim) {
   s.wrench.reset();
   EXPECT_THROW(scan::trim_scan(s, {}, {}, "x.h5"), InputError);
 }
+
+TEST(ScanTrim, SmoothedDistanceIgnoresTrackerNoise) {
+  // 10 cm in 20 s at 120 Hz with 0.2 mm of tracker noise per axis: the raw sum more than
+  // doubles the length, the 0.25 s bin means give the travel.
+  io::PoseStream p;
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.0002);
+  for (int k = 0; k <= 2400; ++k) {
+    p.t.push_back(k / 120.0);
+    p.position.push_back(Eigen::Vector3d(0.1 * k / 2400.0 + noise(rng), noise(rng), noise(rng)));
+    p.orientation.push_back(Eigen::Quaterniond::Identity());
+    p.status.push_back(k % 300 < 290 ? 1 : 0);  // dropouts too
+  }
+  EXPECT_GT(scan::path_length(p), 0.3);
+  EXPECT_NEAR(scan::smoothed_path_length(p), 0.1, 0.008);
+}

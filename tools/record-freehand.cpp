@@ -47,18 +47,17 @@ int main(int argc, char** argv) {
               "(igtl:// PLUS/Slicer, or opencv:DEVICE_OR_FILE), narration typed on stdin. Ctrl-C stops.");
   auto& cli = cmd.cli();
   cmd.add_output("Session file SESSION.h5 (journal SESSION.h5.journal while recording)");
-  std::string ft, tracker, images, calibration_path, recover, report_path, image_name;
-  record::IgtlOptions igtl_defaults;
-  std::string probe_name = igtl_defaults.probe_name;
+  record::SourceUrls urls;
+  std::string calibration_path, recover, report_path;
   double duration = 0.0, time_scale = 1.0;
   bool simulate = false, no_bias = false, no_narration = false;
   std::uint64_t seed = 1;
-  cli.add_option("--ft", ft, "F/T source: netft://HOST[:PORT] (RDT, port 49152) or redis://HOST[:PORT][/KEY_PREFIX]");
-  cli.add_option("--tracker", tracker, "Tracker: igtl://HOST[:PORT] (OpenIGTLink TRANSFORM/TDATA, port 18944)");
-  cli.add_option("--probe-name", probe_name, "TRANSFORM device / TDATA element name of the probe marker")
+  cli.add_option("--ft", urls.ft, "F/T source: netft://HOST[:PORT] (RDT, port 49152) or redis://HOST[:PORT][/KEY_PREFIX]");
+  cli.add_option("--tracker", urls.tracker, "Tracker: igtl://HOST[:PORT] (OpenIGTLink TRANSFORM/TDATA, port 18944)");
+  cli.add_option("--probe-name", urls.probe_name, "TRANSFORM device / TDATA element name of the probe marker")
       ->capture_default_str();
-  cli.add_option("--images", images, "Images: igtl (IMAGE messages on the --tracker connection) or opencv:DEVICE_OR_FILE");
-  cli.add_option("--image-name", image_name, "Only IMAGE messages of this device name (e.g. Image_Reference)");
+  cli.add_option("--images", urls.images, "Images: igtl (IMAGE messages on the --tracker connection) or opencv:DEVICE_OR_FILE");
+  cli.add_option("--image-name", urls.image_name, "Only IMAGE messages of this device name (e.g. Image_Reference)");
   cli.add_option("--calibration", calibration_path, "Calibration JSON (marker_to_probe, sensor_to_probe, tracker_to_phantom, "
                                                     "image_to_probe, ft counts; schemas/freehand-calibration.schema.json)");
   cli.add_option("--duration", duration, "Stop after S seconds (default: at Ctrl-C / SIGTERM; with --simulate: the exam)")
@@ -86,63 +85,25 @@ int main(int argc, char** argv) {
     o.output = cmd.output();
     o.force = cmd.force();
     o.status_line = !cmd.quiet();
-    o.narration_from_stdin = !no_narration && !simulate;
+    o.narration_from_stdin = !no_narration;
     o.duration_s = duration;
     std::unique_ptr<record::SimulatedRig> rig;
     if (simulate) {
-      if (!ft.empty() || !tracker.empty() || !images.empty() || !calibration_path.empty())
+      if (!urls.ft.empty() || !urls.tracker.empty() || !urls.images.empty() || !calibration_path.empty())
         throw UsageError("--simulate brings its own sensors: drop --ft, --tracker, --images and --calibration");
       record::SimulatedRigOptions so;
       so.seed = seed;
       so.time_scale = time_scale;
       log::info("simulating the expert's exam ...");
       rig = std::make_unique<record::SimulatedRig>(so);
-      o.calibration = rig->calibration();
-      o.netft = record::NetFtOptions{};
-      o.netft->host = "127.0.0.1";
-      o.netft->port = rig->ft_port();
-      o.igtl = record::IgtlOptions{};
-      o.igtl->port = rig->igtl_port();
-      o.igtl->record_images = true;
-      o.scripted_narration = rig->narration();
-      o.scripted_epoch = rig->epoch();
-      const double lead = std::chrono::duration<double>(rig->epoch() - std::chrono::steady_clock::now()).count();
-      if (o.duration_s <= 0) o.duration_s = rig->duration_s() + std::max(0.0, lead) + 0.2;
+      record::configure_for_rig(o, *rig);
       log::info("exam of ", rig->duration_s(), " s on loopback: RDT port ", rig->ft_port(), ", OpenIGTLink port ",
                 rig->igtl_port());
     } else {
       if (!calibration_path.empty()) o.calibration = record::read_calibration(calibration_path);
-      if (!ft.empty()) {
-        if (ft.rfind("netft://", 0) == 0) {
-          o.netft = record::parse_netft_url(ft);
-          o.netft->counts_per_force = o.calibration.counts_per_force;
-          o.netft->counts_per_torque = o.calibration.counts_per_torque;
-          o.netft->bias_at_start = !no_bias;
-        } else if (ft.rfind("redis://", 0) == 0) {
-          o.redis = record::parse_redis_url(ft);
-        } else {
-          throw UsageError("--ft " + ft + ": expected netft://HOST[:PORT] or redis://HOST[:PORT][/KEY_PREFIX]");
-        }
-      }
-      if (!tracker.empty()) {
-        if (tracker.rfind("igtl://", 0) != 0) throw UsageError("--tracker " + tracker + ": expected igtl://HOST[:PORT]");
-        o.igtl = record::parse_igtl_url(tracker);
-        o.igtl->probe_name = probe_name;
-      }
-      if (images == "igtl") {
-        if (!o.igtl) throw UsageError("--images igtl takes the images from the --tracker connection: give --tracker igtl://...");
-        o.igtl->record_images = true;
-        o.igtl->image_name = image_name;
-      } else if (images.rfind("opencv:", 0) == 0 && images.size() > 7) {
-        o.opencv = record::OpenCvSourceOptions{images.substr(7)};
-      } else if (!images.empty()) {
-        throw UsageError("--images " + images + ": expected igtl or opencv:DEVICE_OR_FILE");
-      }
+      urls.bias = !no_bias;
+      record::configure_sources(o, urls);
     }
-    o.configuration = {{"tool", "record-freehand"}, {"ft", simulate ? "simulated netft (loopback)" : ft},
-                       {"tracker", simulate ? "simulated igtl (loopback)" : tracker}, {"probe_name", o.igtl ? o.igtl->probe_name : ""},
-                       {"images", simulate ? "simulated igtl (loopback)" : images}, {"simulate", simulate}};
-    if (simulate) o.configuration["exam"] = rig->exam().session.metadata.at("configuration");
 
     struct sigaction sa {};
     sa.sa_handler = on_signal;

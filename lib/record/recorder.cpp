@@ -53,6 +53,37 @@ std::string rate(std::uint64_t now, std::uint64_t before, double dt) {
 
 std::string journal_path_for(const std::string& output) { return output + ".journal"; }
 
+void configure_sources(RecorderOptions& o, const SourceUrls& u) {
+  if (!u.ft.empty()) {
+    if (u.ft.rfind("netft://", 0) == 0) {
+      o.netft = parse_netft_url(u.ft);
+      o.netft->counts_per_force = o.calibration.counts_per_force;
+      o.netft->counts_per_torque = o.calibration.counts_per_torque;
+      o.netft->bias_at_start = u.bias;
+    } else if (u.ft.rfind("redis://", 0) == 0) {
+      o.redis = parse_redis_url(u.ft);
+    } else {
+      throw UsageError("--ft " + u.ft + ": expected netft://HOST[:PORT] or redis://HOST[:PORT][/KEY_PREFIX]");
+    }
+  }
+  if (!u.tracker.empty()) {
+    if (u.tracker.rfind("igtl://", 0) != 0) throw UsageError("--tracker " + u.tracker + ": expected igtl://HOST[:PORT]");
+    o.igtl = parse_igtl_url(u.tracker);
+    o.igtl->probe_name = u.probe_name;
+  }
+  if (u.images == "igtl") {
+    if (!o.igtl) throw UsageError("--images igtl takes the images from the --tracker connection: give --tracker igtl://...");
+    o.igtl->record_images = true;
+    o.igtl->image_name = u.image_name;
+  } else if (u.images.rfind("opencv:", 0) == 0 && u.images.size() > 7) {
+    o.opencv = OpenCvSourceOptions{u.images.substr(7)};
+  } else if (!u.images.empty()) {
+    throw UsageError("--images " + u.images + ": expected igtl or opencv:DEVICE_OR_FILE");
+  }
+  o.configuration = {{"tool", "record-freehand"}, {"ft", u.ft}, {"tracker", u.tracker},
+                     {"probe_name", o.igtl ? o.igtl->probe_name : ""}, {"images", u.images}, {"simulate", false}};
+}
+
 ConversionReport recover_journal(const std::string& journal, const std::string& output, bool force) {
   check_output_writable(output, force);
   const JournalContents j = read_journal(journal);

@@ -49,6 +49,20 @@ struct RecordingResult {
 
 std::string journal_path_for(const std::string& output);
 
+// The command line's device URLs, before they become sources.
+struct SourceUrls {
+  std::string ft;            // netft://HOST[:PORT] or redis://HOST[:PORT][/KEY_PREFIX]
+  std::string tracker;       // igtl://HOST[:PORT]
+  std::string probe_name = "ProbeToTracker";
+  std::string images;        // igtl or opencv:DEVICE_OR_FILE
+  std::string image_name;    // IMAGE device name filter ("" = any)
+  bool bias = true;          // Net F/T: zero the sensor at start
+};
+
+// Fills the sources of `o` from the URLs (UsageError when one is malformed); the Net F/T counts
+// per force/torque come from o.calibration.
+void configure_sources(RecorderOptions& o, const SourceUrls& urls);
+
 // Records until `external_stop` (set by a signal handler) or the duration, then writes the
 // session. The journal stays behind if conversion fails.
 RecordingResult record_freehand(const RecorderOptions& options, const std::atomic<bool>& external_stop);

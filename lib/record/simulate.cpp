@@ -6,6 +6,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "record/recorder.h"
 #include "sim/bmode.h"
 #include "sim/phantom.h"
 
@@ -137,6 +138,25 @@ SimulatedRig::SimulatedRig(const SimulatedRigOptions& o) : impl_(new Impl) {
 SimulatedRig::~SimulatedRig() {
   if (igtl_) igtl_->stop();
   if (ft_) ft_->stop();
+}
+
+void configure_for_rig(RecorderOptions& o, const SimulatedRig& rig) {
+  o.calibration = rig.calibration();
+  o.netft = NetFtOptions{};
+  o.netft->host = "127.0.0.1";
+  o.netft->port = rig.ft_port();
+  o.igtl = IgtlOptions{};
+  o.igtl->port = rig.igtl_port();
+  o.igtl->record_images = true;
+  o.scripted_narration = rig.narration();
+  o.scripted_epoch = rig.epoch();
+  o.narration_from_stdin = false;
+  const double lead = std::chrono::duration<double>(rig.epoch() - std::chrono::steady_clock::now()).count();
+  if (o.duration_s <= 0) o.duration_s = rig.duration_s() + std::max(0.0, lead) + 0.2;
+  o.configuration = {{"tool", "record-freehand"}, {"ft", "simulated Net F/T (loopback RDT)"},
+                     {"tracker", "simulated PLUS server (loopback OpenIGTLink)"}, {"probe_name", o.igtl->probe_name},
+                     {"images", "simulated B-mode over OpenIGTLink"}, {"simulate", true},
+                     {"exam", rig.exam().session.metadata.at("configuration")}};
 }
 
 std::vector<std::pair<double, std::string>> SimulatedRig::narration() const {

@@ -45,6 +45,10 @@ class SimulatedRig {
   std::unique_ptr<IgtlServerPeer> igtl_;
 };
 
+struct RecorderOptions;
+// Points the recorder's sources, calibration, narration and (when not set) duration at the rig.
+void configure_for_rig(RecorderOptions& o, const SimulatedRig& rig);
+
 // The simulated rig's calibration (marker 12 cm up the handle, sensor 9 cm behind the face and
 // turned 30 degrees, tracker off to the side of the phantom).
 Calibration simulated_rig_calibration();

@@ -94,6 +94,36 @@ double path_length(const io::PoseStream& p, const io::WrenchStream* w, double co
   return d;
 }
 
+double smoothed_path_length(const io::PoseStream& p, double bin_s) {
+  if (p.size() == 0) return 0.0;
+  double d = 0.0;
+  const double t0 = p.t.front();
+  long current = -1, previous = -2;
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero(), last = Eigen::Vector3d::Zero();
+  std::size_t n = 0;
+  auto close_bin = [&] {
+    if (n == 0) return;
+    const Eigen::Vector3d mean = sum / static_cast<double>(n);
+    if (previous == current - 1) d += (mean - last).norm();
+    last = mean;
+    previous = current;
+  };
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (!p.status[i]) continue;
+    const long bin = static_cast<long>(std::floor((p.t[i] - t0) / bin_s));
+    if (bin != current) {
+      close_bin();
+      current = bin;
+      sum.setZero();
+      n = 0;
+    }
+    sum += p.position[i];
+    ++n;
+  }
+  close_bin();
+  return d;
+}
+
 std::vector<io::Annotation> read_annotations(const std::string& path) {
   const auto doc = io::read_json_file(path);
   io::validate_input_json(doc, "annotations", path);
@@ -418,6 +448,8 @@ TrimResult trim_scan(const io::Session& s, const std::vector<io::Annotation>& gi
   r.trimmed_time_s = T;
   r.trimmed_distance_m = path_length(*out.probe_pose);
   r.trimmed_contact_distance_m = path_length(*out.probe_pose, &*out.wrench, o.contact_force_N);
+  r.full_distance_smoothed_m = smoothed_path_length(P);
+  r.trimmed_distance_smoothed_m = smoothed_path_length(*out.probe_pose);
 
   // Coverage of every annotated area by the kept poses.
   for (const auto& a : areas) {
@@ -480,6 +512,9 @@ nlohmann::json TrimResult::report() const {
   j["full_distance_m"] = full_distance_m;
   j["trimmed_distance_m"] = trimmed_distance_m;
   j["distance_reduction_pct"] = pct(full_distance_m, trimmed_distance_m);
+  j["full_distance_smoothed_m"] = full_distance_smoothed_m;
+  j["trimmed_distance_smoothed_m"] = trimmed_distance_smoothed_m;
+  j["distance_smoothed_reduction_pct"] = pct(full_distance_smoothed_m, trimmed_distance_smoothed_m);
   j["bridge_distance_m"] = bridge_distance_m;
   j["full_contact_distance_m"] = full_contact_distance_m;
   j["trimmed_contact_distance_m"] = trimmed_contact_distance_m;

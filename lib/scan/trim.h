@@ -61,6 +61,7 @@ struct TrimResult {
   double full_time_s = 0.0, trimmed_time_s = 0.0, scan_time_s = 0.0;
   double full_distance_m = 0.0, trimmed_distance_m = 0.0, bridge_distance_m = 0.0;
   double full_contact_distance_m = 0.0, trimmed_contact_distance_m = 0.0;
+  double full_distance_smoothed_m = 0.0, trimmed_distance_smoothed_m = 0.0;
   nlohmann::json report() const;           // the trim-report document (without provenance)
 };
 
@@ -72,6 +73,10 @@ TrimResult trim_scan(const io::Session& session, const std::vector<io::Annotatio
 // Path length of the valid pose track (consecutive valid samples less than 0.1 s apart); with
 // `contact_only`, only steps where the interpolated |F| exceeds `contact_force_N`.
 double path_length(const io::PoseStream& pose, const io::WrenchStream* wrench = nullptr, double contact_force_N = 0.0);
+
+// Path length of the probe's travel: the valid positions averaged over bins of `bin_s` (tracker
+// noise summed at 120 Hz adds ~5 cm/s to the raw length; 0.25 s bins take it below 4 mm/s).
+double smoothed_path_length(const io::PoseStream& pose, double bin_s = 0.25);
 
 // Annotations JSON (schemas/annotations.schema.json): {"annotations": [{t_start, t_end, organ, plane, text}]}.
 std::vector<io::Annotation> read_annotations(const std::string& path);

@@ -57,7 +57,9 @@ PEER_PID=$!
 for i in $(seq 50); do [ -s "$WORK/peer.out" ] && break; sleep 0.1; done
 RP=$($PY -c "import json; print(json.loads(open('$WORK/peer.out').readline())['rdt_port'])")
 IP=$($PY -c "import json; print(json.loads(open('$WORK/peer.out').readline())['igtl_port'])")
-(sleep 1; echo "liver sagittal: right lobe"; sleep 1.5; echo "lesion seen"; sleep 1; echo "end") | \
+# Narration starts once the recorder is up (its journal exists): loading takes a while on a busy machine.
+(for i in $(seq 200); do [ -e "$WORK/peer.h5.journal" ] && break; sleep 0.05; done
+ sleep 1; echo "liver sagittal: right lobe"; sleep 1.5; echo "lesion seen"; sleep 1; echo "end") | \
   "$R" --ft "netft://127.0.0.1:$RP" --tracker "igtl://127.0.0.1:$IP" --images igtl --duration 5 \
   -o "$WORK/peer.h5" --report "$WORK/peer.json" -q && pass || fail "record from record-peer"
 wait $PEER_PID
@@ -81,19 +83,22 @@ assert any(e["kind"] == "disconnected" for e in ev) and any(e["kind"] == "reconn
 PY
 
 # 3. SIGINT: a clean stop, the session written, the journal removed.
+wait_journal() { for i in $(seq 400); do [ -e "$1" ] && return; sleep 0.05; done; }
 "$R" --simulate --time-scale 0.05 -o "$WORK/int.h5" --report "$WORK/int.json" -q &
 PID=$!
-sleep 4
+wait_journal "$WORK/int.h5.journal"
+sleep 3
 kill -INT $PID
 wait $PID && pass || fail "SIGINT exit code"
 [ -e "$WORK/int.h5" ] && [ ! -e "$WORK/int.h5.journal" ] && pass || fail "SIGINT: session written, journal removed"
-$PY -c "import json; r=json.load(open('$WORK/int.json')); assert r['stopped_by_signal'] and r['clean_stop'] and r['wrench_samples'] > 2500, r" \
+$PY -c "import json; r=json.load(open('$WORK/int.json')); assert r['stopped_by_signal'] and r['clean_stop'] and r['wrench_samples'] > 2000, r" \
   && pass || fail "SIGINT report"
 
 # 4. SIGKILL: the journal holds everything older than a second; --recover turns it into a session.
 "$R" --simulate --time-scale 0.05 -o "$WORK/kill.h5" -q &
 PID=$!
-sleep 5
+wait_journal "$WORK/kill.h5.journal"
+sleep 4
 KILL_T=$($PY -c "import time; print(time.time())")
 kill -KILL $PID
 wait $PID 2>/dev/null
@@ -108,8 +113,9 @@ for k in ("wrench", "probe_pose", "ultrasound"):
     t = s["streams/%s/t" % k][:]
     assert t[-1] + zero > kill_t - 1.0, (k, kill_t - (t[-1] + zero))
 w = s["streams/wrench/t"][:]
-# No holes: 1 kHz all the way to the end.
-assert np.max(np.diff(w)) < 0.02 and len(w) > 0.95 * 1000 * (w[-1] - w[0]), (np.max(np.diff(w)), len(w))
+seq = s["streams/wrench/sequence"][:]
+# No holes: every RDT record up to the end (host stamps may bunch on a busy machine).
+assert np.all(np.diff(seq) == 1) and np.max(np.diff(w)) < 0.1 and len(w) > 3000, (np.max(np.diff(w)), len(w))
 PY
 "$BIN/pod-extract" "$WORK/kill.h5" -o "$WORK/kill_pod.csv" -q && pass || fail "recovered session readable by another tool"
 
