@@ -9,6 +9,7 @@ BIN=${1:-build/bin}
 DUR=${2:-60}
 WORK=${3:-$(mktemp -d)}
 mkdir -p "$WORK"
+rm -f "$WORK/peer.jsonl" "$WORK/rdt_send.csv" "$WORK/bench.h5" "$WORK/bench.json"
 "$BIN/record-peer" --ft-rate 1000 --pose-rate 120 --image-rate 30 --image-width 640 --image-height 480 \
   --duration $((DUR + 5)) --send-log "$WORK/rdt_send.csv" -o "$WORK/peer.jsonl" &
 PEER=$!
@@ -42,11 +43,11 @@ lat = [t[i] + zero - send[q] for i, q in enumerate(seq) if q in send]
 dur = t[-1] - t[0]
 print("F/T   : %d samples in %.1f s (%.1f Hz), lost %d (sequence gaps), recorder counted dropped %d garbage %d; latency %s"
       % (len(seq), dur, (len(seq) - 1) / dur, lost, rep["counters"]["ft"]["dropped"], rep["counters"]["ft"]["garbage"], stats(lat)))
-# Poses: sender timestamps at 1/120 s; a gap of more than 1.5 periods is a lost pose.
+# Poses: the sender stamps each at sending, 120 per second; a pose behind an image leaves late,
+# so count by span: (span x 120 + 1) expected.
 td = s["streams/probe_pose/t_device"][:]
 tp = s["streams/probe_pose/t"][:]
-gaps = np.diff(td) * 120.0
-lost = int(np.sum(np.round(gaps[gaps > 1.5]) - 1))
+lost = max(0, int(round((td[-1] - td[0]) * 120.0)) + 1 - len(td))  # +-1 from send jitter
 print("pose  : %d samples in %.1f s (%.1f Hz), lost %d; latency %s" % (len(td), tp[-1] - tp[0], (len(td) - 1) / (tp[-1] - tp[0]), lost,
                                                                      stats(tp + zero - td)))
 # Images: the peer writes the frame index into the first 8 bytes.

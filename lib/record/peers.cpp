@@ -156,11 +156,12 @@ void RdtSensorPeer::run() {
       r.counts[k] = static_cast<std::int32_t>(std::lround((w[k] - bias[k]) * cpu));
     }
     const auto bytes = encode_rdt_record(r);
+    const double t_send = o_.keep_send_log ? realtime_now() : 0.0;  // just before it leaves
     ::sendto(fd_, bytes.data(), bytes.size(), 0, reinterpret_cast<sockaddr*>(&client), sizeof client);
     ++sent_;
     if (o_.keep_send_log) {
       std::lock_guard<std::mutex> lock(log_mutex_);
-      log_.emplace_back(rdt_seq, realtime_now());
+      log_.emplace_back(rdt_seq, t_send);
     }
   }
 }
