@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "core/errors.h"
+#include "io/session.h"
 #include "record/calibration.h"
 #include "record/journal.h"
 #include "record/journal_to_session.h"
@@ -219,4 +220,29 @@ TEST(RecordRdt, EncodesAndDecodesTheWireFormat) {
   EXPECT_EQ(parse_netft_url("netft://192.168.1.1").port, kRdtPort);
   EXPECT_EQ(parse_netft_url("netft://sensor:5000").port, 5000);
   EXPECT_THROW(parse_netft_url("udp://sensor"), UsageError);
+}
+
+TEST(RecordSession, DeviceTimestampsAndSequenceSurviveTheSessionFile) {
+  io::Session s;
+  s.wrench = io::WrenchStream{};
+  s.probe_pose = io::PoseStream{};
+  for (int i = 0; i < 10; ++i) {
+    s.wrench->t.push_back(i * 1e-3);
+    s.wrench->force.push_back({0, 0, 1.0 * i});
+    s.wrench->torque.push_back(Eigen::Vector3d::Zero());
+    s.wrench->t_device.push_back(i == 3 ? std::nan("") : 1.7e9 + i);
+    s.wrench->sequence.push_back(100 + i);
+    s.probe_pose->t.push_back(i * 0.01);
+    s.probe_pose->position.push_back({0.1, 0.0, 0.0});
+    s.probe_pose->orientation.push_back(Eigen::Quaterniond::Identity());
+    s.probe_pose->status.push_back(1);
+  }
+  const auto path = scratch("tdevice.h5");
+  io::write_session(path, s, true);
+  const auto back = io::read_session(path);
+  ASSERT_EQ(back.wrench->t_device.size(), 10u);
+  EXPECT_TRUE(std::isnan(back.wrench->t_device[3]));
+  EXPECT_DOUBLE_EQ(back.wrench->t_device[4], 1.7e9 + 4);
+  EXPECT_EQ(back.wrench->sequence[9], 109u);
+  EXPECT_TRUE(back.probe_pose->t_device.empty());  // optional: absent stays absent
 }

@@ -365,7 +365,7 @@ TrimResult trim_scan(const io::Session& s, const std::vector<io::Annotation>& gi
         const Eigen::Vector3d up_e = -(qe * Eigen::Vector3d::UnitZ()) * o.lift_height_m;  // probe z points into the tissue
         const Eigen::Vector3d up_s = -(qs * Eigen::Vector3d::UnitZ()) * o.lift_height_m;
         const double travel = ((ps + up_s) - (pe + up_e)).norm();
-        const double td = std::max(1.0, travel / o.travel_speed_m_s);
+        const double td = std::max(o.lift_duration_s, travel / o.travel_speed_m_s);
         const double L = o.lift_duration_s, D = 2 * L + td;
         Eigen::Vector3d fe, te, fs, ts;
         mean_wrench(prev.b - 0.05, prev.b, fe, te);

@@ -33,7 +33,7 @@ struct TrimOptions {
                                            // one area is kept: cheaper than a lift-off bridge
   double lift_height_m = 0.02;             // bridge: lift-off along the probe axis
   double lift_duration_s = 1.0;            // bridge: lift-off and approach each take this long
-  double travel_speed_m_s = 0.05;          // bridge: speed through the air (at least 1 s of travel)
+  double travel_speed_m_s = 0.05;          // bridge: speed through the air (at least lift_duration_s)
   nlohmann::json to_json() const;
 };
 
