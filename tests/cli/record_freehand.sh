@@ -33,17 +33,25 @@ for off in np.arange(0.0, 0.8, 0.002):
     m = np.median(np.linalg.norm(sp - ep[i], axis=1))
     best = min(best, (m, off))
 assert best[0] < 1e-5, best                                   # float32 mm on the wire: ~0.01 um
-# Forces: align on the force itself (1 ms steps; the exam runs 50x fast, so forces change within
-# milliseconds), skip the time before the exam starts.
-sf, swt = s["streams/wrench/force"][:], s["streams/wrench/t"][:]
-ef, ewt = e["streams/wrench/force"][:], e["streams/wrench/t"][:]
-def ferr(off):
-    m = (swt > off + 0.01) & (swt < off + ewt[-1])
-    i = np.clip(np.searchsorted(ewt, swt[m] - off), 0, len(ewt) - 1)
-    return np.linalg.norm(sf[m] - ef[i], axis=1)
-off = min(np.arange(best[1] - 0.01, best[1] + 0.01, 0.0005), key=lambda o: np.median(ferr(o)))
-err = ferr(off)
-assert np.median(err) < 0.05 and np.percentile(err, 95) < 1.0, (np.median(err), np.percentile(err, 95))
+# Forces: the peer sends exam sample (sequence - 1 + K) as RDT record `sequence`, for one integer
+# K; align on it (host stamps bunch on a busy machine, sequences do not). The magnitude survives
+# exactly (1 uN counts); the direction goes through the tracked rotation at the host stamp.
+sf, seq = s["streams/wrench/force"][:], s["streams/wrench/sequence"][:].astype(int)
+ef = e["streams/wrench/force"][:]
+def pair(K):
+    i = seq - 1 + K
+    m = (i >= 1) & (i < len(ef))
+    return sf[m], ef[i[m]]
+def magnitude_error(K):
+    a, b = pair(K)
+    return np.abs(np.linalg.norm(a, axis=1) - np.linalg.norm(b, axis=1))
+K = min(range(-800, 1), key=lambda k: np.median(magnitude_error(k)))
+assert magnitude_error(K).max() < 1e-5, (K, magnitude_error(K).max())
+a, b = pair(K)
+m = np.linalg.norm(b, axis=1) > 2.0
+cos = np.sum(a[m] * b[m], 1) / np.linalg.norm(a[m], axis=1) / np.linalg.norm(b[m], axis=1)
+ang = np.degrees(np.arccos(np.clip(cos, -1, 1)))
+assert np.median(ang) < 0.5 and np.percentile(ang, 95) < 5.0, (np.median(ang), np.percentile(ang, 95))
 # Narration became the expert's labelled ranges.
 organs = [o.decode() if isinstance(o, bytes) else o for o in s["annotations/organ"][:]]
 assert organs[:3] == ["liver", "gallbladder", "pancreas"], organs
