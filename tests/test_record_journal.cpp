@@ -119,13 +119,13 @@ TEST(RecordJournal, RefusesFilesThatAreNotJournals) {
 
 TEST(RecordCalibration, RawReadingsBecomeProbePoseAndTissueForceInThePhantomFrame) {
   Calibration cal;
-  // Marker 10 cm up the probe's -z axis (away from the tissue), turned 90 degrees about z.
+  // Marker 10 cm along the probe's -z, turned 90 degrees about z (any rigid transform will do).
   Eigen::Isometry3d m = Eigen::Isometry3d::Identity();
   m.linear() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   m.translation() = Eigen::Vector3d(0, 0, -0.10);
   cal.marker_to_probe = m;
   Eigen::Isometry3d s = Eigen::Isometry3d::Identity();
-  s.translation() = Eigen::Vector3d(0, 0, -0.08);  // sensor 8 cm behind the face, axes aligned
+  s.translation() = Eigen::Vector3d(0, 0, -0.08);  // sensor 8 cm along -z from the face, axes aligned
   cal.sensor_to_probe = s;
   Eigen::Isometry3d tr = Eigen::Isometry3d::Identity();
   tr.translation() = Eigen::Vector3d(1.0, 0.0, 0.0);
@@ -149,8 +149,8 @@ TEST(RecordCalibration, RawReadingsBecomeProbePoseAndTissueForceInThePhantomFram
   j.poses.push_back(p);
   p.t_host = 1.0;
   j.poses.push_back(p);
-  // The probe pushes 10 N into the tissue along its z; the sensor feels the reaction (-10 N z)
-  // plus a 0.5 N sideways push along probe x at the face (moment about the sensor).
+  // A force of 10 N along probe +z and 0.5 N along probe x on the tissue, applied at the face:
+  // the sensor feels the reaction, and the sideways part as a moment about its own origin.
   RawWrench w;
   w.t_host = 0.5;
   w.t_device = std::nan("");

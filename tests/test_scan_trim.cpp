@@ -49,7 +49,7 @@ io::Session synthetic_scan(bool images_differ) {
   for (int k = 0; k * 0.001 < T; ++k) {
     const double t = k * 0.001;
     s.wrench->t.push_back(t);
-    s.wrench->force.push_back({0.0, 0.0, probe_at(t).force});
+    s.wrench->force.push_back({0.0, -probe_at(t).force, 0.0});  // pressing down (-y) on the tissue
     s.wrench->torque.push_back(Eigen::Vector3d::Zero());
   }
   for (int k = 0; k * 0.1 < T; ++k) {
@@ -127,13 +127,13 @@ TEST(ScanTrim, TheTrimmedSessionIsContinuousAndTheBridgeLiftsOff) {
   for (const auto& a : t.annotations) annotated |= a.plane == "bridge" && std::abs(a.t_start - b.trimmed_t_start_s) < 1e-9;
   EXPECT_TRUE(annotated);
   EXPECT_EQ(t.metadata.at("trim")["segments"].size(), r.kept.size() + r.bridges.size());
-  // Mid-bridge: 20 mm above the skin (probe z is the phantom z here, lift = -z), no force, and
+  // Mid-bridge: 20 mm above the skin (against the force: +y), no force, and
   // no image frames; the positions never jump more than a few mm per sample.
   double max_lift = 0, max_force = 0;
   std::size_t frames_in_bridge = 0;
   const double b0 = b.trimmed_t_start_s + 1.2, b1 = b.trimmed_t_start_s + 2.0;
   for (std::size_t i = 0; i < p.size(); ++i) {
-    if (p.t[i] > b0 && p.t[i] < b1) max_lift = std::max(max_lift, -p.position[i].z() + (p.position[i].z() > 0.05 ? 0.1 : 0.0));
+    if (p.t[i] > b0 && p.t[i] < b1) max_lift = std::max(max_lift, p.position[i].y());
     if (i) {
       ASSERT_LT((p.position[i] - p.position[i - 1]).norm(), 0.004) << "jump at " << p.t[i];
     }
@@ -141,7 +141,7 @@ TEST(ScanTrim, TheTrimmedSessionIsContinuousAndTheBridgeLiftsOff) {
   for (std::size_t i = 0; i < t.wrench->size(); ++i)
     if (t.wrench->t[i] > b0 && t.wrench->t[i] < b1) max_force = std::max(max_force, t.wrench->force[i].norm());
   for (double ti : t.ultrasound->t) frames_in_bridge += ti > b0 && ti < b1;
-  EXPECT_GT(max_lift, 0.015);
+  EXPECT_NEAR(max_lift, 0.02, 1e-6);
   EXPECT_LT(max_force, 1e-9);
   EXPECT_EQ(frames_in_bridge, 0u);
 }

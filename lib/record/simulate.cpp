@@ -28,11 +28,11 @@ Calibration simulated_rig_calibration() {
   Eigen::Isometry3d m = Eigen::Isometry3d::Identity();
   m.linear() = (Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(-0.5, Eigen::Vector3d::UnitZ()))
                    .toRotationMatrix();
-  m.translation() = Eigen::Vector3d(0.015, -0.01, -0.12);
+  m.translation() = Eigen::Vector3d(0.015, -0.01, 0.12);  // up the handle: +z is away from the skin
   c.marker_to_probe = m;
   Eigen::Isometry3d s = Eigen::Isometry3d::Identity();
   s.linear() = Eigen::AngleAxisd(kPi / 6, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  s.translation() = Eigen::Vector3d(0.0, 0.0, -0.09);
+  s.translation() = Eigen::Vector3d(0.0, 0.0, 0.09);
   c.sensor_to_probe = s;
   Eigen::Isometry3d tr = Eigen::Isometry3d::Identity();
   tr.linear() = Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitY()).toRotationMatrix();

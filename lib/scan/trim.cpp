@@ -362,14 +362,19 @@ TrimResult trim_scan(const io::Session& s, const std::vector<io::Annotation>& gi
       if (ie != SIZE_MAX && is != SIZE_MAX) {
         const Eigen::Vector3d pe = P.position[ie], ps = P.position[is];
         const Eigen::Quaterniond qe = P.orientation[ie], qs = P.orientation[is];
-        const Eigen::Vector3d up_e = -(qe * Eigen::Vector3d::UnitZ()) * o.lift_height_m;  // probe z points into the tissue
-        const Eigen::Vector3d up_s = -(qs * Eigen::Vector3d::UnitZ()) * o.lift_height_m;
-        const double travel = ((ps + up_s) - (pe + up_e)).norm();
-        const double td = std::max(o.lift_duration_s, travel / o.travel_speed_m_s);
-        const double L = o.lift_duration_s, D = 2 * L + td;
         Eigen::Vector3d fe, te, fs, ts;
         mean_wrench(prev.b - 0.05, prev.b, fe, te);
         mean_wrench(g.a, g.a + 0.05, fs, ts);
+        // Off the skin: against the force the probe applies on the tissue; without contact, along
+        // the probe's z (the face normal, pointing away from the tissue).
+        auto away = [&](const Eigen::Vector3d& f, const Eigen::Quaterniond& q) -> Eigen::Vector3d {
+          if (f.norm() > o.contact_force_N) return -f.normalized() * o.lift_height_m;
+          return (q * Eigen::Vector3d::UnitZ()) * o.lift_height_m;
+        };
+        const Eigen::Vector3d up_e = away(fe, qe), up_s = away(fs, qs);
+        const double travel = ((ps + up_s) - (pe + up_e)).norm();
+        const double td = std::max(o.lift_duration_s, travel / o.travel_speed_m_s);
+        const double L = o.lift_duration_s, D = 2 * L + td;
         auto pose_at = [&](double u, Eigen::Vector3d& p, Eigen::Quaterniond& q, double& wscale, bool& end_side) {
           if (u < L) {
             const double s = min_jerk(u / L);
