@@ -8,6 +8,8 @@
 
 #include "core/errors.h"
 #include "scan/trim.h"
+#include "sim/expert.h"
+#include "sim/phantom.h"
 
 using namespace robus;
 
@@ -43,7 +45,8 @@ io::Session synthetic_scan(bool images_differ) {
     const Probe p = probe_at(t);
     s.probe_pose->t.push_back(t);
     s.probe_pose->position.push_back({p.x, 0.0, p.z});
-    s.probe_pose->orientation.push_back(Eigen::Quaterniond::Identity());
+    // Probe z (the face normal, away from the tissue) along +y: the probe presses down.
+    s.probe_pose->orientation.push_back(Eigen::Quaterniond(Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX())));
     s.probe_pose->status.push_back(1);
   }
   for (int k = 0; k * 0.001 < T; ++k) {
@@ -90,7 +93,7 @@ TEST(ScanTrim, DropsTransitionsAndTheRedundantWayBack) {
   EXPECT_GE(kept_a, 10.0);
   EXPECT_LE(kept_a, 13.0);
   EXPECT_NEAR(kept_b, 10.0, 1e-6);
-  // One bridge: lift 20 mm, through the air, approach.
+  // One bridge: lift 40 mm, through the air, approach.
   ASSERT_EQ(r.bridges.size(), 1u);
   EXPECT_NEAR(r.scan_time_s, kept_a + kept_b, 1e-6);
   EXPECT_GT(r.trimmed_time_s, r.scan_time_s + 3.0 - 1e-6);
@@ -103,7 +106,7 @@ TEST(ScanTrim, DropsTransitionsAndTheRedundantWayBack) {
   // Trimmed: the kept contact path (A forward + the kept start of the way back, B) plus the bridge.
   const double kept_path = 0.1 + 0.01 * (kept_a - 10.0) + 0.1;
   EXPECT_NEAR(r.trimmed_distance_m, kept_path + r.bridge_distance_m, 0.005);
-  EXPECT_GT(r.bridge_distance_m, 0.04 + 0.1);  // lift + approach + at least the 10 cm between the areas
+  EXPECT_GT(r.bridge_distance_m, 0.08 + 0.1);  // lift + approach + at least the 10 cm between the areas
 }
 
 TEST(ScanTrim, TheTrimmedSessionIsContinuousAndTheBridgeLiftsOff) {
@@ -127,7 +130,7 @@ TEST(ScanTrim, TheTrimmedSessionIsContinuousAndTheBridgeLiftsOff) {
   for (const auto& a : t.annotations) annotated |= a.plane == "bridge" && std::abs(a.t_start - b.trimmed_t_start_s) < 1e-9;
   EXPECT_TRUE(annotated);
   EXPECT_EQ(t.metadata.at("trim")["segments"].size(), r.kept.size() + r.bridges.size());
-  // Mid-bridge: 20 mm above the skin (against the force: +y), no force, and
+  // Mid-bridge: at least the 40 mm lift above the skin (+y, the probe's z), no force, and
   // no image frames; the positions never jump more than a few mm per sample.
   double max_lift = 0, max_force = 0;
   std::size_t frames_in_bridge = 0;
@@ -141,7 +144,7 @@ TEST(ScanTrim, TheTrimmedSessionIsContinuousAndTheBridgeLiftsOff) {
   for (std::size_t i = 0; i < t.wrench->size(); ++i)
     if (t.wrench->t[i] > b0 && t.wrench->t[i] < b1) max_force = std::max(max_force, t.wrench->force[i].norm());
   for (double ti : t.ultrasound->t) frames_in_bridge += ti > b0 && ti < b1;
-  EXPECT_NEAR(max_lift, 0.02, 1e-6);
+  EXPECT_GE(max_lift, 0.04 - 1e-6);  // the lift, then an arc above it
   EXPECT_LT(max_force, 1e-9);
   EXPECT_EQ(frames_in_bridge, 0u);
 }
@@ -187,4 +190,43 @@ TEST(ScanTrim, SmoothedDistanceIgnoresTrackerNoise) {
   }
   EXPECT_GT(scan::path_length(p), 0.3);
   EXPECT_NEAR(scan::smoothed_path_length(p), 0.1, 0.008);
+}
+
+TEST(ScanTrim, BridgesOverThePhantomStayOutOfTheBody) {
+  // The synthetic expert's exam (5x fast, no images: the pose test alone decides), trimmed with
+  // time constants scaled alike: every bridge's travel through the air stays above the skin,
+  // including flank to flank (a straight chord there would cut through the abdomen).
+  sim::Phantom phantom;
+  sim::ExpertOptions eo;
+  eo.time_scale = 0.2;
+  const auto exam = sim::simulate_freehand_exam(phantom, eo, nullptr);
+  scan::TrimOptions o;
+  o.section_s = 0.2;
+  o.min_revisit_gap_s = 0.6;
+  o.fill_gap_s = 0.6;
+  o.lift_duration_s = 0.2;
+  o.travel_speed_m_s = 0.25;
+  const auto r = scan::trim_scan(exam.session, {}, o, "exam");
+  ASSERT_GE(r.bridges.size(), 5u);
+  const auto& p = *r.trimmed.probe_pose;
+  double min_clearance = 1e9;
+  std::size_t checked = 0;
+  for (const auto& b : r.bridges) {
+    double b_end = r.trimmed_time_s;
+    for (const auto& k : r.kept)
+      if (k.trimmed_t_start_s > b.trimmed_t_start_s) b_end = std::min(b_end, k.trimmed_t_start_s);
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      if (p.t[i] < b.trimmed_t_start_s + o.lift_duration_s || p.t[i] > b_end - o.lift_duration_s) continue;
+      min_clearance = std::min(min_clearance, -phantom.depth_below_skin(p.position[i]));
+      ASSERT_FALSE(phantom.inside_body(p.position[i])) << "bridge at " << p.t[i] << " (" << b.trimmed_t_start_s << " - "
+                                                       << b_end << ") " << p.position[i].transpose() << " depth "
+                                                       << phantom.depth_below_skin(p.position[i]);
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 100u);
+  // Air under the face centre all the way (first-order distance; smallest near the steep flanks,
+  // where the approach to a kidney starts beside the body).
+  EXPECT_GT(min_clearance, 0.003);
+  for (const auto& c : r.coverage) EXPECT_GE(c.covered_fraction, 0.95) << c.organ;
 }

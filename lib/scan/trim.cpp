@@ -365,14 +365,25 @@ TrimResult trim_scan(const io::Session& s, const std::vector<io::Annotation>& gi
         Eigen::Vector3d fe, te, fs, ts;
         mean_wrench(prev.b - 0.05, prev.b, fe, te);
         mean_wrench(g.a, g.a + 0.05, fs, ts);
-        // Off the skin: against the force the probe applies on the tissue; without contact, along
-        // the probe's z (the face normal, pointing away from the tissue).
+        // Off the skin along the probe's z (the face normal, pointing away from the tissue). The
+        // force is not used for the direction (sliding friction tilts it), only to catch a probe
+        // frame whose z points into the tissue: then against the force.
         auto away = [&](const Eigen::Vector3d& f, const Eigen::Quaterniond& q) -> Eigen::Vector3d {
-          if (f.norm() > o.contact_force_N) return -f.normalized() * o.lift_height_m;
-          return (q * Eigen::Vector3d::UnitZ()) * o.lift_height_m;
+          const Eigen::Vector3d z = q * Eigen::Vector3d::UnitZ();
+          if (f.norm() > o.contact_force_N && z.dot(f) > 0.0) return -f.normalized() * o.lift_height_m;
+          return z * o.lift_height_m;
         };
         const Eigen::Vector3d up_e = away(fe, qe), up_s = away(fs, qs);
-        const double travel = ((ps + up_s) - (pe + up_e)).norm();
+        // Through the air on an arc: a straight chord between two lifted points on a convex body
+        // (flank to flank) would cut through it, so the middle rises by half the chord along the
+        // mean lift direction.
+        const Eigen::Vector3d A = pe + up_e, B = ps + up_s;
+        Eigen::Vector3d rise = up_e + up_s;
+        rise = rise.norm() > 1e-6 ? rise.normalized() : up_e.normalized();
+        const double bulge = 0.5 * (B - A).norm();
+        auto arc = [&](double s) -> Eigen::Vector3d { return A + s * (B - A) + rise * (bulge * 4.0 * s * (1.0 - s)); };
+        double travel = 0.0;
+        for (int k = 1; k <= 64; ++k) travel += (arc(k / 64.0) - arc((k - 1) / 64.0)).norm();
         const double td = std::max(o.lift_duration_s, travel / o.travel_speed_m_s);
         const double L = o.lift_duration_s, D = 2 * L + td;
         auto pose_at = [&](double u, Eigen::Vector3d& p, Eigen::Quaterniond& q, double& wscale, bool& end_side) {
@@ -381,7 +392,7 @@ TrimResult trim_scan(const io::Session& s, const std::vector<io::Annotation>& gi
             p = pe + s * up_e, q = qe, wscale = 1.0 - s, end_side = true;
           } else if (u < L + td) {
             const double s = min_jerk((u - L) / td);
-            p = (pe + up_e) + s * ((ps + up_s) - (pe + up_e)), q = qe.slerp(s, qs), wscale = 0.0, end_side = true;
+            p = arc(s), q = qe.slerp(s, qs), wscale = 0.0, end_side = true;
           } else {
             const double s = min_jerk((u - L - td) / L);
             p = (ps + up_s) - s * up_s, q = qs, wscale = s, end_side = false;

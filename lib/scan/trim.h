@@ -8,8 +8,8 @@
 //     `angle_tolerance_rad`, at least `min_revisit_gap_s` earlier) *and* the images there are
 //     alike (dHash distance <= `dhash_threshold` bits; without images the pose test alone decides).
 //  3. The kept sections are joined into one time-continuous, replayable session: consecutive
-//     kept sections stay as recorded; between separated ones a bridge lifts the probe off against
-//     the contact force (or along the probe's z, the face normal, when not pressing), moves it through the air and approaches the next section's first pose (force
+//     kept sections stay as recorded; between separated ones a bridge lifts the probe off along
+//     its z (the face normal, away from the tissue), moves it on an arc through the air and approaches the next section's first pose (force
 //     ramped to zero and back), so a replay never drags the probe across the skin.
 #include <string>
 #include <vector>
@@ -31,7 +31,8 @@ struct TrimOptions {
   double min_contact_fraction = 0.3;       // sections with less contact are dropped (probe in the air)
   double fill_gap_s = 3.0;                 // a redundant run this short between two kept sections of
                                            // one area is kept: cheaper than a lift-off bridge
-  double lift_height_m = 0.02;             // bridge: lift-off distance, against the contact force
+  double lift_height_m = 0.04;             // bridge: lift-off along the probe's z (the face may be
+                                           // ~2 cm deep in soft tissue at 15-20 N: 2 cm of air)
   double lift_duration_s = 1.0;            // bridge: lift-off and approach each take this long
   double travel_speed_m_s = 0.05;          // bridge: speed through the air (at least lift_duration_s)
   nlohmann::json to_json() const;
