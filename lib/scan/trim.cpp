@@ -454,6 +454,17 @@ TrimResult trim_scan(const io::Session& s, const std::vector<io::Annotation>& gi
         out.ultrasound->pixels.insert(out.ultrasound->pixels.end(), U->frame(i), U->frame(i) + px);
       }
     }
+    {
+      io::PoseStream part;
+      for (std::size_t i = 0; i < P.size(); ++i) {
+        if (P.t[i] < g.a || P.t[i] >= g.b) continue;
+        part.t.push_back(P.t[i]);
+        part.position.push_back(P.position[i]);
+        part.orientation.push_back(P.orientation[i]);
+        part.status.push_back(P.status[i]);
+      }
+      r.scan_distance_smoothed_m += smoothed_path_length(part);
+    }
     const auto& area = areas[g.annotation];
     out.annotations.push_back({T, T + (g.b - g.a), area.organ, area.plane, area.text});
     for (auto& kept : r.kept)
@@ -531,6 +542,7 @@ nlohmann::json TrimResult::report() const {
   j["full_distance_smoothed_m"] = full_distance_smoothed_m;
   j["trimmed_distance_smoothed_m"] = trimmed_distance_smoothed_m;
   j["distance_smoothed_reduction_pct"] = pct(full_distance_smoothed_m, trimmed_distance_smoothed_m);
+  j["scan_distance_smoothed_m"] = scan_distance_smoothed_m;
   j["bridge_distance_m"] = bridge_distance_m;
   j["full_contact_distance_m"] = full_contact_distance_m;
   j["trimmed_contact_distance_m"] = trimmed_contact_distance_m;

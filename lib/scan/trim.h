@@ -63,6 +63,7 @@ struct TrimResult {
   double full_distance_m = 0.0, trimmed_distance_m = 0.0, bridge_distance_m = 0.0;
   double full_contact_distance_m = 0.0, trimmed_contact_distance_m = 0.0;
   double full_distance_smoothed_m = 0.0, trimmed_distance_smoothed_m = 0.0;
+  double scan_distance_smoothed_m = 0.0;   // the kept sections alone (no bridges)
   nlohmann::json report() const;           // the trim-report document (without provenance)
 };
 
