@@ -206,6 +206,7 @@ TEST(ScanTrim, BridgesOverThePhantomStayOutOfTheBody) {
   o.fill_gap_s = 0.6;
   o.lift_duration_s = 0.2;
   o.travel_speed_m_s = 0.25;
+  o.travel_turn_rate_rad_s = 2.5;
   const auto r = scan::trim_scan(exam.session, {}, o, "exam");
   ASSERT_GE(r.bridges.size(), 5u);
   const auto& p = *r.trimmed.probe_pose;

@@ -45,6 +45,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.1, 10.0));
   cli.add_option("--travel-speed", o.travel_speed_m_s, "Bridge speed through the air (m/s)")->capture_default_str()
       ->check(CLI::Range(0.005, 1.0));
+  cli.add_option("--turn-rate", o.travel_turn_rate_rad_s, "Bridge: peak rate of turning the probe (rad/s)")->capture_default_str()
+      ->check(CLI::Range(0.01, 10.0));
 
   return cmd.main(argc, argv, [&] {
     if (cmd.output() == "-") throw UsageError("trim-scan writes an HDF5 session: give -o TRIMMED.h5");

@@ -81,7 +81,8 @@ nlohmann::json TrimOptions::to_json() const {
           {"angle_tolerance_rad", angle_tolerance_rad}, {"dhash_threshold", dhash_threshold},
           {"redundant_fraction", redundant_fraction}, {"min_revisit_gap_s", min_revisit_gap_s},
           {"min_contact_fraction", min_contact_fraction}, {"fill_gap_s", fill_gap_s}, {"lift_height_m", lift_height_m},
-          {"lift_duration_s", lift_duration_s}, {"travel_speed_m_s", travel_speed_m_s}};
+          {"lift_duration_s", lift_duration_s}, {"travel_speed_m_s", travel_speed_m_s},
+          {"travel_turn_rate_rad_s", travel_turn_rate_rad_s}};
 }
 
 double path_length(const io::PoseStream& p, const io::WrenchStream* w, double contact_force_N) {
@@ -384,7 +385,9 @@ TrimResult trim_scan(const io::Session& s, const std::vector<io::Annotation>& gi
         auto arc = [&](double s) -> Eigen::Vector3d { return A + s * (B - A) + rise * (bulge * 4.0 * s * (1.0 - s)); };
         double travel = 0.0;
         for (int k = 1; k <= 64; ++k) travel += (arc(k / 64.0) - arc((k - 1) / 64.0)).norm();
-        const double td = std::max(o.lift_duration_s, travel / o.travel_speed_m_s);
+        // A min-jerk profile peaks at 1.875 x the mean rate: keep the turn's peak under the limit.
+        const double turn = qe.angularDistance(qs);
+        const double td = std::max({o.lift_duration_s, travel / o.travel_speed_m_s, 1.875 * turn / o.travel_turn_rate_rad_s});
         const double L = o.lift_duration_s, D = 2 * L + td;
         auto pose_at = [&](double u, Eigen::Vector3d& p, Eigen::Quaterniond& q, double& wscale, bool& end_side) {
           if (u < L) {
@@ -409,6 +412,7 @@ TrimResult trim_scan(const io::Session& s, const std::vector<io::Annotation>& gi
           double sc;
           bool e;
           pose_at(u, p, q, sc, e);
+          if (!out.probe_pose->t.empty() && T + u <= out.probe_pose->t.back()) continue;  // strictly increasing
           out.probe_pose->t.push_back(T + u);
           out.probe_pose->position.push_back(p);
           out.probe_pose->orientation.push_back(q.normalized());
@@ -420,6 +424,7 @@ TrimResult trim_scan(const io::Session& s, const std::vector<io::Annotation>& gi
           double sc;
           bool e;
           pose_at(u, p, q, sc, e);
+          if (!out.wrench->t.empty() && T + u <= out.wrench->t.back()) continue;
           out.wrench->t.push_back(T + u);
           out.wrench->force.push_back(sc * (e ? fe : fs));
           out.wrench->torque.push_back(sc * (e ? te : ts));
@@ -435,6 +440,7 @@ TrimResult trim_scan(const io::Session& s, const std::vector<io::Annotation>& gi
     const double shift = T - g.a;
     for (std::size_t i = 0; i < P.size(); ++i) {
       if (P.t[i] < g.a || P.t[i] >= g.b) continue;
+      if (!out.probe_pose->t.empty() && P.t[i] + shift <= out.probe_pose->t.back()) continue;
       out.probe_pose->t.push_back(P.t[i] + shift);
       out.probe_pose->position.push_back(P.position[i]);
       out.probe_pose->orientation.push_back(P.orientation[i]);
@@ -442,6 +448,7 @@ TrimResult trim_scan(const io::Session& s, const std::vector<io::Annotation>& gi
     }
     for (std::size_t i = 0; i < W.size(); ++i) {
       if (W.t[i] < g.a || W.t[i] >= g.b) continue;
+      if (!out.wrench->t.empty() && W.t[i] + shift <= out.wrench->t.back()) continue;
       out.wrench->t.push_back(W.t[i] + shift);
       out.wrench->force.push_back(W.force[i]);
       out.wrench->torque.push_back(W.torque[i]);

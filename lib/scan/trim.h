@@ -35,6 +35,7 @@ struct TrimOptions {
                                            // ~2 cm deep in soft tissue at 15-20 N: 2 cm of air)
   double lift_duration_s = 1.0;            // bridge: lift-off and approach each take this long
   double travel_speed_m_s = 0.05;          // bridge: speed through the air (at least lift_duration_s)
+  double travel_turn_rate_rad_s = 0.5;     // bridge: the probe turns (e.g. sagittal -> transverse) no faster
   nlohmann::json to_json() const;
 };
 

@@ -5,7 +5,7 @@ T="$BIN/trim-scan"
 PY=/usr/bin/python3
 "$BIN/phantom-sim" freehand --time-scale 0.2 --image-width 128 --image-height 128 -o "$WORK/f.h5" -q && pass || fail "exam"
 # The exam runs 5x fast: scale the time constants of trim-scan with it.
-SCALED="--section 0.2 --revisit-gap 0.6 --fill-gap 0.6 --lift-time 0.2 --travel-speed 0.25"
+SCALED="--section 0.2 --revisit-gap 0.6 --fill-gap 0.6 --lift-time 0.2 --travel-speed 0.25 --turn-rate 2.5"
 "$T" "$WORK/f.h5" -o "$WORK/t.h5" --report "$WORK/r.json" -q $SCALED && pass || fail "trim run"
 $PY - "$WORK/f.h5" "$WORK/t.h5" "$WORK/r.json" <<'PY' && pass || fail "trim figures"
 import h5py, json, sys, numpy as np
