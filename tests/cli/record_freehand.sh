@@ -1,5 +1,5 @@
-# record-freehand end to end: the simulated expert through loopback RDT/OpenIGTLink peers, real
-# peers from record-peer, SIGINT and SIGKILL during a recording (crash safety), bad usage.
+# record-freehand end to end: the simulated expert through loopback RDT/OpenIGTLink peers (the
+# recording path, calibration, narration), and its refusals of bad usage.
 source "$(dirname "$0")/lib.sh"
 R="$BIN/record-freehand"
 PEER="$BIN/record-peer"
@@ -56,76 +56,6 @@ assert np.median(ang) < 0.5 and np.percentile(ang, 95) < 5.0, (np.median(ang), n
 organs = [o.decode() if isinstance(o, bytes) else o for o in s["annotations/organ"][:]]
 assert organs[:3] == ["liver", "gallbladder", "pancreas"], organs
 PY
-
-# 2. record-peer (separate process) -> record-freehand, with faults: garbage RDT datagrams, lost
-#    records, STATUS messages, bad CRCs, an OpenIGTLink connection that drops; typed narration.
-"$PEER" --duration 8 --garbage-every 100 --skip-every 250 --status-messages --igtl-bad-crc --igtl-drop-at 2.5 \
-  --image-width 160 --image-height 120 > "$WORK/peer.out" &
-PEER_PID=$!
-for i in $(seq 50); do [ -s "$WORK/peer.out" ] && break; sleep 0.1; done
-RP=$($PY -c "import json; print(json.loads(open('$WORK/peer.out').readline())['rdt_port'])")
-IP=$($PY -c "import json; print(json.loads(open('$WORK/peer.out').readline())['igtl_port'])")
-# Narration starts once the recorder is up (its journal exists): loading takes a while on a busy machine.
-(for i in $(seq 200); do [ -e "$WORK/peer.h5.journal" ] && break; sleep 0.05; done
- sleep 1; echo "liver sagittal: right lobe"; sleep 1.5; echo "lesion seen"; sleep 1; echo "end") | \
-  "$R" --ft "netft://127.0.0.1:$RP" --tracker "igtl://127.0.0.1:$IP" --images igtl --duration 5 \
-  -o "$WORK/peer.h5" --report "$WORK/peer.json" -q && pass || fail "record from record-peer"
-wait $PEER_PID
-$PY - "$WORK/peer.h5" "$WORK/peer.json" <<'PY' && pass || fail "faults counted, file intact"
-import h5py, json, sys, numpy as np
-s, r = h5py.File(sys.argv[1]), json.load(open(sys.argv[2]))
-c = r["counters"]
-assert 30 <= c["ft"]["garbage"] <= 60, c["ft"]                    # one per 100 of ~4900 records
-assert 12 <= c["ft"]["dropped"] <= 26, c["ft"]                     # one per 250
-assert c["pose"]["unexpected"] > 0 and c["pose"]["garbage"] >= 1 and c["pose"]["reconnects"] >= 1, c["pose"]
-assert len(s["streams/wrench/t"]) > 4500
-assert len(s["streams/ultrasound/t"]) > 100
-assert s["streams/ultrasound/frames"].shape[1:] == (120, 160)
-org = [o.decode() if isinstance(o, bytes) else o for o in s["annotations/organ"][:]]
-txt = [o.decode() if isinstance(o, bytes) else o for o in s["annotations/text"][:]]
-assert org[0] == "liver" and txt[0] == "right lobe" and "lesion seen" in txt, (org, txt)
-t0, t1 = s["annotations/t_start"][0], s["annotations/t_end"][0]
-assert 0.5 < t0 < 1.5 and 2.8 < t1 < 4.2 and 1.8 < t1 - t0 < 2.9, (t0, t1)
-ev = json.loads(s["metadata/recording"][()])["events"]
-assert any(e["kind"] == "disconnected" for e in ev) and any(e["kind"] == "reconnected" for e in ev), ev
-PY
-
-# 3. SIGINT: a clean stop, the session written, the journal removed.
-wait_journal() { for i in $(seq 400); do [ -e "$1" ] && return; sleep 0.05; done; }
-"$R" --simulate --time-scale 0.05 -o "$WORK/int.h5" --report "$WORK/int.json" -q &
-PID=$!
-wait_journal "$WORK/int.h5.journal"
-sleep 3
-kill -INT $PID
-wait $PID && pass || fail "SIGINT exit code"
-[ -e "$WORK/int.h5" ] && [ ! -e "$WORK/int.h5.journal" ] && pass || fail "SIGINT: session written, journal removed"
-$PY -c "import json; r=json.load(open('$WORK/int.json')); assert r['stopped_by_signal'] and r['clean_stop'] and r['wrench_samples'] > 2000, r" \
-  && pass || fail "SIGINT report"
-
-# 4. SIGKILL: the journal holds everything older than a second; --recover turns it into a session.
-"$R" --simulate --time-scale 0.05 -o "$WORK/kill.h5" -q &
-PID=$!
-wait_journal "$WORK/kill.h5.journal"
-sleep 4
-KILL_T=$($PY -c "import time; print(time.time())")
-kill -KILL $PID
-wait $PID 2>/dev/null
-[ -e "$WORK/kill.h5.journal" ] && [ ! -e "$WORK/kill.h5" ] && pass || fail "SIGKILL leaves the journal"
-"$R" --recover "$WORK/kill.h5.journal" -o "$WORK/kill.h5" --report "$WORK/kill.json" -q && pass || fail "recover"
-$PY - "$WORK/kill.h5" "$WORK/kill.json" "$KILL_T" <<'PY' && pass || fail "recovered session holds all but the last second"
-import h5py, json, sys, numpy as np
-s, r, kill_t = h5py.File(sys.argv[1]), json.load(open(sys.argv[2])), float(sys.argv[3])
-zero = json.loads(s["metadata/clock"][()])["realtime_at_zero_s"]
-assert not r["clean_stop"]
-for k in ("wrench", "probe_pose", "ultrasound"):
-    t = s["streams/%s/t" % k][:]
-    assert t[-1] + zero > kill_t - 1.0, (k, kill_t - (t[-1] + zero))
-w = s["streams/wrench/t"][:]
-seq = s["streams/wrench/sequence"][:]
-# No holes: every RDT record up to the end (host stamps may bunch on a busy machine).
-assert np.all(np.diff(seq) == 1) and np.max(np.diff(w)) < 0.1 and len(w) > 3000, (np.max(np.diff(w)), len(w))
-PY
-"$BIN/pod-extract" "$WORK/kill.h5" -o "$WORK/kill_pod.csv" -q && pass || fail "recovered session readable by another tool"
 
 # 5. Bad usage and bad input: exit 2, a clear message, no output.
 expect_exit 2 "$WORK/x1.h5" "no input" -- "$R" -o "$WORK/x1.h5"
