@@ -34,8 +34,10 @@ struct TrimOptions {
   double lift_height_m = 0.04;             // bridge: lift-off along the probe's z (the face may be
                                            // ~2 cm deep in soft tissue at 15-20 N: 2 cm of air)
   double lift_duration_s = 1.0;            // bridge: lift-off and approach each take this long
-  double travel_speed_m_s = 0.05;          // bridge: speed through the air (at least lift_duration_s)
-  double travel_turn_rate_rad_s = 0.5;     // bridge: the probe turns (e.g. sagittal -> transverse) no faster
+  double travel_speed_m_s = 0.03;          // bridge: speed through the air (at least lift_duration_s)
+  double travel_turn_rate_rad_s = 0.2;     // bridge: the probe turns (e.g. sagittal -> transverse) no faster
+                                           // (at 0.5 rad/s the simulated Panda's wrist could not follow the
+                                           // turn on the flank in execute-scan's replay)
   nlohmann::json to_json() const;
 };
 

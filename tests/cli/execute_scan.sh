@@ -40,6 +40,14 @@ assert max(s['position_error_mean_m']) < 3e-3 and s['follow_duration_s'] > 350, 
 assert max(s['force_error_mean_N']) < 0.5 and max(s['orientation_error_mean_deg']) < 2.0, s" \
   && pass || fail "expert replay figures"
 
+# The trimmed survey reference (trim-scan: areas of interest joined by lift-off bridges) replays too.
+"$BIN/trim-scan" "$WORK/expert.h5" -o "$WORK/trimmed.h5" -q && pass || fail "trim the exam"
+"$E" --replay "$WORK/trimmed.h5" -o "$WORK/trimmed-replay.h5" --summary "$WORK/tr.json" --no-images --record-rate 20 -q \
+  && pass || fail "replay of the trimmed exam"
+/usr/bin/python3 -c "
+import json; s=json.load(open('$WORK/tr.json')); assert s['completed'] and max(s['position_error_mean_m']) < 3e-3, s" \
+  && pass || fail "trimmed replay figures"
+
 # A frozen F/T stops the arm: exit 3, the session up to the stop is kept.
 echo '{"sim": {"fault_ft_freeze_at_s": 2.0, "images": false}}' > "$WORK/freeze.json"
 "$E" "$PATH_JSON" -o "$WORK/stop.h5" --config "$WORK/freeze.json" --summary "$WORK/stop.json" -q 2>"$WORK/err"
