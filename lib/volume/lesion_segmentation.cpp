@@ -68,6 +68,17 @@ std::vector<float> smooth(const io::ImageFile& v, const Grid& g, const std::arra
 }  // namespace
 
 // The segmentation proper, on a volume that is the ROI (see segment_lesion).
+// The ROI's corners in mm: the given box, or a cube of roi_half_size_mm around the seed.
+void roi_corners_mm(const LesionSegmentationOptions& o, Eigen::Vector3d* lo, Eigen::Vector3d* hi) {
+  if (o.roi_mm) {
+    *lo = {(*o.roi_mm)[0], (*o.roi_mm)[1], (*o.roi_mm)[2]};
+    *hi = {(*o.roi_mm)[3], (*o.roi_mm)[4], (*o.roi_mm)[5]};
+  } else {
+    *lo = o.seed_mm - Eigen::Vector3d::Constant(o.roi_half_size_mm);
+    *hi = o.seed_mm + Eigen::Vector3d::Constant(o.roi_half_size_mm);
+  }
+}
+
 LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentationOptions& o);
 
 nlohmann::json LesionSegmentation::to_json() const {
@@ -96,13 +107,7 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
                      std::to_string(o.seed_mm[2]) + " mm lies outside the volume");
   // ROI in voxel indices (inclusive), clamped to the volume.
   Eigen::Vector3d lo_mm, hi_mm;
-  if (o.roi_mm) {
-    lo_mm = {(*o.roi_mm)[0], (*o.roi_mm)[1], (*o.roi_mm)[2]};
-    hi_mm = {(*o.roi_mm)[3], (*o.roi_mm)[4], (*o.roi_mm)[5]};
-  } else {
-    lo_mm = o.seed_mm - Eigen::Vector3d::Constant(o.roi_half_size_mm);
-    hi_mm = o.seed_mm + Eigen::Vector3d::Constant(o.roi_half_size_mm);
-  }
+  roi_corners_mm(o, &lo_mm, &hi_mm);
   std::array<int, 6> box{g.nx, -1, g.ny, -1, g.nz, -1};
   for (int c = 0; c < 8; ++c) {
     const Eigen::Vector3d p(c & 1 ? hi_mm[0] : lo_mm[0], c & 2 ? hi_mm[1] : lo_mm[1], c & 4 ? hi_mm[2] : lo_mm[2]);
@@ -426,13 +431,7 @@ LesionSegmentation segment_lesion(const io::ImageFile& v, const LesionSegmentati
       throw UsageError("--seed " + std::to_string(o.seed_mm[0]) + "," + std::to_string(o.seed_mm[1]) + "," +
                        std::to_string(o.seed_mm[2]) + " mm lies outside the volume");
   Eigen::Vector3d lo_mm, hi_mm;
-  if (o.roi_mm) {
-    lo_mm = {(*o.roi_mm)[0], (*o.roi_mm)[1], (*o.roi_mm)[2]};
-    hi_mm = {(*o.roi_mm)[3], (*o.roi_mm)[4], (*o.roi_mm)[5]};
-  } else {
-    lo_mm = o.seed_mm - Eigen::Vector3d::Constant(o.roi_half_size_mm);
-    hi_mm = o.seed_mm + Eigen::Vector3d::Constant(o.roi_half_size_mm);
-  }
+  roi_corners_mm(o, &lo_mm, &hi_mm);
   std::array<int, 6> box{v.size[0], -1, v.size[1], -1, v.size[2], -1};
   for (int c = 0; c < 8; ++c) {
     const Eigen::Vector3d p(c & 1 ? hi_mm[0] : lo_mm[0], c & 2 ? hi_mm[1] : lo_mm[1], c & 4 ? hi_mm[2] : lo_mm[2]);
