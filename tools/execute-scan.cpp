@@ -14,6 +14,7 @@
 #include "scan/reference_trajectory.h"
 #include "scan/robot_loader.h"
 #include "scan/scan_runner.h"
+#include "scan/simulated_bench.h"
 #include "sim/phantom.h"
 #include "sim/simulated_arm.h"
 
@@ -81,22 +82,7 @@ int main(int argc, char** argv) {
               reference.source == "path" ? " legs" : " contact episodes");
 
     sim::Phantom phantom;
-    sim::SimulatedArmOptions so;
-    so.base_from_phantom = config.base_from_phantom;
-    so.initial_q = config.sim.initial_q;
-    so.joint_damping = config.sim.joint_damping;
-    so.joint_friction = config.sim.joint_friction;
-    so.payload_error_kg = config.sim.payload_error_kg;
-    so.torque_noise_Nm = config.sim.torque_noise_Nm;
-    so.seed = config.sim.seed;
-    so.ft.seed = config.sim.seed + 11;
-    so.images = config.sim.images;
-    so.image_rate_hz = config.sim.image_rate_hz;
-    so.probe.width_px = config.sim.image_width;
-    so.probe.height_px = config.sim.image_height;
-    so.fault_ft_nonfinite_at_s = config.sim.fault_ft_nonfinite_at_s;
-    so.fault_ft_freeze_at_s = config.sim.fault_ft_freeze_at_s;
-    sim::SimulatedArm arm(model, phantom, so);
+    sim::SimulatedArm arm(model, phantom, scan::simulated_arm_options(config));
 
     const scan::PreflightResult pre = scan::preflight(model, reference, config, arm.joint_state().q);
     log::info("preflight: ", pre.poses_checked, " poses reachable (worst ", 1e3 * pre.worst_position_error_m,

@@ -15,6 +15,7 @@
 #include "sim/bmode.h"
 #include "sim/expert.h"
 #include "sim/phantom.h"
+#include "sim/rib_truth.h"
 #include "sim/preview.h"
 #include "sim/stereo_camera.h"
 #include "sim/truth.h"
@@ -100,6 +101,11 @@ int main(int argc, char** argv) {
   truth->add_option("--mesh", mesh_path, "Also write the true skin surface as PLY");
   truth->add_option("--grid-step", grid, "Stiffness grid spacing (m)")->capture_default_str()->check(CLI::Range(0.001, 0.05));
 
+  // rib-error
+  auto* rib_error = cli.add_subcommand("rib-error", "Error of a RIBS.json (probe-ribs) against the true rib boundary (JSON)");
+  std::string ribs_path;
+  rib_error->add_option("RIBS", ribs_path, "RIBS.json from probe-ribs")->required();
+
   // freehand
   auto* freehand = cli.add_subcommand("freehand", "A synthetic radiologist's detailed freehand exam (session .h5)");
   double time_scale = 1.0;
@@ -169,6 +175,18 @@ int main(int argc, char** argv) {
       j["seed"] = seed;
       j["provenance"] = provenance().to_json();
       io::write_json_output(cmd.output(), j, "phantom-truth", cmd.force());
+    } else if (rib_error->parsed()) {
+      const nlohmann::json ribs = io::read_json_file(ribs_path);
+      io::validate_input_json(ribs, "ribs", ribs_path);
+      nlohmann::json j = sim::rib_delineation_error(phantom, ribs);
+      j["ribs"] = ribs_path;
+      j["seed"] = seed;
+      j["provenance"] = provenance().to_json();
+      if (j["boundary_point_count"].get<int>() > 0)
+        log::info(ribs_path, ": ", j["boundary_point_count"], " boundary points, mean error ",
+                  1e3 * j["mean_abs_error_m"].get<double>(), " mm, max ", 1e3 * j["max_abs_error_m"].get<double>(),
+                  " mm; ", j["touches_agreeing_with_truth"], "/", j["classified_touches"], " touches classed as the truth");
+      io::write_json_output(cmd.output(), j, "rib-error", cmd.force());
     } else if (freehand->parsed()) {
       if (cmd.output() == "-") throw UsageError("freehand writes an HDF5 session: give -o SESSION.h5");
       sim::ExpertOptions eo;

@@ -7,8 +7,12 @@
 
 namespace robus::plan {
 
-cv::Mat render_path_preview(const mesh::MeshSurface& s, const std::vector<Leg>& legs, const TransducerPath& path,
-                            const std::string& title, double px_per_m) {
+cv::Point MeshTopView::project(const Eigen::Vector3d& p) const {
+  return cv::Point(static_cast<int>(std::lround(margin + (hi.x() - p.x()) * px_per_m)),
+                   static_cast<int>(std::lround(top + margin + (hi.z() - p.z()) * px_per_m)));
+}
+
+MeshTopView render_mesh_top_view(const mesh::MeshSurface& s, double px_per_m, int top) {
   const auto& V = s.vertices();
   const auto& T = s.triangles();
   Eigen::Vector3d lo = V[0], hi = V[0];
@@ -16,14 +20,13 @@ cv::Mat render_path_preview(const mesh::MeshSurface& s, const std::vector<Leg>& 
     lo = lo.cwiseMin(v);
     hi = hi.cwiseMax(v);
   }
-  const int margin = 30, top = 40;
-  const int w = static_cast<int>((hi.x() - lo.x()) * px_per_m) + 2 * margin;
-  const int h = static_cast<int>((hi.z() - lo.z()) * px_per_m) + 2 * margin + top;
-  cv::Mat img(h, w, CV_8UC3, cv::Scalar(240, 240, 240));
-  auto P = [&](const Eigen::Vector3d& p) {
-    return cv::Point(static_cast<int>(std::lround(margin + (hi.x() - p.x()) * px_per_m)),
-                     static_cast<int>(std::lround(top + margin + (hi.z() - p.z()) * px_per_m)));
-  };
+  MeshTopView view;
+  view.hi = hi;
+  view.px_per_m = px_per_m;
+  view.top = top;
+  const int w = static_cast<int>((hi.x() - lo.x()) * px_per_m) + 2 * view.margin;
+  const int h = static_cast<int>((hi.z() - lo.z()) * px_per_m) + 2 * view.margin + top;
+  view.image = cv::Mat(h, w, CV_8UC3, cv::Scalar(240, 240, 240));
   // Painter's order by height so the top surface is drawn last.
   std::vector<int> order(T.size());
   std::iota(order.begin(), order.end(), 0);
@@ -37,9 +40,18 @@ cv::Mat render_path_preview(const mesh::MeshSurface& s, const std::vector<Leg>& 
     n.normalize();
     if (n.y() < 0) continue;  // facing away from the viewer
     const double shade = 0.3 + 0.7 * std::max(0.0, n.dot(light));
-    const cv::Point pts[3] = {P(V[t[0]]), P(V[t[1]]), P(V[t[2]])};
-    cv::fillConvexPoly(img, pts, 3, cv::Scalar(200 * shade, 200 * shade, 205 * shade), cv::LINE_8);
+    const cv::Point pts[3] = {view.project(V[t[0]]), view.project(V[t[1]]), view.project(V[t[2]])};
+    cv::fillConvexPoly(view.image, pts, 3, cv::Scalar(200 * shade, 200 * shade, 205 * shade), cv::LINE_8);
   }
+  return view;
+}
+
+cv::Mat render_path_preview(const mesh::MeshSurface& s, const std::vector<Leg>& legs, const TransducerPath& path,
+                            const std::string& title, double px_per_m) {
+  MeshTopView view = render_mesh_top_view(s, px_per_m);
+  cv::Mat& img = view.image;
+  const int w = img.cols, h = img.rows;
+  auto P = [&](const Eigen::Vector3d& p) { return view.project(p); };
   for (std::size_t li = 0; li < legs.size(); ++li) {
     const auto& pts = legs[li].path.points;
     std::vector<cv::Point> poly;

@@ -8,6 +8,7 @@
 #include "control/unified_controller.h"
 #include "core/errors.h"
 #include "core/provenance.h"
+#include "scan/brake.h"
 
 namespace robus::scan {
 
@@ -37,6 +38,7 @@ const char* to_string(SafetyEventKind k) {
     case SafetyEventKind::kNonFiniteSensor: return "non_finite_sensor";
     case SafetyEventKind::kCommandRefused: return "command_refused";
     case SafetyEventKind::kNoContact: return "no_contact";
+    case SafetyEventKind::kPhaseTimeout: return "phase_timeout";
   }
   return "?";
 }
@@ -297,9 +299,23 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
   const bool start_in_contact = first.contact;
 
   ScanPhase phase = ScanPhase::kBias;
+  // Every phase but the follow (bounded by the reference) has a time budget: an arm that cannot
+  // settle on a target (a model error, an obstacle) ends the scan instead of waiting forever.
+  double phase_deadline = 0.0;
+  auto budget_s = [&](ScanPhase p) {
+    switch (p) {
+      case ScanPhase::kBias: return 10.0;
+      case ScanPhase::kMoveToStart: return 120.0;
+      case ScanPhase::kApproach: return co.max_approach_m / co.approach_speed_m_per_s + 10.0;
+      case ScanPhase::kRelease: return 15.0;
+      case ScanPhase::kRetract: return 30.0;
+      default: return 1e300;
+    }
+  };
   auto enter = [&](ScanPhase p, double t) {
     phase = p;
     res.phase_start_s[static_cast<int>(p)] = t;
+    phase_deadline = t + budget_s(p);
   };
   enter(ScanPhase::kBias, arm.joint_state().t);
   for (int p = 1; p < 8; ++p) res.phase_start_s[p] = -1.0;
@@ -560,7 +576,7 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
       } else if (phase == ScanPhase::kMoveToStart && move_stage == 1 && motion_done) {
         move_stage = 2;
         reseed(data, js.dq);
-      } else if (phase == ScanPhase::kMoveToStart && move_stage == 2 && motion_done && settle_err < 1e-3 &&
+      } else if (phase == ScanPhase::kMoveToStart && move_stage == 2 && motion_done && settle_err < 3e-3 &&
                  speed < 5e-3) {
         posture_target = preflight_.start_q;
         if (start_in_contact) {
@@ -577,6 +593,12 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
                              " mm below the first pose");
       } else if (phase == ScanPhase::kRetract && motion_done && speed < 5e-3) {
         enter(ScanPhase::kDone, t);
+      } else if (t > phase_deadline) {
+        note(SafetyEventKind::kPhaseTimeout, t, static_cast<int>(phase), settle_err, budget_s(phase), true);
+        throw RuntimeFailure(std::string("the ") + to_string(phase) + " phase did not complete in " +
+                             std::to_string(static_cast<int>(budget_s(phase))) + " s (stage " +
+                             std::to_string(move_stage) + ", " + std::to_string(1e3 * settle_err) +
+                             " mm from its target, moving at " + std::to_string(1e3 * speed) + " mm/s)");
       }
       // --- tracking errors of the follow phase (phantom frame) -------------------------------------------
       if (phase == ScanPhase::kFollow) {
@@ -660,19 +682,12 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
   } catch (const RuntimeFailure& e) {
     res.stop_reason = e.what();
   }
-  // After a stop: brake with joint damping for 0.3 s if the joint state can be trusted.
+  // After a stop: brake to rest (at least 0.3 s) if the joint state can be trusted.
   if (!res.completed && arm_ok) {
-    try {
-      for (int k = 0; k < 300; ++k) {
-        const arm::JointState js = arm.joint_state();
-        if (!js.dq.allFinite()) break;
-        arm.command((-c.gains.kv_posture * js.dq).cwiseMax(-torque_cap).cwiseMin(torque_cap));
-        arm.wait_cycle();
-        ++cycle;
-      }
-      arm.command(Vector7d::Zero());
-    } catch (const std::exception&) {
-    }
+    BrakeOptions bo;
+    bo.min_cycles = 300;
+    bo.torque_cap_Nm = torque_cap.minCoeff();
+    brake_to_rest(model_, data, arm, bo);
   }
   res.cycles = cycle;
   res.duration_s = rec.t.empty() ? 0.0 : rec.t.back() - rec.t.front();

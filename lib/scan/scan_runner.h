@@ -43,6 +43,7 @@ enum class SafetyEventKind : int {
   kNonFiniteSensor,        // NaN or infinite joint state or F/T
   kCommandRefused,         // the arm refused a command
   kNoContact,              // the approach found no contact
+  kPhaseTimeout,           // a phase did not complete in its time budget (the arm could not settle)
 };
 const char* to_string(SafetyEventKind kind);
 

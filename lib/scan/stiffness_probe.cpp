@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "core/errors.h"
+#include "scan/brake.h"
 #include "scan/preflight.h"
 #include "scan/reference_trajectory.h"
 #include "scan/scan_runner.h"
@@ -60,6 +61,17 @@ StiffnessMeasurement measure_stiffness(const control::RobotModel& model, arm::Ar
   c.sim.images = false;
   c.record_rate_hz = 1000.0;
   c.safety.force_rate_N_per_s = std::max(c.safety.force_rate_N_per_s, 2.0 * (o.force_end_N - o.force_start_N) / o.ramp_s);
+  // A touch starts from rest. After a stop (a force limit, say) the arm may still be moving:
+  // brake it first, and refuse to move if it does not come to rest.
+  {
+    control::RobotData data = model.makeData();
+    if (!brake_to_rest(model, data, arm)) {
+      m.status = StiffnessStatus::kSafetyStop;
+      m.detail = "the arm did not come to rest before the touch (joint speed " +
+                 std::to_string(arm.joint_state().dq.norm()) + " rad/s)";
+      return m;
+    }
+  }
   PreflightResult pre;
   try {
     pre = preflight(model, ref, c, arm.joint_state().q);
