@@ -120,9 +120,11 @@ cv::Mat render_stiffness_map(const mesh::MeshSurface& surface, const RibDelineat
     const auto c = lut.at<cv::Vec3b>(0, static_cast<int>(std::lround(255 * u)));
     return cv::Scalar(c[0], c[1], c[2]);
   };
-  // The boundary: left chain (outer to inner), right chain (inner to outer).
+  // The boundary: left chain (outer to inner), the start (the first soft centre, where both
+  // chains begin), right chain (inner to outer).
   std::vector<cv::Point> chain;
   for (auto it = r.left.rbegin(); it != r.left.rend(); ++it) chain.push_back(P(*it));
+  if (r.start) chain.push_back(P(*r.start));
   for (const auto& p : r.right) chain.push_back(P(p));
   if (chain.size() >= 2) cv::polylines(img, chain, false, cv::Scalar(30, 30, 220), 2, cv::LINE_AA);
   for (const auto& m : r.measurements) {
