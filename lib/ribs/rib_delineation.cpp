@@ -278,17 +278,18 @@ class Delineator {
     const LateralPath& path = rows_[static_cast<std::size_t>(row)];
     const double reach = this->reach(row, side);
     std::vector<std::pair<double, double>> seen;  // (offset, k) on this row and side
-    // The prediction: the trend of the rows above (the last row-to-row step, scaled by
-    // trend_damping), else the other side of this row (the rib cage is roughly symmetric), else
-    // underneath the boundary above.
+    // The prediction: the other side of this row when it is known (the rib cage is roughly
+    // symmetric, and a measured neighbour beats an extrapolation: the costal arch flattens
+    // toward the flanks, so a row-to-row trend overshoots), else the trend of the rows above
+    // (the last row-to-row step, scaled by trend_damping), else underneath the boundary above.
     double first = kNaN;
     const auto& tr = st.trend;
-    if (tr.size() >= 2) {
+    if (!std::isnan(other_side)) {
+      first = other_side;
+    } else if (tr.size() >= 2) {
       const auto [r1, b1] = tr.back();
       const auto [r0, b0] = tr[tr.size() - 2];
       first = b1 + o_.trend_damping * std::max(0.0, (b1 - b0) / (r1 - r0)) * (row - r1);
-    } else if (!std::isnan(other_side)) {
-      first = other_side;
     } else if (!tr.empty()) {
       first = tr.back().second;
     }
