@@ -98,7 +98,7 @@ TEST(RibDelineation, PaperAndBisectFindTheTrueCostalMargin) {
   EXPECT_GE(eb.points, 3);
   EXPECT_LE(ep.mean_mm, 5.0);
   EXPECT_LE(eb.mean_mm, 3.0);
-  // Fewer touches for a boundary ten times finer. (On these 25 mm rows the share is 74 %; on
+  // Fewer touches for a boundary ten times finer. (On these 25 mm rows the share is 69 %; on
   // the demo's 35 mm sagittal sweep on the simulated arm it is 53 %: the farther the boundary
   // moves from row to row, the more the paper's fixed steps cost.)
   EXPECT_LE(bisect.probe_count, 0.8 * paper.probe_count);
