@@ -1,5 +1,6 @@
 // plan-sweep: ultrasound sweep paths on a surface mesh — geodesics by edge flips (FlipOut) and
-// the paper's serpentine sweeps (Algorithm 1) with transducer frames and timing.
+// the paper's serpentine sweeps (Algorithm 1) with transducer frames and timing, and the rib-aware
+// under-rib and soft-tissue sweeps planned from a rib boundary (RIBS.json).
 #include <chrono>
 
 #include <opencv2/imgcodecs.hpp>
@@ -14,17 +15,41 @@
 #include "mesh/surface_query.h"
 #include "plan/mesh_input.h"
 #include "plan/path_preview.h"
+#include "plan/rib_sweeps.h"
 #include "plan/serpentine.h"
 
 using namespace robus;
 
+namespace {
+
+nlohmann::json vec_json(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+nlohmann::json points_json(const std::vector<Eigen::Vector3d>& pts) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const auto& p : pts) a.push_back(vec_json(p));
+  return a;
+}
+
+void write_preview(const std::string& file, const cv::Mat& pic, bool force) {
+  AtomicOutput out(file, force);
+  if (!cv::imwrite(out.temp_path(), pic)) throw RuntimeFailure(file + ": cannot write PNG");
+  out.commit();
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
-  Command cmd("plan-sweep", "Ultrasound sweep paths on a surface mesh: geodesics (FlipOut) and serpentine sweeps.");
+  Command cmd("plan-sweep",
+              "Ultrasound sweep paths on a surface mesh: geodesics (FlipOut), serpentine sweeps and the rib-aware "
+              "under-rib and soft-tissue sweeps.");
   auto& cli = cmd.cli();
   cli.require_subcommand(1);
   cli.fallthrough();
   cmd.add_output("Output JSON (- for stdout)", false, "-");
-  std::string mesh_path;
+  std::string mesh_path, ribs_path, preview;
+  std::vector<double> region;
+  plan::PathOptions po;
+  po.normal_smoothing_m = 0.015;
 
   auto* geo = cli.add_subcommand("geodesic", "Geodesic between two vertices (JSON: length_m and the path points)");
   int from = -1, to = -1;
@@ -32,46 +57,87 @@ int main(int argc, char** argv) {
   geo->add_option("--from", from, "Start vertex (index in file order)")->required();
   geo->add_option("--to", to, "End vertex")->required();
 
+  // Options every sweep has: timing, force, waypoints, normals, region, preview.
+  auto add_path_options = [&](CLI::App* sub) {
+    sub->add_option("--speed", po.speed_m_per_s, "Transducer speed (m/s)")->capture_default_str()->check(CLI::Range(1e-4, 1.0));
+    // --force is every tool's overwrite flag, so the desired force has its own name.
+    sub->add_option("--contact-force", po.force_N, "Desired contact force (N), applied along -n")->capture_default_str()->check(CLI::Range(0.0, 50.0));
+    sub->add_option("--spacing", po.spacing_m, "Waypoint spacing along the path (m)")->capture_default_str()
+        ->check(CLI::Range(1e-4, 0.05));
+    sub->add_option("--preview", preview, "PNG picture of the mesh with the path");
+    sub->add_option("--normal-smoothing", po.normal_smoothing_m,
+                    "Smooth the normals along the path (Gaussian, m of arc length; 0 = the interpolated normal "
+                    "at each point)")
+        ->capture_default_str()
+        ->check(CLI::Range(0.0, 0.2));
+    sub->add_option("--region", region,
+                    "Plan only on the mesh inside this box X0,Y0,Z0,X1,Y1,Z1 (m, mesh frame), e.g. to keep the "
+                    "sweeps off the edges of the scanned region")
+        ->delimiter(',');
+  };
+  // Options of the serpentine (Algorithm 1), shared by the soft-tissue sweep.
+  double width = 0.045, slab = 0.0;
+  std::string bands = "ambient";
+  std::vector<double> u_long, u_lat;
+  auto add_serpentine_options = [&](CLI::App* sub) {
+    sub->add_option("--width", width, "Sweep width w (m), the transducer face length")->capture_default_str()
+        ->check(CLI::Range(0.001, 1.0));
+    sub->add_option("--u-long", u_long, "Override the longitudinal axis X,Y,Z (phantom frame)")->delimiter(',');
+    sub->add_option("--u-lat", u_lat, "Override the lateral axis X,Y,Z")->delimiter(',');
+    sub->add_option("--bands", bands,
+                    "ambient: bands are slabs of the longitudinal coordinate (the paper); surface: bands w wide "
+                    "along the skin (better coverage on steep flanks)")
+        ->capture_default_str()->check(CLI::IsMember({"ambient", "surface"}));
+    sub->add_option("--centre-slab", slab,
+                    "Take each band's lateral extremes within this fraction of w around the band centre "
+                    "(0 = anywhere in the band, the paper's listing to the letter)")
+        ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  };
+
   auto* serp = cli.add_subcommand("serpentine", "Serpentine sweep (Algorithm 1) with frames and timing -> PATH.json");
-  std::string axis = "sagittal", preview;
-  double width = 0.045;
-  plan::PathOptions po;
+  std::string axis = "sagittal";
   serp->add_option("MESH", mesh_path, "Surface mesh (.ply)")->required();
   serp->add_option("--axis", axis, "sagittal (bands head to toe, legs right to left) or transverse")
       ->capture_default_str()->check(CLI::IsMember({"sagittal", "transverse"}));
-  serp->add_option("--width", width, "Sweep width w (m), the transducer face length")->capture_default_str()
-      ->check(CLI::Range(0.001, 1.0));
-  serp->add_option("--speed", po.speed_m_per_s, "Transducer speed (m/s)")->capture_default_str()->check(CLI::Range(1e-4, 1.0));
-  // --force is every tool's overwrite flag, so the desired force has its own name.
-  serp->add_option("--contact-force", po.force_N, "Desired contact force (N), applied along -n")->capture_default_str()->check(CLI::Range(0.0, 50.0));
-  serp->add_option("--spacing", po.spacing_m, "Waypoint spacing along the path (m)")->capture_default_str()
-      ->check(CLI::Range(1e-4, 0.05));
-  serp->add_option("--preview", preview, "PNG picture of the mesh with the path");
-  std::vector<double> u_long, u_lat;
-  serp->add_option("--u-long", u_long, "Override the longitudinal axis X,Y,Z (phantom frame)")->delimiter(',');
-  serp->add_option("--u-lat", u_lat, "Override the lateral axis X,Y,Z")->delimiter(',');
-  double slab = 0.0;
-  std::string bands = "ambient";
-  serp->add_option("--bands", bands,
-                   "ambient: bands are slabs of the longitudinal coordinate (the paper); surface: bands w wide "
-                   "along the skin (better coverage on steep flanks)")
-      ->capture_default_str()->check(CLI::IsMember({"ambient", "surface"}));
-  serp->add_option("--centre-slab", slab,
-                   "Take each band's lateral extremes within this fraction of w around the band centre "
-                   "(0 = anywhere in the band, the paper's listing to the letter)")
-      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  add_serpentine_options(serp);
+  add_path_options(serp);
 
-  po.normal_smoothing_m = 0.015;
-  serp->add_option("--normal-smoothing", po.normal_smoothing_m,
-                   "Smooth the normals along the path (Gaussian, m of arc length; 0 = the interpolated normal "
-                   "at each point)")
-      ->capture_default_str()
-      ->check(CLI::Range(0.0, 0.2));
-  std::vector<double> region;
-  serp->add_option("--region", region,
-                    "Plan only on the mesh inside this box X0,Y0,Z0,X1,Y1,Z1 (m, mesh frame), e.g. to keep the "
-                    "sweeps off the edges of the scanned region")
-      ->delimiter(',');
+  auto* under = cli.add_subcommand(
+      "under-rib",
+      "Under-rib sweep: geodesics through the rib boundary points of RIBS.json (left reversed, start, right), "
+      "the probe tilted to look under the costal margin -> PATH.json");
+  double tilt_deg = -30.0;
+  under->add_option("MESH", mesh_path, "Surface mesh (.ply)")->required();
+  under->add_option("RIBS", ribs_path, "Rib boundary (RIBS.json from probe-ribs)")->required();
+  under->add_option("--tilt-deg", tilt_deg,
+                    "Rotation of the surface normal about t (deg). With the binormal toward the bottom-most lateral "
+                    "centre point (the feet), negative tilts aim the beam toward the head, under the costal margin; "
+                    "0 = perpendicular to the skin")
+      ->capture_default_str()->check(CLI::Range(-60.0, 60.0));
+  double offset = 0.0;
+  under->add_option("--offset", offset,
+                    "Beyond the paper: move the boundary points this far caudally (m, perpendicular to the boundary "
+                    "seen from above) before the geodesics are drawn")
+      ->capture_default_str()->check(CLI::Range(0.0, 0.1));
+  add_path_options(under);
+
+  auto* soft = cli.add_subcommand(
+      "soft-tissue",
+      "Soft-tissue sweep: the transverse serpentine without its portions above the rib boundary of RIBS.json, "
+      "reconnected outside the rib region -> PATH.json");
+  plan::SoftTissueOptions so;
+  soft->add_option("MESH", mesh_path, "Surface mesh (.ply)")->required();
+  soft->add_option("RIBS", ribs_path, "Rib boundary (RIBS.json from probe-ribs)")->required();
+  add_serpentine_options(soft);
+  add_path_options(soft);
+  soft->add_option("--face-half-length", so.face_half_length_m,
+                   "Half length of the probe face along t (m): the whole face must stay caudal of the boundary "
+                   "(0 = the face centre only, the paper's literal cut)")
+      ->capture_default_str()->check(CLI::Range(0.0, 0.1));
+  soft->add_option("--clearance", so.clearance_m, "Extra distance the face keeps from the boundary (m)")
+      ->capture_default_str()->check(CLI::Range(0.0, 0.1));
+  soft->add_option("--min-piece", so.min_piece_m, "Drop remaining pieces of a leg shorter than this (m)")
+      ->capture_default_str()->check(CLI::Range(0.0, 0.5));
 
   return cmd.main(argc, argv, [&] {
     check_output_writable(cmd.output(), cmd.force());
@@ -87,23 +153,22 @@ int main(int argc, char** argv) {
       if ((hi - lo).minCoeff() <= 0.0) throw UsageError("--region: the first corner must be below the second on every axis");
       box = Eigen::AlignedBox3d(lo, hi);
     }
+    // The rib boundary is checked before the (slower) mesh is read.
+    std::optional<plan::RibBoundary> ribs;
+    if (!ribs_path.empty()) ribs = plan::read_rib_boundary(ribs_path);
     const plan::PlanningMesh pm = plan::read_planning_mesh(mesh_path, box);
     const int nv = static_cast<int>(pm.mesh.vertices.size());
-    try {
-      if (geo->parsed()) {
-        for (int v : {from, to})
-          if (v < 0 || v >= nv)
-            throw UsageError("vertex " + std::to_string(v) + " is out of range (the mesh has " + std::to_string(nv) + ")");
-        const auto g = mesh::geodesic(pm.surface, from, to);
-        nlohmann::json pts = nlohmann::json::array();
-        for (const auto& p : g.points) pts.push_back({p.x(), p.y(), p.z()});
-        nlohmann::json j = {{"mesh", mesh_path}, {"from", from}, {"to", to}, {"length_m", g.length_m},
-                            {"dijkstra_length_m", g.dijkstra_length_m}, {"flips", g.flips}, {"converged", g.converged},
-                            {"points", pts}, {"provenance", provenance().to_json()}};
-        io::write_json_output(cmd.output(), j, "geodesic", cmd.force());
-        return;
-      }
-      auto axes = axis == "sagittal" ? plan::sagittal_axes(width) : plan::transverse_axes(width);
+    const mesh::MeshSurface surface(pm.mesh.vertices, pm.mesh.triangles, pm.mesh.normals);
+    auto seconds = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+    nlohmann::json inputs = {{"mesh", mesh_path},
+                             {"mesh_vertices", nv},
+                             {"speed_m_per_s", po.speed_m_per_s},
+                             {"force_N", po.force_N},
+                             {"spacing_m", po.spacing_m},
+                             {"normal_smoothing_m", po.normal_smoothing_m},
+                             {"region", region.empty() ? nlohmann::json() : nlohmann::json(region)}};
+    auto serpentine_axes = [&](const std::string& which) {
+      auto axes = which == "sagittal" ? plan::sagittal_axes(width) : plan::transverse_axes(width);
       axes.centre_slab_fraction = slab;
       for (auto* v : {&u_long, &u_lat}) {
         if (v->empty()) continue;
@@ -114,32 +179,116 @@ int main(int argc, char** argv) {
       if (!u_lat.empty()) axes.u_lat = Eigen::Vector3d(u_lat[0], u_lat[1], u_lat[2]).normalized();
       axes.band_metric = bands == "surface" ? plan::SerpentineOptions::BandMetric::kSurface
                                             : plan::SerpentineOptions::BandMetric::kAmbient;
-      po.binormal_nominal = axes.u_lat;
-      const auto legs = plan::plan_serpentine(pm.surface, axes);
-      const mesh::MeshSurface surface(pm.mesh.vertices, pm.mesh.triangles, pm.mesh.normals);
-      const auto path = plan::build_path(legs, surface, po);
-      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      nlohmann::json inputs = {{"mesh", mesh_path}, {"mesh_vertices", nv}, {"axis", axis}, {"width_m", width},
-                               {"speed_m_per_s", po.speed_m_per_s}, {"force_N", po.force_N},
-                               {"spacing_m", po.spacing_m}, {"normal_smoothing_m", po.normal_smoothing_m}, {"centre_slab_fraction", slab}, {"bands", bands},
-                               {"region", region.empty() ? nlohmann::json() : nlohmann::json(region)},
-                               {"u_long", {axes.u_long.x(), axes.u_long.y(), axes.u_long.z()}},
-                               {"u_lat", {axes.u_lat.x(), axes.u_lat.y(), axes.u_lat.z()}},
-                               {"binormal_nominal", {po.binormal_nominal.x(), po.binormal_nominal.y(), po.binormal_nominal.z()}}};
-      auto j = plan::path_json(legs, path, inputs);
-      j["planning_seconds"] = seconds;
+      inputs.update({{"axis", which}, {"width_m", width}, {"centre_slab_fraction", slab}, {"bands", bands},
+                     {"u_long", vec_json(axes.u_long)}, {"u_lat", vec_json(axes.u_lat)}});
+      return axes;
+    };
+    auto finish = [&](nlohmann::json j, const std::vector<plan::Leg>& legs, const plan::TransducerPath& path,
+                      const std::string& title, const std::vector<Eigen::Vector3d>& boundary) {
+      j["planning_seconds"] = seconds();
       j["provenance"] = provenance().to_json();
       log::info(legs.size(), " legs, ", path.waypoints.size(), " waypoints, ", path.length_m, " m, ", path.duration_s,
-                " s at ", po.speed_m_per_s, " m/s; planned in ", seconds, " s");
-      if (!preview.empty()) {
-        const cv::Mat pic = plan::render_path_preview(surface, legs, path,
-                                                      axis + " serpentine, w = " + std::to_string(width) + " m, " +
-                                                          std::to_string(legs.size()) + " legs");
-        AtomicOutput out(preview, cmd.force());
-        if (!cv::imwrite(out.temp_path(), pic)) throw RuntimeFailure(preview + ": cannot write PNG");
-        out.commit();
-      }
+                " s at ", po.speed_m_per_s, " m/s; planned in ", seconds(), " s");
+      if (!preview.empty())
+        write_preview(preview, plan::render_path_preview(surface, legs, path, title, 2000.0, boundary), cmd.force());
       io::write_json_output(cmd.output(), j, "path", cmd.force());
+    };
+    // A rib sweep that cannot be planned is a problem of the boundary on this mesh: name RIBS.json.
+    auto rib_input = [&](auto plan_it) {
+      try {
+        return plan_it();
+      } catch (const std::invalid_argument& e) {
+        throw InputError(ribs_path, std::string(e.what()) + " (on the mesh " + mesh_path + ")");
+      }
+    };
+    try {
+      if (geo->parsed()) {
+        for (int v : {from, to})
+          if (v < 0 || v >= nv)
+            throw UsageError("vertex " + std::to_string(v) + " is out of range (the mesh has " + std::to_string(nv) + ")");
+        const auto g = mesh::geodesic(pm.surface, from, to);
+        nlohmann::json j = {{"mesh", mesh_path}, {"from", from}, {"to", to}, {"length_m", g.length_m},
+                            {"dijkstra_length_m", g.dijkstra_length_m}, {"flips", g.flips}, {"converged", g.converged},
+                            {"points", points_json(g.points)}, {"provenance", provenance().to_json()}};
+        io::write_json_output(cmd.output(), j, "geodesic", cmd.force());
+        return;
+      }
+      if (serp->parsed()) {
+        const auto axes = serpentine_axes(axis);
+        po.binormal_nominal = axes.u_lat;
+        inputs["binormal_nominal"] = vec_json(po.binormal_nominal);
+        const auto legs = plan::plan_serpentine(pm.surface, axes);
+        const auto path = plan::build_path(legs, surface, po);
+        finish(plan::path_json(legs, path, inputs), legs, path,
+               axis + " serpentine, w = " + std::to_string(width) + " m, " + std::to_string(legs.size()) + " legs", {});
+        return;
+      }
+      if (under->parsed()) {
+        if (ribs->lateral_centres.empty())
+          throw InputError(ribs_path, "lateral_centres is empty: the under-rib binormal points to the last one");
+        plan::UnderRibOptions uo;
+        uo.tilt_rad = tilt_deg * M_PI / 180.0;
+        uo.offset_m = offset;
+        uo.path = po;
+        const auto sweep = rib_input([&] { return plan::plan_under_rib(pm.surface, surface, *ribs, uo); });
+        inputs.update({{"ribs", ribs_path}, {"tilt_deg", tilt_deg}, {"offset_m", offset},
+                       {"binormal_target_m", vec_json(sweep.binormal_target)}});
+        auto j = plan::path_json(sweep.legs, sweep.path, inputs);
+        j["rib_sweep"] = {{"kind", "under-rib"},
+                          {"boundary_points_m", points_json(sweep.chain)},
+                          {"boundary_vertices", sweep.vertices},
+                          {"max_snap_distance_m", sweep.max_snap_distance_m},
+                          {"binormal_target_m", vec_json(sweep.binormal_target)},
+                          {"tilt_measured_deg", {sweep.tilt_min_deg, sweep.tilt_max_deg}}};
+        log::info("under-rib: ", sweep.chain.size(), " boundary points -> ", sweep.vertices.size(),
+                  " vertices (snapped within ", 1e3 * sweep.max_snap_distance_m, " mm), tilt ", sweep.tilt_min_deg, "..",
+                  sweep.tilt_max_deg, " deg");
+        finish(j, sweep.legs, sweep.path,
+               "under-rib sweep, tilt " + std::to_string(static_cast<int>(std::lround(tilt_deg))) + " deg, " +
+                   std::to_string(sweep.legs.size()) + " geodesics",
+               sweep.chain);
+        return;
+      }
+      for (const auto& [side, points, border] : {std::tuple{"left", &ribs->left, &ribs->left_border},
+                                                 std::tuple{"right", &ribs->right, &ribs->right_border}})
+        if (!points->empty() && !border->has_value())
+          log::warn(ribs_path, ": no border row ends the ", side, " search; beyond the last ", side,
+                    " boundary point the boundary is extrapolated along its last segment (for a costal arch that "
+                    "lies inside the rib region: raise --clearance there)");
+      so.serpentine = serpentine_axes("transverse");
+      so.path = po;
+      so.path.binormal_nominal = -Eigen::Vector3d::UnitZ();  // head to toe, projected
+      const auto sweep = rib_input([&] { return plan::plan_soft_tissue(pm.surface, surface, *ribs, so); });
+      inputs.update({{"ribs", ribs_path},
+                     {"binormal_nominal", vec_json(so.path.binormal_nominal)},
+                     {"face_half_length_m", so.face_half_length_m},
+                     {"clearance_m", so.clearance_m},
+                     {"min_piece_m", so.min_piece_m}});
+      auto j = plan::path_json(sweep.legs, sweep.path, inputs);
+      const plan::RibRegion region(ribs->region_chain(), plan::lateral_reach(pm.surface));
+      const auto& c = sweep.clearance;
+      j["rib_sweep"] = {{"kind", "soft-tissue"},
+                        {"boundary_m", points_json(region.extended_chain())},
+                        {"full_lateral_legs", sweep.full_lateral_legs},
+                        {"kept_pieces", sweep.kept_pieces},
+                        {"removed_legs", sweep.removed_legs},
+                        {"detours", sweep.detours},
+                        {"full_lateral_length_m", sweep.full_lateral_length_m},
+                        {"kept_lateral_length_m", sweep.kept_lateral_length_m},
+                        {"clearance",
+                         {{"against", "the boundary of " + ribs_path},
+                          {"min_waypoint_m", c.min_centre_m},
+                          {"mean_waypoint_m", c.mean_centre_m},
+                          {"min_face_m", c.min_face_m},
+                          {"waypoints_inside", c.waypoints_inside}}}};
+      log::info("soft-tissue: ", sweep.kept_pieces, " pieces of ", sweep.full_lateral_legs, " transverse legs (",
+                sweep.removed_legs, " removed, ", sweep.detours, " detours), ", sweep.kept_lateral_length_m, " of ",
+                sweep.full_lateral_length_m, " m kept; clearance to the boundary: waypoints >= ", 1e3 * c.min_centre_m,
+                " mm, face >= ", 1e3 * c.min_face_m, " mm");
+      finish(j, sweep.legs, sweep.path,
+             "soft-tissue sweep, w = " + std::to_string(width) + " m, " + std::to_string(sweep.kept_pieces) + " of " +
+                 std::to_string(sweep.full_lateral_legs) + " legs kept",
+             region.extended_chain());
     } catch (const std::invalid_argument& e) {
       throw InputError(mesh_path, e.what());
     }

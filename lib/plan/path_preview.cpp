@@ -8,7 +8,8 @@
 namespace robus::plan {
 
 cv::Mat render_path_preview(const mesh::MeshSurface& s, const std::vector<Leg>& legs, const TransducerPath& path,
-                            const std::string& title, double px_per_m) {
+                            const std::string& title, double px_per_m,
+                            const std::vector<Eigen::Vector3d>& boundary) {
   const auto& V = s.vertices();
   const auto& T = s.triangles();
   Eigen::Vector3d lo = V[0], hi = V[0];
@@ -47,6 +48,12 @@ cv::Mat render_path_preview(const mesh::MeshSurface& s, const std::vector<Leg>& 
     const cv::Scalar col = legs[li].kind == Leg::Kind::kLateral ? cv::Scalar(200, 90, 20) : cv::Scalar(0, 140, 255);
     cv::polylines(img, poly, false, col, 2, cv::LINE_AA);
   }
+  if (boundary.size() >= 2) {
+    std::vector<cv::Point> poly;
+    for (const auto& p : boundary) poly.push_back(P(p));
+    cv::polylines(img, poly, false, cv::Scalar(30, 30, 220), 2, cv::LINE_AA);
+    for (const auto& q : poly) cv::circle(img, q, 4, cv::Scalar(30, 30, 220), cv::FILLED, cv::LINE_AA);
+  }
   if (!path.waypoints.empty()) {
     cv::circle(img, P(path.waypoints.front().position), 6, cv::Scalar(40, 180, 40), cv::FILLED, cv::LINE_AA);
     // Transducer footprints every ~5 cm: the face's long axis t.
@@ -61,7 +68,8 @@ cv::Mat render_path_preview(const mesh::MeshSurface& s, const std::vector<Leg>& 
   cv::putText(img, title, {10, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.55, {0, 0, 0}, 1, cv::LINE_AA);
   cv::putText(img, "R", {6, h / 2}, cv::FONT_HERSHEY_SIMPLEX, 0.6, {0, 0, 0}, 2, cv::LINE_AA);
   cv::putText(img, "L", {w - 20, h / 2}, cv::FONT_HERSHEY_SIMPLEX, 0.6, {0, 0, 0}, 2, cv::LINE_AA);
-  cv::putText(img, "blue: lateral legs, orange: connecting legs, green: start, grey: probe face",
+  cv::putText(img, boundary.size() >= 2 ? "blue: lateral legs, orange: connecting legs, green: start, grey: probe face, red: rib boundary"
+                                        : "blue: lateral legs, orange: connecting legs, green: start, grey: probe face",
               {10, h - 8}, cv::FONT_HERSHEY_SIMPLEX, 0.38, {0, 0, 0}, 1, cv::LINE_AA);
   return img;
 }

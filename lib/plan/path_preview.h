@@ -8,8 +8,9 @@
 namespace robus::plan {
 
 // Patient's right (+x) on the image's left, head (+z) up; lateral legs blue, connecting legs
-// orange, the start green; `title` at the top.
+// orange, the start green; `title` at the top; `boundary` (e.g. the rib boundary) in red.
 cv::Mat render_path_preview(const mesh::MeshSurface& surface, const std::vector<Leg>& legs,
-                            const TransducerPath& path, const std::string& title, double px_per_m = 2000.0);
+                            const TransducerPath& path, const std::string& title, double px_per_m = 2000.0,
+                            const std::vector<Eigen::Vector3d>& boundary = {});
 
 }  // namespace robus::plan

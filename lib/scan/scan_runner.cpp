@@ -244,6 +244,7 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
   ScanResult res;
   Recorder rec;
   const double expected_s = ref_.duration() + 60.0;
+  const double time_budget_s = arm.joint_state().t + ref_.duration() + 180.0;
   const int record_every = std::max(1, static_cast<int>(std::lround(1.0 / (c.record_rate_hz * dt))));
   const std::size_t expected_rows = static_cast<std::size_t>(expected_s / (dt * record_every)) + 16;
   const std::size_t expected_frames = static_cast<std::size_t>(expected_s * std::max(1.0, c.sim.image_rate_hz)) + 16;
@@ -325,6 +326,7 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
   arm::UltrasoundFrame frame;
   bool seeded = false, arm_ok = true;
   int move_stage = 0;                       // lift, joint-space move at the clearance height, descend
+  double settle_clock = 0.0;                // time at rest near the stand-off
   Vector3d move_lift_ph = Vector3d::Zero();  // lift target (phantom frame)
   Matrix3d move_R = Matrix3d::Identity();
 
@@ -368,6 +370,12 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
           throw SafetyStop("joint " + std::to_string(i + 1) + " exceeded its velocity limit");
         }
       }
+      // Watchdog: a phase that never completes (a target the arm cannot settle on) must not run,
+      // and record, forever.
+      if (t > time_budget_s)
+        throw RuntimeFailure(std::string("the scan did not finish within ") + std::to_string(time_budget_s) +
+                             " s (stuck in phase " + to_string(phase) +
+                             (phase == ScanPhase::kMoveToStart ? ", stage " + std::to_string(move_stage) : std::string()) + ")");
       control::update(model_, data, js.q, js.dq);
       const Vector3d f_s = data.flange.linear() * (ft.force - ft_bias);  // on the tissue, base frame
       const Vector3d t_s = data.flange.linear() * ft.torque;
@@ -560,8 +568,10 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
       } else if (phase == ScanPhase::kMoveToStart && move_stage == 1 && motion_done) {
         move_stage = 2;
         reseed(data, js.dq);
-      } else if (phase == ScanPhase::kMoveToStart && move_stage == 2 && motion_done && settle_err < 1e-3 &&
-                 speed < 5e-3) {
+      } else if (phase == ScanPhase::kMoveToStart && move_stage == 2 && motion_done && speed < 5e-3 &&
+                 (settle_err < 1e-3 || (settle_err < 5e-3 && (settle_clock += dt) > 2.0))) {
+        // (At rest 1-5 mm off the stand-off for 2 s: the motion law's steady-state error at this
+        // posture, e.g. from the payload error; the approach starts from wherever the probe is.)
         posture_target = preflight_.start_q;
         if (start_in_contact) {
           enter(ScanPhase::kApproach, t);
