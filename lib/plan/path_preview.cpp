@@ -68,8 +68,9 @@ cv::Mat render_path_preview(const mesh::MeshSurface& s, const std::vector<Leg>& 
   cv::putText(img, title, {10, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.55, {0, 0, 0}, 1, cv::LINE_AA);
   cv::putText(img, "R", {6, h / 2}, cv::FONT_HERSHEY_SIMPLEX, 0.6, {0, 0, 0}, 2, cv::LINE_AA);
   cv::putText(img, "L", {w - 20, h / 2}, cv::FONT_HERSHEY_SIMPLEX, 0.6, {0, 0, 0}, 2, cv::LINE_AA);
-  cv::putText(img, boundary.size() >= 2 ? "blue: lateral legs, orange: connecting legs, green: start, grey: probe face, red: rib boundary"
-                                        : "blue: lateral legs, orange: connecting legs, green: start, grey: probe face",
+  if (boundary.size() >= 2)
+    cv::putText(img, "red: rib boundary", {10, h - 24}, cv::FONT_HERSHEY_SIMPLEX, 0.38, {30, 30, 220}, 1, cv::LINE_AA);
+  cv::putText(img, "blue: lateral legs, orange: connecting legs, green: start, grey: probe face",
               {10, h - 8}, cv::FONT_HERSHEY_SIMPLEX, 0.38, {0, 0, 0}, 1, cv::LINE_AA);
   return img;
 }
