@@ -75,8 +75,9 @@ TEST(VolumeLesionSegmentation, MprPictureIsWritten) {
 }
 
 // A seed that falls on a dark shadow line through the lesion (a rib's shadow in a robot sweep
-// seen from one direction) still segments the lesion: the flood restarts from the
-// best-enclosed voxel within the seed radius.
+// seen from one direction) still segments the lesion on its side of the line: the flood
+// restarts from the best-enclosed voxel within the seed radius. (compound leaves such shadows
+// out, so they reach the segmentation as empty voxels: see EmptySlabThroughTheLesionIsBridged.)
 TEST(VolumeLesionSegmentation, SeedOnAShadowLineInsideTheLesion) {
   Eigen::Vector3d c;
   auto v = sphere_volume(10.0, 0.5, 13, &c);
@@ -93,8 +94,99 @@ TEST(VolumeLesionSegmentation, SeedOnAShadowLineInsideTheLesion) {
   const auto s = segment_lesion(v, o);
   const double truth = 4.0 / 3.0 * M_PI * 1.0;
   std::printf("sphere with a shadow line: mask %.3f cm3 (truth %.3f less the slab)\n", s.mask_volume_cm3, truth);
-  // One half of the sphere (the flood cannot cross the dark slab), at least.
-  EXPECT_GT(s.mask_volume_cm3, 0.4 * truth);
+  // The part on the seed's side (the flood cannot cross the dark slab): half the sphere less
+  // the slab, its rim rounded by the radial boundary; not empty, no leak.
+  EXPECT_GT(s.mask_volume_cm3, 0.25 * truth);
   EXPECT_LT(s.mask_volume_cm3, 1.1 * truth);
   EXPECT_FALSE(s.touches_roi_boundary);
+}
+
+// What compound makes of a shadow: no data. A 2 mm empty slab through the lesion is no edge:
+// the rays cross it and the whole lesion is found.
+TEST(VolumeLesionSegmentation, EmptySlabThroughTheLesionIsBridged) {
+  Eigen::Vector3d c;
+  auto v = sphere_volume(10.0, 0.5, 17, &c);
+  for (int z = 0; z < v.size[2]; ++z)
+    for (int y = 0; y < v.size[1]; ++y)
+      for (int x = 0; x < v.size[0]; ++x) {
+        const double px = v.origin.x() + v.spacing.x() * x;
+        if (std::abs(px - (c.x() + 3.0)) <= 1.0) v.voxels[x + v.size[0] * (y + static_cast<std::size_t>(v.size[1]) * z)] = 0;
+      }
+  LesionSegmentationOptions o;
+  o.seed_mm = c;
+  const auto s = segment_lesion(v, o);
+  const double truth = 4.0 / 3.0 * M_PI * 1.0;
+  std::printf("sphere with an empty slab: mask %.3f cm3 (truth %.3f), grown %.3f cm3\n", s.mask_volume_cm3, truth, s.grown_volume_cm3);
+  EXPECT_NEAR(s.mask_volume_cm3, truth, 0.10 * truth);
+  EXPECT_TRUE(s.boundary.applied);
+}
+
+// A thin dark cut inside the lesion (tissue grey, 1.5 mm, off the centre: a gap between sweep
+// legs or a missed penumbra) is a weaker step than the lesion's edge: the lesion is whole.
+TEST(VolumeLesionSegmentation, ThinDarkCutInsideTheLesionIsBridged) {
+  Eigen::Vector3d c;
+  auto v = sphere_volume(10.0, 0.5, 19, &c);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> tissue(80, 18);
+  for (int z = 0; z < v.size[2]; ++z)
+    for (int y = 0; y < v.size[1]; ++y)
+      for (int x = 0; x < v.size[0]; ++x) {
+        const Eigen::Vector3d p = v.origin + v.spacing.x() * Eigen::Vector3d(x, y, z);
+        if (std::abs(p.x() - (c.x() + 4.0)) <= 0.75 && (p - c).norm() <= 10.0)
+          v.voxels[x + v.size[0] * (y + static_cast<std::size_t>(v.size[1]) * z)] = static_cast<std::uint8_t>(std::clamp(tissue(rng), 1.0, 255.0));
+      }
+  LesionSegmentationOptions o;
+  o.seed_mm = c;
+  const auto s = segment_lesion(v, o);
+  const double truth = 4.0 / 3.0 * M_PI * 1.0;
+  std::printf("sphere with a dark cut: mask %.3f cm3 (truth %.3f), grown %.3f cm3\n", s.mask_volume_cm3, truth, s.grown_volume_cm3);
+  EXPECT_NEAR(s.mask_volume_cm3, truth, 0.10 * truth);
+}
+
+namespace {
+
+// A lesion as the B-mode simulator's volumes show it: interior 96, liver 74, the edge blurred
+// (sigma 0.8 mm) under a border echo (+30 grey levels, sigma 0.6 mm) centred on the interface,
+// voxel noise sd 16 -- the half-level of such an edge lies about a millimetre outside the
+// interface, the crest on it.
+robus::io::ImageFile border_echo_sphere(unsigned seed, Eigen::Vector3d* centre) {
+  robus::io::ImageFile v;
+  const int n = 100;
+  v.size = {n, n, n};
+  v.spacing = Eigen::Vector3d::Constant(0.5);
+  v.origin = Eigen::Vector3d(30.0, 50.0, -10.0);
+  *centre = v.origin + Eigen::Vector3d(25.2, 24.6, 25.9);
+  v.voxels.resize(v.voxel_count());
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> noise(0, 16);
+  for (int z = 0; z < n; ++z)
+    for (int y = 0; y < n; ++y)
+      for (int x = 0; x < n; ++x) {
+        const double r = (v.origin + 0.5 * Eigen::Vector3d(x, y, z) - *centre).norm();
+        const double mean = 74 + 22 * 0.5 * std::erfc((r - 10.0) / (0.8 * M_SQRT2)) + 30 * std::exp(-(r - 10.0) * (r - 10.0) / (2 * 0.36));
+        v.voxels[x + n * (y + static_cast<std::size_t>(n) * z)] = static_cast<std::uint8_t>(std::clamp(mean + noise(rng), 1.0, 255.0));
+      }
+  return v;
+}
+
+}  // namespace
+
+// The grown region ends on the border echo's outer flank (about +25 % in volume); the radial
+// boundary puts the edge on the crest.
+TEST(VolumeLesionSegmentation, BorderEchoCrestIsTheBoundary) {
+  Eigen::Vector3d c;
+  const auto v = border_echo_sphere(21, &c);
+  LesionSegmentationOptions o;
+  o.seed_mm = c + Eigen::Vector3d(1.5, -1.0, 2.0);  // a seed off the centre
+  const auto s = segment_lesion(v, o);
+  const double truth = 4.0 / 3.0 * M_PI * 1.0;
+  std::printf("border-echo sphere: mask %.3f cm3 (truth %.3f), grown %.3f cm3, %d of %d rays on a crest, d_eq %.2f mm\n",
+              s.mask_volume_cm3, truth, s.grown_volume_cm3, s.boundary.rays_border_echo, s.boundary.rays, s.equivalent_diameter_mm);
+  EXPECT_TRUE(s.boundary.applied);
+  EXPECT_GT(s.boundary.rays_border_echo, s.boundary.rays / 2);
+  EXPECT_NEAR(s.mask_volume_cm3, truth, 0.07 * truth);
+  EXPECT_LT((s.centroid_mm - c).norm(), 0.5);
+  EXPECT_GT(s.grown_volume_cm3, 1.15 * truth);  // what the grown region alone would report
+  o.boundary = LesionSegmentationOptions::Boundary::kGrown;
+  EXPECT_NEAR(segment_lesion(v, o).mask_volume_cm3, s.grown_volume_cm3, 1e-9);
 }

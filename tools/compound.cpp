@@ -38,6 +38,16 @@ int main(int argc, char** argv) {
   std::string extent;
   cmd.cli().add_option("--extent", extent, "Output box X0,Y0,Z0,X1,Y1,Z1 in the reference frame (mm); default the frames' bounding box");
   cmd.cli().add_option("--mask", req.mask, "auto (the probe's footprint; empty frames skipped) or a PNG of the pixels to insert");
+  std::string shadows = "auto";
+  cmd.cli().add_option("--shadows", shadows,
+                       "exclude: leave acoustic shadows (black to the end of the beam, and their penumbra) out of every frame; "
+                       "keep: insert them; auto: exclude with --mask auto, else keep")
+      ->capture_default_str()->check(CLI::IsMember({"auto", "exclude", "keep"}));
+  cmd.cli().add_option("--shadow-threshold", req.shadow.dark_fraction,
+                       "A beam is in shadow where its mean over the next 3 mm stays below this share of the frame's tissue level to the end")
+      ->capture_default_str()->check(CLI::Range(0.01, 0.99));
+  cmd.cli().add_option("--shadow-margin", req.shadow.margin_mm, "Widening of each shadow across the beams (mm; the penumbra)")
+      ->capture_default_str()->check(CLI::Range(0.0, 20.0));
   cmd.cli().add_option("--report", report, "Write a JSON report (- for stdout)");
 
   return cmd.main(argc, argv, [&] {
@@ -54,6 +64,7 @@ int main(int argc, char** argv) {
                         : compounding == "max" ? robus::volume::Compounding::kMaximum
                                                : robus::volume::Compounding::kLatest;
     if (fill) req.fill_holes = true;
+    if (shadows != "auto") req.exclude_shadows = shadows == "exclude";
     if (!kernel.empty()) {
       robus::volume::HoleKernel k;
       robus::volume::parse_hole_kernel(kernel, &k);
@@ -94,7 +105,10 @@ int main(int argc, char** argv) {
     robus::log::info(res.frames_inserted, " of ", res.frames_total, " frames inserted (", res.frames_skipped,
                      " without a valid ", res.image_frame, "To", res.reference_frame, ", ", res.frames_empty, " empty); volume ", v.size[0], "x",
                      v.size[1], "x", v.size[2], " at ", v.spacing[0], " mm, ", res.voxels_filled, " voxels filled",
-                     res.holes_were_filled ? (" (" + std::to_string(res.holes_filled) + " by hole filling)") : std::string());
+                     res.holes_were_filled ? (" (" + std::to_string(res.holes_filled) + " by hole filling)") : std::string(),
+                     res.shadows_excluded ? "; acoustic shadows left out: " : "",
+                     res.shadows_excluded ? std::to_string(res.shadow_pixels) + " pixels, " : std::string(),
+                     res.shadows_excluded ? std::to_string(std::lround(100 * res.shadow_share)) + " % of the footprint" : std::string());
     if (!report.empty()) {
       auto j = res.to_json();
       j["input"] = req.input;

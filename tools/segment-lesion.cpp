@@ -44,6 +44,11 @@ int main(int argc, char** argv) {
   std::string polarity = "auto";
   cmd.cli().add_option("--polarity", polarity, "bright (echogenic), dark (cyst, hypoechoic) or auto")
       ->capture_default_str()->check(CLI::IsMember({"auto", "bright", "dark"}));
+  std::string boundary = "radial";
+  cmd.cli().add_option("--boundary", boundary,
+                       "radial: the edge along rays from the grown region's centre (a border echo's crest, else the half-level); "
+                       "grown: the grown region as it is")
+      ->capture_default_str()->check(CLI::IsMember({"radial", "grown"}));
   cmd.cli().add_option("--report", report, "Measurements JSON (- for stdout)");
   cmd.cli().add_option("--mpr", mpr, "PNG of three orthogonal slices with the contour");
 
@@ -60,6 +65,8 @@ int main(int argc, char** argv) {
     options.polarity = polarity == "bright" ? robus::volume::LesionPolarity::kBright
                        : polarity == "dark"  ? robus::volume::LesionPolarity::kDark
                                              : robus::volume::LesionPolarity::kAuto;
+    options.boundary = boundary == "grown" ? robus::volume::LesionSegmentationOptions::Boundary::kGrown
+                                           : robus::volume::LesionSegmentationOptions::Boundary::kRadial;
     const auto s = parse_list("--seed", seed, 3);
     options.seed_mm = {s[0], s[1], s[2]};
     if (!roi.empty()) {

@@ -529,8 +529,10 @@ void insert_frames(Volume* v, const std::vector<FrameToInsert>& frames, int widt
     const Slab slab{static_cast<int>(static_cast<long long>(v->size[2]) * t / threads),
                     static_cast<int>(static_cast<long long>(v->size[2]) * (t + 1) / threads)};
     for (std::size_t i = 0; i < frames.size(); ++i) {
-      if (o.interpolation == Interpolation::kNearest) insert_nearest(c, frames[i], m[i], slab);
-      else insert_linear(c, frames[i], m[i], slab);
+      Context cf = c;
+      if (frames[i].pixel_mask) cf.mask = frames[i].pixel_mask;
+      if (o.interpolation == Interpolation::kNearest) insert_nearest(cf, frames[i], m[i], slab);
+      else insert_linear(cf, frames[i], m[i], slab);
       if (t == 0 && progress) progress(i + 1);
     }
   };

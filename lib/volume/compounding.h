@@ -85,6 +85,9 @@ struct Volume {
 struct FrameToInsert {
   const std::uint8_t* pixels = nullptr;
   Eigen::Matrix4d image_to_reference = Eigen::Matrix4d::Identity();
+  // This frame's own pixel mask (height x width, non-zero = insert), used instead of
+  // CompoundOptions::pixel_mask, e.g. the footprint without the frame's acoustic shadows.
+  const std::uint8_t* pixel_mask = nullptr;
 };
 
 // PLUS's automatic output geometry for these frames (throws InputError-free RuntimeFailure

@@ -94,6 +94,8 @@ nlohmann::json LesionSegmentation::to_json() const {
                          {"surrounding", surrounding_intensity}, {"threshold", threshold}}},
           {"polarity", bright ? "bright" : "dark"},
           {"stability", stability},
+          {"grown_volume_cm3", grown_volume_cm3},
+          {"boundary", boundary.to_json()},
           {"touches_roi_boundary", touches_roi_boundary}};
 }
 
@@ -375,8 +377,14 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
         for (int x = box[0]; x <= box[1]; ++x)
           if (!outside[g.idx(x, y, z)]) mask[g.idx(x, y, z)] = 1;
   }
-  // Measurements.
   const double voxel_mm3 = v.spacing[0] * v.spacing[1] * v.spacing[2] * std::abs(v.direction.determinant());
+  {
+    std::size_t grown = 0;
+    for (auto m : mask) grown += m;
+    s.grown_volume_cm3 = grown * voxel_mm3 / 1000.0;
+  }
+  if (o.boundary == LesionSegmentationOptions::Boundary::kRadial) s.boundary = refine_boundary_radially(v, brighter, box, &mask, o.radial);
+  // Measurements. = v.spacing[0] * v.spacing[1] * v.spacing[2] * std::abs(v.direction.determinant());
   std::vector<Eigen::Vector3d> pts;
   Eigen::Vector3d c = Eigen::Vector3d::Zero();
   for (int z = box[4]; z <= box[5]; ++z)

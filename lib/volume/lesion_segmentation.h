@@ -4,10 +4,10 @@
 // a priority flood from the seed gives, for every threshold at once, the connected region of
 // voxels at least that bright (or dark) that holds the seed; the threshold chosen is the one
 // whose region is the most stable (smallest relative volume change over +-delta grey levels,
-// as in MSER) among regions that stay inside the ROI -- a blurred edge is steepest, hence the
-// region most stable, at its midpoint. Then a morphological closing and filling of enclosed
-// holes; and the measurements the
-// paper reports (mask volume, minimum bounding box, equivalent diameter, centroid).
+// as in MSER) among regions that stay inside the ROI. Then a morphological closing, filling of
+// enclosed holes and the boundary refinement (volume/lesion_boundary.h: the edge along rays from
+// the region's centre, a border echo's crest or the half-level); and the measurements
+// the paper reports (mask volume, minimum bounding box, equivalent diameter, centroid).
 #include <Eigen/Core>
 #include <array>
 #include <optional>
@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "io/image_file.h"
+#include "volume/lesion_boundary.h"
 
 namespace robus::volume {
 
@@ -34,6 +35,12 @@ struct LesionSegmentationOptions {
   double stability_delta = 4.0;      // grey levels either side of a threshold for its stability
   double min_volume_mm3 = 20.0;      // smallest region considered
   int closing_radius_voxels = 1;
+  // Where the boundary is put: kGrown keeps the grown region (where the one threshold chosen
+  // crosses the blurred edge); kRadial finds the edge along rays from the region's centre
+  // (border echo crest or half-level, volume/lesion_boundary.h).
+  enum class Boundary { kGrown, kRadial };
+  Boundary boundary = Boundary::kRadial;
+  RadialBoundaryOptions radial;
   // Shell around the core where the surrounding tissue is measured (mm from the core).
   double shell_inner_mm = 2.0, shell_outer_mm = 6.0;
 };
@@ -54,6 +61,8 @@ struct LesionSegmentation {
   double stability = 0;              // relative volume change over +-delta at the threshold
   bool bright = true;
   bool touches_roi_boundary = false;
+  double grown_volume_cm3 = 0;       // the region as grown (before the boundary refinement)
+  RadialBoundary boundary;
   nlohmann::json to_json() const;
 };
 

@@ -1,6 +1,8 @@
 #include "volume/reconstruction.h"
 
 #include <cmath>
+#include <optional>
+#include <thread>
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/errors.h"
@@ -28,8 +30,37 @@ nlohmann::json ReconstructionResult::to_json() const {
           {"interpolation", interpolation_name(options.interpolation)},
           {"compounding", compounding_name(options.compounding)},
           {"voxels_filled", voxels_filled},
-          {"holes_filled", holes_filled}};
+          {"holes_filled", holes_filled},
+          {"shadows", {{"excluded", shadows_excluded}, {"pixels", shadow_pixels}, {"share", shadow_share}}}};
 }
+
+namespace {
+
+// Gives every frame its own pixel mask, the footprint without its acoustic shadows (stored in
+// `storage`); returns the number of pixels left out.
+std::size_t mask_shadows(const ShadowDetector& detector, int width, int height, int threads,
+                         std::vector<FrameToInsert>* frames, std::vector<std::uint8_t>* storage) {
+  const std::size_t frame_px = static_cast<std::size_t>(width) * height, n = frames->size();
+  storage->assign(frame_px * n, 0);
+  std::vector<std::size_t> left_out(n, 0);
+  threads = std::max(1, std::min<int>(threads, static_cast<int>(n)));
+  auto work = [&](int t) {
+    for (std::size_t i = static_cast<std::size_t>(t); i < n; i += static_cast<std::size_t>(threads))
+      left_out[i] = detector.mask_frame((*frames)[i].pixels, storage->data() + i * frame_px);
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
+  work(0);
+  for (auto& th : pool) th.join();
+  std::size_t total = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    (*frames)[i].pixel_mask = storage->data() + i * frame_px;
+    total += left_out[i];
+  }
+  return total;
+}
+
+}  // namespace
 
 ReconstructionResult reconstruct(const ReconstructionRequest& req,
                                  const std::function<void(std::size_t, std::size_t)>& progress) {
@@ -159,6 +190,33 @@ ReconstructionResult reconstruct(const ReconstructionRequest& req,
     o.size = size;
   }
   res.frames_inserted = frames.size();
+  // Acoustic shadows: each frame gets its own mask (the footprint without its shadows).
+  std::vector<std::uint8_t> frame_masks;
+  res.shadows_excluded = req.exclude_shadows.value_or(req.mask == "auto");
+  if (res.shadows_excluded) {
+    std::vector<std::uint8_t> footprint = o.pixel_mask;
+    if (footprint.empty()) {
+      std::vector<const std::uint8_t*> px;
+      for (const auto& f : frames) px.push_back(f.pixels);
+      footprint = footprint_mask(px, tracked.width, tracked.height);
+    }
+    // Pixel size (mm) from the image-to-reference scale, the same for every frame.
+    const double pixel_mm = frames.front().image_to_reference.block<3, 1>(0, 0).norm();
+    std::optional<ShadowDetector> detector;
+    try {
+      detector.emplace(footprint, tracked.width, tracked.height, pixel_mm, req.shadow);
+    } catch (const RuntimeFailure& e) {
+      if (req.exclude_shadows.has_value()) throw;  // asked for: say it cannot
+      log::warn(req.input, ": ", e.what(), "; acoustic shadows are kept");
+      res.shadows_excluded = false;
+    }
+    if (detector) {
+      res.shadow_pixels = mask_shadows(*detector, tracked.width, tracked.height, req.threads, &frames, &frame_masks);
+      std::size_t footprint_px = 0;
+      for (auto v : footprint) footprint_px += v != 0;
+      res.shadow_share = footprint_px ? double(res.shadow_pixels) / (double(footprint_px) * frames.size()) : 0.0;
+    }
+  }
   res.volume = output_geometry(frames, tracked.width, tracked.height, o);
   const std::size_t total = frames.size();
   insert_frames(&res.volume, frames, tracked.width, tracked.height, o,

@@ -11,6 +11,7 @@
 #include "io/image_file.h"
 #include "volume/compounding.h"
 #include "volume/hole_filling.h"
+#include "volume/shadow_mask.h"
 
 namespace robus::volume {
 
@@ -30,6 +31,10 @@ struct ReconstructionRequest {
   // "auto": insert only the probe's footprint (pixels non-zero in >= 5 % of frames) and skip
   // empty frames (no contact); else a PNG whose non-zero pixels are inserted; "" = all pixels.
   std::string mask;
+  // Leave acoustic shadows out (volume/shadow_mask.h). Unset: on with mask "auto", else off
+  // (a PLUS configuration then gives PLUS's volume).
+  std::optional<bool> exclude_shadows;
+  ShadowOptions shadow;
   int threads = 1;
 };
 
@@ -40,6 +45,9 @@ struct ReconstructionResult {
   std::size_t frames_total = 0, frames_inserted = 0, frames_skipped = 0, frames_empty = 0;
   std::size_t voxels_filled = 0, holes_filled = 0;
   bool holes_were_filled = false;
+  bool shadows_excluded = false;
+  std::size_t shadow_pixels = 0;   // pixels left out as acoustic shadow (inserted frames)
+  double shadow_share = 0;         // of the inserted frames' footprint pixels
   nlohmann::json to_json() const;
 };
 

@@ -1,0 +1,71 @@
+#pragma once
+// Where the boundary of a grown lesion region really lies, found along rays from its centre.
+// A region grown by thresholding ends where the blurred edge crosses the one threshold chosen
+// for the whole surface: on the outer flank of a bright border echo (the region comes out a
+// millimetre too wide all round, +30 % in volume for a 20 mm lesion), or, where a thin dark
+// cut crosses the lesion (a shadow line, a gap between sweeps), notched along it. Lesions are
+// compact, so the edge is looked for where a radiologist's calipers go, along lines from the
+// centre:
+//  1. `directions` rays (a Fibonacci sphere) from the grown region's centroid; every ray
+//     samples the volume (trilinear, empty voxels left out) every `step_mm`, and its profile
+//     is the mean over the rays within `pooling_angle_deg` -- hundreds of voxels per sample,
+//     so speckle hardly moves it, while a cut crossing a few rays is outvoted;
+//  2. the interior level (median of the samples between 20 % and 60 % of the region's
+//     equivalent radius R) and, per ray, the surroundings' level (median of its profile
+//     2.5..6 mm beyond R: the tissue around a lesion differs from side to side); a ray left
+//     with less than `min_contrast_fraction` of the overall contrast has no edge;
+//  3. on each ray the edge is where the profile falls below the half-level between the two and
+//     stays below for `below_mm`, searched beyond `min_radius_fraction` R (a dark speckle spot
+//     or a cut near the centre is not the edge); of several such falls within R + 6 mm, the
+//     strongest step (mean drop over `step_scale_mm` either side: a darker patch or a cut inside
+//     the lesion, with lesion behind it, is a weaker step). A crest within `crest_search_mm` inside that
+//     crossing, at least `border_echo_fraction` of the contrast above the interior, is a
+//     border echo: a specular echo is centred on the interface that causes it (half a pulse
+//     inside at the near wall, half a pulse outside at the far wall), so the edge is the crest;
+//     otherwise the half-level crossing, where a symmetric blur puts a plain edge;
+//  4. the radii are median-filtered over the pooling cone and the mask is every voxel within
+//     the interpolated radius of its direction; then once more from the new centroid.
+// Rays on which no edge is found take their neighbours' radius; when more than half have none
+// the grown region is kept (`applied` false).
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "io/image_file.h"
+
+namespace robus::volume {
+
+struct RadialBoundaryOptions {
+  int directions = 400;               // rays from the centre
+  double pooling_angle_deg = 20.0;    // a ray's profile: mean over the rays within this angle
+  double step_mm = 0.25;              // sample spacing along the rays
+  double min_radius_fraction = 0.4;   // edges are searched beyond this share of R
+  double below_mm = 2.0;              // the profile stays below the half-level this long past the edge
+  double step_scale_mm = 2.0;         // candidate edges compared by the mean drop over this either side
+  double crest_search_mm = 3.0;       // border-echo crest searched this far inside the crossing
+  double border_echo_fraction = 0.15; // crest above the interior, as a share of the contrast
+  double min_contrast_fraction = 0.25;  // a ray whose surroundings leave less contrast has no edge
+  int passes = 2;                     // centre from the grown region, then from the refined one
+};
+
+struct RadialBoundary {
+  std::string method = "grown";  // "radial" once refine_boundary_radially ran
+  bool applied = false;
+  Eigen::Vector3d centre_mm = Eigen::Vector3d::Zero();
+  double inside_level = 0, outside_level = 0;
+  int rays = 0, rays_border_echo = 0, rays_without_edge = 0;
+  double mean_radius_mm = 0, min_radius_mm = 0, max_radius_mm = 0;
+  nlohmann::json to_json() const;
+};
+
+// `volume`: the ROI volume (0 = no ultrasound); `bright`: the lesion is the brighter side;
+// `box`: voxel index box (inclusive) the mask may occupy; `mask` (1 = lesion, on the volume's
+// grid) is the grown region on entry and the refined one on return when `applied`.
+RadialBoundary refine_boundary_radially(const io::ImageFile& volume, bool bright, const std::array<int, 6>& box,
+                                        std::vector<std::uint8_t>* mask, const RadialBoundaryOptions& options = {});
+
+}  // namespace robus::volume
