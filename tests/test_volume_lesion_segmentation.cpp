@@ -75,9 +75,10 @@ TEST(VolumeLesionSegmentation, MprPictureIsWritten) {
 }
 
 // A seed that falls on a dark shadow line through the lesion (a rib's shadow in a robot sweep
-// seen from one direction) still segments the lesion on its side of the line: the flood
-// restarts from the best-enclosed voxel within the seed radius. (compound leaves such shadows
-// out, so they reach the segmentation as empty voxels: see EmptySlabThroughTheLesionIsBridged.)
+// seen from one direction) still segments the lesion, at least on its side of the line: the
+// flood restarts from the best-enclosed voxel within the seed radius, and the radial scout
+// starts past the line. (compound leaves such shadows out, so they reach the segmentation as
+// empty voxels: see EmptySlabThroughTheLesionIsBridged.)
 TEST(VolumeLesionSegmentation, SeedOnAShadowLineInsideTheLesion) {
   Eigen::Vector3d c;
   auto v = sphere_volume(10.0, 0.5, 13, &c);
@@ -94,8 +95,8 @@ TEST(VolumeLesionSegmentation, SeedOnAShadowLineInsideTheLesion) {
   const auto s = segment_lesion(v, o);
   const double truth = 4.0 / 3.0 * M_PI * 1.0;
   std::printf("sphere with a shadow line: mask %.3f cm3 (truth %.3f less the slab)\n", s.mask_volume_cm3, truth);
-  // The part on the seed's side (the flood cannot cross the dark slab): half the sphere less
-  // the slab, its rim rounded by the radial boundary; not empty, no leak.
+  // At least the part on the seed's side (the flood cannot cross the dark slab; the rays along
+  // it end there); not empty, no leak.
   EXPECT_GT(s.mask_volume_cm3, 0.25 * truth);
   EXPECT_LT(s.mask_volume_cm3, 1.1 * truth);
   EXPECT_FALSE(s.touches_roi_boundary);

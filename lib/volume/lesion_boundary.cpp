@@ -31,6 +31,7 @@ double median_of(std::vector<double> v) {
   return 0.5 * (*mid + *std::max_element(v.begin(), mid));
 }
 
+// The volume on the lesion's bright side, 0 (no ultrasound) as NaN.
 struct Sampler {
   const io::ImageFile& v;
   bool bright;
@@ -38,11 +39,10 @@ struct Sampler {
   Sampler(const io::ImageFile& volume, bool b) : v(volume), bright(b) {
     to_index = (volume.direction * volume.spacing.asDiagonal()).inverse();
   }
-  Eigen::Vector3d index(const Eigen::Vector3d& p) const { return to_index * (p - v.origin); }
-  // Trilinear interpolation over the voxels with ultrasound (lesion on the bright side); NaN
-  // where none of the eight has any.
+  double voxel(std::size_t i) const { return v.voxels[i] ? (bright ? v.voxels[i] : 255.0 - v.voxels[i]) : kNaN; }
+  // Trilinear interpolation over the voxels with ultrasound; NaN where none of the eight has any.
   double at(const Eigen::Vector3d& p) const {
-    const Eigen::Vector3d q = index(p);
+    const Eigen::Vector3d q = to_index * (p - v.origin);
     const int x0 = static_cast<int>(std::floor(q[0])), y0 = static_cast<int>(std::floor(q[1])), z0 = static_cast<int>(std::floor(q[2]));
     const double fx = q[0] - x0, fy = q[1] - y0, fz = q[2] - z0;
     double s = 0, w = 0;
@@ -59,6 +59,180 @@ struct Sampler {
   }
 };
 
+struct Geometry {
+  const io::ImageFile& v;
+  std::array<int, 6> box;
+  std::vector<Eigen::Vector3d> u;
+  std::vector<std::vector<int>> pool;  // rays within the pooling angle of each ray
+  double cos_near;                     // rays used to interpolate a voxel's radius
+  std::size_t idx(int x, int y, int z) const {
+    return static_cast<std::size_t>(x) + static_cast<std::size_t>(v.size[0]) * (y + static_cast<std::size_t>(v.size[1]) * z);
+  }
+  Eigen::Vector3d point(int x, int y, int z) const {
+    return v.origin + v.direction * Eigen::Vector3d(x * v.spacing[0], y * v.spacing[1], z * v.spacing[2]);
+  }
+  int rays() const { return static_cast<int>(u.size()); }
+};
+
+// Centroid and equivalent radius of a mask; false when it is empty.
+bool centre_and_radius(const Geometry& g, const std::vector<std::uint8_t>& m, Eigen::Vector3d* c, double* R) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  std::size_t count = 0;
+  for (int z = g.box[4]; z <= g.box[5]; ++z)
+    for (int y = g.box[2]; y <= g.box[3]; ++y)
+      for (int x = g.box[0]; x <= g.box[1]; ++x)
+        if (m[g.idx(x, y, z)]) { sum += g.point(x, y, z); ++count; }
+  if (count == 0) return false;
+  *c = sum / static_cast<double>(count);
+  *R = std::cbrt(3.0 * count * g.v.spacing.prod() * std::abs(g.v.direction.determinant()) / (4.0 * M_PI));
+  return true;
+}
+
+// Profiles along every ray from `c` (raw) and their means over the pooling cones.
+struct Fan {
+  Eigen::Vector3d centre;
+  int samples = 0;
+  std::vector<double> prof, pooled;  // rays x samples
+  const double* ray(int i) const { return &pooled[static_cast<std::size_t>(i) * samples]; }
+};
+
+Fan cast_rays(const Geometry& g, const Sampler& s, const Eigen::Vector3d& c, double t_max, double step) {
+  Fan f;
+  f.centre = c;
+  f.samples = static_cast<int>(std::ceil(t_max / step)) + 1;
+  const int n = g.rays(), m = f.samples;
+  f.prof.resize(static_cast<std::size_t>(n) * m);
+  for (int i = 0; i < n; ++i)
+    for (int k = 0; k < m; ++k) f.prof[static_cast<std::size_t>(i) * m + k] = s.at(c + (k * step) * g.u[static_cast<std::size_t>(i)]);
+  f.pooled.assign(static_cast<std::size_t>(n) * m, kNaN);
+  for (int i = 0; i < n; ++i)
+    for (int k = 0; k < m; ++k) {
+      double sum = 0, cnt = 0;
+      for (int j : g.pool[static_cast<std::size_t>(i)]) {
+        const double p = f.prof[static_cast<std::size_t>(j) * m + k];
+        if (std::isfinite(p)) { sum += p; ++cnt; }
+      }
+      if (cnt > 0) f.pooled[static_cast<std::size_t>(i) * m + k] = sum / cnt;
+    }
+  return f;
+}
+
+struct EdgeSearch {
+  double inside = 0;            // interior level
+  std::vector<double> outside;  // surroundings' level per ray
+  double contrast = 0;          // overall interior - surroundings
+  double start_mm = 0;          // edges beyond this
+  double strongest_within_mm = 0;  // of the falls within this the strongest step; 0: the first fall
+};
+
+struct Edges {
+  std::vector<double> radius;  // NaN: no edge
+  int border_echo = 0, none = 0;
+};
+
+Edges find_edges(const Fan& f, const EdgeSearch& e, const RadialBoundaryOptions& o) {
+  const int n = static_cast<int>(e.outside.size()), m = f.samples;
+  const int k_start = std::max(1, static_cast<int>(std::ceil(e.start_mm / o.step_mm)));
+  const int k_below = std::max(1, static_cast<int>(std::lround(o.below_mm / o.step_mm)));
+  const int k_crest = std::max(1, static_cast<int>(std::lround(o.crest_search_mm / o.step_mm)));
+  const int k_step = std::max(1, static_cast<int>(std::lround(o.step_scale_mm / o.step_mm)));
+  Edges r;
+  r.radius.assign(static_cast<std::size_t>(n), kNaN);
+  for (int i = 0; i < n; ++i) {
+    const double* p = f.ray(i);
+    const double around = e.outside[static_cast<std::size_t>(i)];
+    if (!(e.inside - around >= o.min_contrast_fraction * e.contrast)) { ++r.none; continue; }
+    const double half = 0.5 * (e.inside + around);
+    // Candidates: every start of a run below the half-level at least below_mm long.
+    int edge = -1, first = -1;
+    double best_step = -1e300;
+    for (int k = k_start; k + k_below <= m; ++k) {
+      if (std::isfinite(p[k - 1]) && p[k - 1] < half) continue;  // not the start of a run
+      bool below = true;
+      for (int j = k; j < k + k_below && below; ++j) below = std::isfinite(p[j]) && p[j] < half;
+      if (!below) continue;
+      if (first < 0) first = k;
+      if (e.strongest_within_mm <= 0 || k * o.step_mm > e.strongest_within_mm) break;
+      double si = 0, ni = 0, so = 0, no = 0;
+      for (int j = std::max(0, k - k_step); j < k; ++j) if (std::isfinite(p[j])) { si += p[j]; ++ni; }
+      for (int j = k; j < std::min(m, k + k_step); ++j) if (std::isfinite(p[j])) { so += p[j]; ++no; }
+      const double step = (ni ? si / ni : half) - (no ? so / no : half);
+      if (step > best_step) { best_step = step; edge = k; }
+    }
+    if (edge < 0) edge = first;
+    if (edge < 0) { ++r.none; continue; }
+    double t_edge = edge * o.step_mm;
+    if (std::isfinite(p[edge - 1]) && p[edge - 1] > p[edge])
+      t_edge = (edge - 1 + std::clamp((p[edge - 1] - half) / (p[edge - 1] - p[edge]), 0.0, 1.0)) * o.step_mm;
+    // Border echo: a local maximum inside the fall, well above the interior.
+    const int lo = std::max(1, edge - k_crest);
+    int crest = -1;
+    for (int k = lo + 1; k < edge; ++k)
+      if (std::isfinite(p[k]) && (crest < 0 || p[k] > p[crest])) crest = k;
+    if (crest > lo && std::isfinite(p[crest - 1]) && std::isfinite(p[crest + 1]) && p[crest] >= p[crest - 1] &&
+        p[crest] >= p[crest + 1] && p[crest] - e.inside >= o.border_echo_fraction * (e.inside - around)) {
+      const double den = p[crest - 1] - 2 * p[crest] + p[crest + 1];
+      const double shift = den < 0 ? std::clamp(0.5 * (p[crest - 1] - p[crest + 1]) / den, -0.5, 0.5) : 0.0;
+      r.radius[static_cast<std::size_t>(i)] = (crest + shift) * o.step_mm;
+      ++r.border_echo;
+    } else {
+      r.radius[static_cast<std::size_t>(i)] = t_edge;
+    }
+  }
+  return r;
+}
+
+// Median over each pooling cone (rays without an edge take their neighbours'; a cone without
+// any, the nearest ray's). Empty when more than half the rays have no edge.
+std::vector<double> regularise(const Geometry& g, const Edges& e) {
+  const int n = g.rays();
+  if (2 * e.none > n) return {};
+  std::vector<double> r(static_cast<std::size_t>(n)), nb;
+  for (int i = 0; i < n; ++i) {
+    nb.clear();
+    for (int j : g.pool[static_cast<std::size_t>(i)]) nb.push_back(e.radius[static_cast<std::size_t>(j)]);
+    r[static_cast<std::size_t>(i)] = median_of(nb);
+  }
+  for (int i = 0; i < n; ++i) {
+    if (std::isfinite(r[static_cast<std::size_t>(i)])) continue;
+    double best = -2;
+    for (int j = 0; j < n; ++j) {
+      const double d = g.u[static_cast<std::size_t>(i)].dot(g.u[static_cast<std::size_t>(j)]);
+      if (std::isfinite(e.radius[static_cast<std::size_t>(j)]) && d > best) { best = d; r[static_cast<std::size_t>(i)] = e.radius[static_cast<std::size_t>(j)]; }
+    }
+  }
+  return r;
+}
+
+// Every voxel of the box within the interpolated radius of its direction from `c`.
+std::vector<std::uint8_t> rasterise(const Geometry& g, const Eigen::Vector3d& c, const std::vector<double>& radius) {
+  const double r_min = *std::min_element(radius.begin(), radius.end()), r_max = *std::max_element(radius.begin(), radius.end());
+  std::vector<std::uint8_t> m(g.v.voxel_count(), 0);
+  for (int z = g.box[4]; z <= g.box[5]; ++z)
+    for (int y = g.box[2]; y <= g.box[3]; ++y)
+      for (int x = g.box[0]; x <= g.box[1]; ++x) {
+        const Eigen::Vector3d d = g.point(x, y, z) - c;
+        const double r = d.norm();
+        if (r > r_max) continue;
+        bool in = r <= r_min;
+        if (!in) {
+          const Eigen::Vector3d w = d / r;
+          double sw = 0, sr = 0, best = -2, best_r = 0;
+          for (int j = 0; j < g.rays(); ++j) {
+            const double cj = w.dot(g.u[static_cast<std::size_t>(j)]);
+            if (cj > best) { best = cj; best_r = radius[static_cast<std::size_t>(j)]; }
+            if (cj < g.cos_near) continue;
+            const double wj = (cj - g.cos_near) * (cj - g.cos_near);
+            sw += wj;
+            sr += wj * radius[static_cast<std::size_t>(j)];
+          }
+          in = r <= (sw > 0 ? sr / sw : best_r);
+        }
+        if (in) m[g.idx(x, y, z)] = 1;
+      }
+  return m;
+}
+
 }  // namespace
 
 nlohmann::json RadialBoundary::to_json() const {
@@ -74,186 +248,117 @@ nlohmann::json RadialBoundary::to_json() const {
 }
 
 RadialBoundary refine_boundary_radially(const io::ImageFile& v, bool bright, const std::array<int, 6>& box,
-                                        std::vector<std::uint8_t>* mask, const RadialBoundaryOptions& o) {
+                                        const Eigen::Vector3d& seed, std::vector<std::uint8_t>* mask,
+                                        const RadialBoundaryOptions& o) {
   RadialBoundary result;
   result.method = "radial";
   const Sampler sampler(v, bright);
   const int n = std::max(12, o.directions);
-  const std::vector<Eigen::Vector3d> u = fibonacci_sphere(n);
-  // Neighbour lists: the pooling cone, and the closest rays for interpolating radii.
+  Geometry g{v, box, fibonacci_sphere(n), std::vector<std::vector<int>>(static_cast<std::size_t>(n)),
+             std::cos(1.5 * std::sqrt(4.0 * M_PI / n))};
   const double cos_pool = std::cos(o.pooling_angle_deg * M_PI / 180.0);
-  const double cos_near = std::cos(1.5 * std::sqrt(4.0 * M_PI / n));
-  std::vector<std::vector<int>> pool(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j)
-      if (u[static_cast<std::size_t>(i)].dot(u[static_cast<std::size_t>(j)]) >= cos_pool) pool[static_cast<std::size_t>(i)].push_back(j);
-  const double voxel_mm3 = v.spacing.prod() * std::abs(v.direction.determinant());
-  auto point_of = [&](int x, int y, int z) {
-    return Eigen::Vector3d(v.origin + v.direction * Eigen::Vector3d(x * v.spacing[0], y * v.spacing[1], z * v.spacing[2]));
-  };
-  const int nx = v.size[0], ny = v.size[1];
-  auto idx = [&](int x, int y, int z) { return static_cast<std::size_t>(x) + static_cast<std::size_t>(nx) * (y + static_cast<std::size_t>(ny) * z); };
-  for (int pass = 0; pass < std::max(1, o.passes); ++pass) {
-    // Centre and equivalent radius of the current mask.
-    Eigen::Vector3d c = Eigen::Vector3d::Zero();
-    std::size_t count = 0;
-    for (int z = box[4]; z <= box[5]; ++z)
-      for (int y = box[2]; y <= box[3]; ++y)
-        for (int x = box[0]; x <= box[1]; ++x)
-          if ((*mask)[idx(x, y, z)]) { c += point_of(x, y, z); ++count; }
-    if (count == 0) return result;
-    c /= static_cast<double>(count);
-    const double R = std::cbrt(3.0 * count * voxel_mm3 / (4.0 * M_PI));
-    const double t_max = 2.0 * R + 6.0;
-    const int samples = static_cast<int>(std::ceil(t_max / o.step_mm)) + 1;
-    std::vector<double> prof(static_cast<std::size_t>(n) * samples);
-    for (int i = 0; i < n; ++i)
-      for (int k = 0; k < samples; ++k)
-        prof[static_cast<std::size_t>(i) * samples + k] = sampler.at(c + (k * o.step_mm) * u[static_cast<std::size_t>(i)]);
-    // Levels: the interior (20-60 % of R, every ray) and the surroundings (mean profile 2.5-6 mm beyond R).
-    std::vector<double> interior;
-    std::vector<double> mean_profile(static_cast<std::size_t>(samples), kNaN), around;
-    for (int k = 0; k < samples; ++k) {
-      double s = 0, m = 0;
-      for (int i = 0; i < n; ++i) {
-        const double p = prof[static_cast<std::size_t>(i) * samples + k];
-        if (std::isfinite(p)) { s += p; ++m; }
-      }
-      if (m > 0) mean_profile[static_cast<std::size_t>(k)] = s / m;
-      const double t = k * o.step_mm;
-      if (t >= 0.2 * R && t <= 0.6 * R)
-        for (int i = 0; i < n; ++i) interior.push_back(prof[static_cast<std::size_t>(i) * samples + k]);
-      if (t >= R + 2.5 && t <= R + 6.0) around.push_back(mean_profile[static_cast<std::size_t>(k)]);
-    }
-    // Medians: dark lines or bright specks inside or around the lesion do not move them.
-    const double inside = median_of(interior), outside = median_of(around);
-    const double contrast = inside - outside;
-    if (!std::isfinite(inside) || !std::isfinite(outside) || !(contrast > 0)) return result;
-    // Pooled profiles.
-    std::vector<double> pooled(static_cast<std::size_t>(n) * samples, kNaN);
-    for (int i = 0; i < n; ++i)
-      for (int k = 0; k < samples; ++k) {
-        double s = 0, m = 0;
-        for (int j : pool[static_cast<std::size_t>(i)]) {
-          const double p = prof[static_cast<std::size_t>(j) * samples + k];
-          if (std::isfinite(p)) { s += p; ++m; }
-        }
-        if (m > 0) pooled[static_cast<std::size_t>(i) * samples + k] = s / m;
-      }
-    // Edge on each ray.
-    const int k_start = std::max(1, static_cast<int>(std::ceil(o.min_radius_fraction * R / o.step_mm)));
-    const int k_below = std::max(1, static_cast<int>(std::lround(o.below_mm / o.step_mm)));
-    const int k_crest = std::max(1, static_cast<int>(std::lround(o.crest_search_mm / o.step_mm)));
-    const int k_step = std::max(1, static_cast<int>(std::lround(o.step_scale_mm / o.step_mm)));
-    std::vector<double> radius(static_cast<std::size_t>(n), kNaN);
-    int echo_rays = 0, no_edge = 0;
-    std::vector<double> local;
-    for (int i = 0; i < n; ++i) {
-      const double* p = &pooled[static_cast<std::size_t>(i) * samples];
-      // The surroundings in this ray's direction (they differ around a lesion: another organ,
-      // more or fewer views); none there: the global level.
-      local.clear();
-      for (int k = 0; k < samples; ++k)
-        if (k * o.step_mm >= R + 2.5 && k * o.step_mm <= R + 6.0) local.push_back(p[k]);
-      double around_here = median_of(local);
-      if (!std::isfinite(around_here)) around_here = outside;
-      if (inside - around_here < o.min_contrast_fraction * contrast) { ++no_edge; continue; }
-      const double half = 0.5 * (inside + around_here);
-      // Candidates: every start of a run below the half-level at least below_mm long. Within
-      // R + 6 mm the strongest step wins (a darker patch or a cut inside the lesion, followed
-      // by lesion again, is a weaker step than the lesion's edge); beyond, the first.
-      int edge = -1, first = -1;
-      double best_step = -1e300;
-      for (int k = k_start; k + k_below <= samples; ++k) {
-        if (std::isfinite(p[k - 1]) && p[k - 1] < half) continue;  // not the start of a run
-        bool below = true;
-        for (int m = k; m < k + k_below && below; ++m) below = std::isfinite(p[m]) && p[m] < half;
-        if (!below) continue;
-        if (first < 0) first = k;
-        if (k * o.step_mm > R + 6.0) break;
-        double si = 0, ni = 0, so = 0, no = 0;
-        for (int m = std::max(0, k - k_step); m < k; ++m) if (std::isfinite(p[m])) { si += p[m]; ++ni; }
-        for (int m = k; m < std::min(samples, k + k_step); ++m) if (std::isfinite(p[m])) { so += p[m]; ++no; }
-        const double step = (ni ? si / ni : half) - (no ? so / no : half);
-        if (step > best_step) { best_step = step; edge = k; }
-      }
-      if (edge < 0) edge = first;
-      if (edge < 0) { ++no_edge; continue; }
-      double t_edge = edge * o.step_mm;
-      if (std::isfinite(p[edge - 1]) && p[edge - 1] > p[edge])
-        t_edge = (edge - 1 + std::clamp((p[edge - 1] - half) / (p[edge - 1] - p[edge]), 0.0, 1.0)) * o.step_mm;
-      // Border echo: a local maximum inside the crossing, well above the interior.
-      const int lo = std::max(1, edge - k_crest);
-      int crest = -1;
-      for (int k = lo + 1; k < edge; ++k)
-        if (std::isfinite(p[k]) && (crest < 0 || p[k] > p[crest])) crest = k;
-      if (crest > lo && std::isfinite(p[crest - 1]) && std::isfinite(p[crest + 1]) && p[crest] >= p[crest - 1] &&
-          p[crest] >= p[crest + 1] && p[crest] - inside >= o.border_echo_fraction * (inside - around_here)) {
-        const double den = p[crest - 1] - 2 * p[crest] + p[crest + 1];
-        const double shift = den < 0 ? std::clamp(0.5 * (p[crest - 1] - p[crest + 1]) / den, -0.5, 0.5) : 0.0;
-        radius[static_cast<std::size_t>(i)] = (crest + shift) * o.step_mm;
-        ++echo_rays;
-      } else {
-        radius[static_cast<std::size_t>(i)] = t_edge;
-      }
-    }
-    if (2 * no_edge > n) return result;
-    // Median over the pooling cone (rays without an edge take their neighbours').
-    std::vector<double> filtered(static_cast<std::size_t>(n));
-    std::vector<double> nb;
-    for (int i = 0; i < n; ++i) {
-      nb.clear();
-      for (int j : pool[static_cast<std::size_t>(i)]) nb.push_back(radius[static_cast<std::size_t>(j)]);
-      filtered[static_cast<std::size_t>(i)] = median_of(nb);
-    }
-    {  // a cone with no edge at all: the nearest ray's radius
-      for (int i = 0; i < n; ++i) {
-        if (std::isfinite(filtered[static_cast<std::size_t>(i)])) continue;
-        double best = -2;
-        for (int j = 0; j < n; ++j) {
-          const double d = u[static_cast<std::size_t>(i)].dot(u[static_cast<std::size_t>(j)]);
-          if (std::isfinite(radius[static_cast<std::size_t>(j)]) && d > best) { best = d; filtered[static_cast<std::size_t>(i)] = radius[static_cast<std::size_t>(j)]; }
-        }
-      }
-    }
-    double r_min = 1e300, r_max = 0, r_sum = 0;
-    for (double r : filtered) { r_min = std::min(r_min, r); r_max = std::max(r_max, r); r_sum += r; }
-    // The mask: every voxel of the box within the interpolated radius of its direction.
-    std::vector<std::uint8_t> refined(mask->size(), 0);
+      if (g.u[static_cast<std::size_t>(i)].dot(g.u[static_cast<std::size_t>(j)]) >= cos_pool) g.pool[static_cast<std::size_t>(i)].push_back(j);
+  Eigen::Vector3d c;
+  double R;
+  if (!centre_and_radius(g, *mask, &c, &R)) return result;
+  std::vector<std::uint8_t> current = *mask;
+  // Scout: the grown region can be a fraction of the lesion (a stable bright core, the part on
+  // the seed's side of a cut), so neither its size nor its level says much about the lesion's.
+  // Edges along rays from the seed out to the ROI's corners, with the median within
+  // seed_radius_mm of the seed as the interior level and the median of the rest of the ROI as
+  // the surroundings' (a lesion is small against its ROI), the first fall on each ray; its
+  // centre and size start the passes below.
+  {
+    std::vector<double> in, out;
     for (int z = box[4]; z <= box[5]; ++z)
       for (int y = box[2]; y <= box[3]; ++y)
         for (int x = box[0]; x <= box[1]; ++x) {
-          const Eigen::Vector3d d = point_of(x, y, z) - c;
-          const double r = d.norm();
-          if (r > r_max) continue;
-          bool in = r <= r_min;
-          if (!in) {
-            const Eigen::Vector3d w = d / r;
-            double sw = 0, sr = 0, best = -2, best_r = 0;
-            for (int j = 0; j < n; ++j) {
-              const double cj = w.dot(u[static_cast<std::size_t>(j)]);
-              if (cj > best) { best = cj; best_r = filtered[static_cast<std::size_t>(j)]; }
-              if (cj < cos_near) continue;
-              const double wj = (cj - cos_near) * (cj - cos_near);
-              sw += wj;
-              sr += wj * filtered[static_cast<std::size_t>(j)];
-            }
-            in = r <= (sw > 0 ? sr / sw : best_r);
-          }
-          if (in) refined[idx(x, y, z)] = 1;
+          const double val = sampler.voxel(g.idx(x, y, z));
+          if (std::isfinite(val)) ((g.point(x, y, z) - seed).norm() <= o.seed_radius_mm ? in : out).push_back(val);
         }
-    mask->swap(refined);
+    EdgeSearch e;
+    e.inside = median_of(in);
+    const double around = median_of(out);
+    e.contrast = e.inside - around;
+    if (std::isfinite(e.contrast) && e.contrast > 0) {
+      e.outside.assign(static_cast<std::size_t>(n), around);
+      e.start_mm = 0.5 * o.seed_radius_mm;  // past a dark speckle spot or a thin cut at the seed
+      double reach = 0;  // to the farthest corner of the ROI
+      for (int k = 0; k < 8; ++k)
+        reach = std::max(reach, (g.point(k & 1 ? box[1] : box[0], k & 2 ? box[3] : box[2], k & 4 ? box[5] : box[4]) - seed).norm());
+      const Fan f = cast_rays(g, sampler, seed, reach, o.step_mm);
+      const std::vector<double> radius = regularise(g, find_edges(f, e, o));
+      if (!radius.empty()) {
+        std::vector<std::uint8_t> scout = rasterise(g, seed, radius);
+        Eigen::Vector3d sc;
+        double sr;
+        if (centre_and_radius(g, scout, &sc, &sr)) { current.swap(scout); c = sc; R = sr; }
+      }
+    }
+  }
+  for (int pass = 0; pass < std::max(1, o.passes); ++pass) {
+    const Fan f = cast_rays(g, sampler, c, 2.0 * R + 6.0, o.step_mm);
+    // Levels: the interior (20-60 % of R, every ray); the surroundings per ray (its profile
+    // 2.5-6 mm beyond R), the overall surroundings from the mean profile there.
+    std::vector<double> interior, around_all, local;
+    EdgeSearch e;
+    e.outside.resize(static_cast<std::size_t>(n));
+    for (int k = 0; k < f.samples; ++k) {
+      const double t = k * o.step_mm;
+      if (t >= 0.2 * R && t <= 0.6 * R)
+        for (int i = 0; i < n; ++i) interior.push_back(f.prof[static_cast<std::size_t>(i) * f.samples + k]);
+      if (t >= R + 2.5 && t <= R + 6.0) {
+        double s = 0, m = 0;
+        for (int i = 0; i < n; ++i) {
+          const double p = f.prof[static_cast<std::size_t>(i) * f.samples + k];
+          if (std::isfinite(p)) { s += p; ++m; }
+        }
+        if (m > 0) around_all.push_back(s / m);
+      }
+    }
+    // Medians: dark lines or bright specks inside or around the lesion do not move them.
+    e.inside = median_of(interior);
+    const double outside = median_of(around_all);
+    e.contrast = e.inside - outside;
+    if (!std::isfinite(e.contrast) || !(e.contrast > 0)) break;
+    for (int i = 0; i < n; ++i) {
+      // The surroundings in this ray's direction (they differ around a lesion: another organ,
+      // more or fewer views); none there: the overall level.
+      local.clear();
+      const double* p = f.ray(i);
+      for (int k = 0; k < f.samples; ++k)
+        if (k * o.step_mm >= R + 2.5 && k * o.step_mm <= R + 6.0) local.push_back(p[k]);
+      const double here = median_of(local);
+      e.outside[static_cast<std::size_t>(i)] = std::isfinite(here) ? here : outside;
+    }
+    e.start_mm = o.min_radius_fraction * R;
+    e.strongest_within_mm = R + 6.0;
+    const Edges edges = find_edges(f, e, o);
+    const std::vector<double> radius = regularise(g, edges);
+    if (radius.empty()) break;
+    std::vector<std::uint8_t> refined = rasterise(g, c, radius);
+    Eigen::Vector3d nc;
+    double nr;
+    if (!centre_and_radius(g, refined, &nc, &nr)) break;
+    current.swap(refined);
     result.applied = true;
     result.centre_mm = c;
-    result.inside_level = bright ? inside : 255.0 - inside;
+    result.inside_level = bright ? e.inside : 255.0 - e.inside;
     result.outside_level = bright ? outside : 255.0 - outside;
     result.rays = n;
-    result.rays_border_echo = echo_rays;
-    result.rays_without_edge = no_edge;
-    result.mean_radius_mm = r_sum / n;
-    result.min_radius_mm = r_min;
-    result.max_radius_mm = r_max;
+    result.rays_border_echo = edges.border_echo;
+    result.rays_without_edge = edges.none;
+    result.min_radius_mm = *std::min_element(radius.begin(), radius.end());
+    result.max_radius_mm = *std::max_element(radius.begin(), radius.end());
+    double sum = 0;
+    for (double r : radius) sum += r;
+    result.mean_radius_mm = sum / n;
+    c = nc;
+    R = nr;
   }
+  if (result.applied) mask->swap(current);
   return result;
 }
 

@@ -6,10 +6,17 @@
 // cut crosses the lesion (a shadow line, a gap between sweeps), notched along it. Lesions are
 // compact, so the edge is looked for where a radiologist's calipers go, along lines from the
 // centre:
-//  1. `directions` rays (a Fibonacci sphere) from the grown region's centroid; every ray
-//     samples the volume (trilinear, empty voxels left out) every `step_mm`, and its profile
-//     is the mean over the rays within `pooling_angle_deg` -- hundreds of voxels per sample,
-//     so speckle hardly moves it, while a cut crossing a few rays is outvoted;
+//  0. scout: the grown region can be a fraction of the lesion (a stable bright core, the part
+//     on the seed's side of a cut), so neither its size nor its level says much about the
+//     lesion's. The rays below from the seed out to the ROI's corners, with the median within
+//     `seed_radius_mm` of the seed as the interior level and the median of the rest of the ROI
+//     as the surroundings' (a lesion is small against its ROI), the first fall below the
+//     half-level on each ray beyond half the seed radius: the scout's centroid and equivalent
+//     radius R start the passes (without a usable scout, the grown region's);
+//  1. `directions` rays (a Fibonacci sphere) from the centre; every ray samples the volume
+//     (trilinear, empty voxels left out) every `step_mm`, and its profile is the mean over the
+//     rays within `pooling_angle_deg` -- hundreds of voxels per sample, so speckle hardly
+//     moves it, while a cut crossing a few rays is outvoted;
 //  2. the interior level (median of the samples between 20 % and 60 % of the region's
 //     equivalent radius R) and, per ray, the surroundings' level (median of its profile
 //     2.5..6 mm beyond R: the tissue around a lesion differs from side to side); a ray left
@@ -24,7 +31,7 @@
 //     inside at the near wall, half a pulse outside at the far wall), so the edge is the crest;
 //     otherwise the half-level crossing, where a symmetric blur puts a plain edge;
 //  4. the radii are median-filtered over the pooling cone and the mask is every voxel within
-//     the interpolated radius of its direction; then once more from the new centroid.
+//     the interpolated radius of its direction; then once more (`passes`) from its centroid.
 // Rays on which no edge is found take their neighbours' radius; when more than half have none
 // the grown region is kept (`applied` false).
 #include <Eigen/Core>
@@ -49,7 +56,8 @@ struct RadialBoundaryOptions {
   double crest_search_mm = 3.0;       // border-echo crest searched this far inside the crossing
   double border_echo_fraction = 0.15; // crest above the interior, as a share of the contrast
   double min_contrast_fraction = 0.25;  // a ray whose surroundings leave less contrast has no edge
-  int passes = 2;                     // centre from the grown region, then from the refined one
+  int passes = 2;                     // after the scout: from its centre, then from the refined one
+  double seed_radius_mm = 3.0;        // the scout's interior level: voxels this close to the seed
 };
 
 struct RadialBoundary {
@@ -63,9 +71,11 @@ struct RadialBoundary {
 };
 
 // `volume`: the ROI volume (0 = no ultrasound); `bright`: the lesion is the brighter side;
-// `box`: voxel index box (inclusive) the mask may occupy; `mask` (1 = lesion, on the volume's
-// grid) is the grown region on entry and the refined one on return when `applied`.
+// `box`: voxel index box (inclusive) the mask may occupy; `seed_mm`: the point in the lesion;
+// `mask` (1 = lesion, on the volume's grid) is the grown region on entry and the refined one on
+// return when `applied`.
 RadialBoundary refine_boundary_radially(const io::ImageFile& volume, bool bright, const std::array<int, 6>& box,
-                                        std::vector<std::uint8_t>* mask, const RadialBoundaryOptions& options = {});
+                                        const Eigen::Vector3d& seed_mm, std::vector<std::uint8_t>* mask,
+                                        const RadialBoundaryOptions& options = {});
 
 }  // namespace robus::volume

@@ -383,7 +383,11 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
     for (auto m : mask) grown += m;
     s.grown_volume_cm3 = grown * voxel_mm3 / 1000.0;
   }
-  if (o.boundary == LesionSegmentationOptions::Boundary::kRadial) s.boundary = refine_boundary_radially(v, brighter, box, &mask, o.radial);
+  if (o.boundary == LesionSegmentationOptions::Boundary::kRadial) {
+    RadialBoundaryOptions radial = o.radial;
+    radial.seed_radius_mm = o.seed_radius_mm;
+    s.boundary = refine_boundary_radially(v, brighter, box, o.seed_mm, &mask, radial);
+  }
   // Measurements. = v.spacing[0] * v.spacing[1] * v.spacing[2] * std::abs(v.direction.determinant());
   std::vector<Eigen::Vector3d> pts;
   Eigen::Vector3d c = Eigen::Vector3d::Zero();
