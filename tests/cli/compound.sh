@@ -60,6 +60,7 @@ print(f"N-wire: PLUS non-empty {nz.sum()}, robus fills {both.sum()} (share {cov:
 assert cov >= 0.995 and mad <= 1.0 and np.count_nonzero(a != r) == 0
 j = json.load(open(sys.argv[3]))
 assert j["frames_inserted"] == 97 and j["interpolation"] == "linear" and j["compounding"] == "mean", j
+assert j["shadows"] == {"excluded": False, "pixels": 0, "share": 0.0}, j["shadows"]  # a PLUS configuration: PLUS's volume
 PY
 # Two threads: the same volume (bytes of the voxel data) as one; NRRD holds the same voxels.
 "$C" "$SEQ" --plus-config "$CFG" -o "$WORK/n2.nrrd" --threads 2 -q && pass || fail "2 threads nrrd"
@@ -122,5 +123,7 @@ expect_exit 2 "$WORK/b12.png" "output must end in .mha or .nrrd" -- "$C" "$CUT" 
 printf 'x' > "$WORK/tiny.png"
 /usr/bin/python3 -c "from PIL import Image; Image.new('L', (100, 100), 255).save('$WORK/mask.png')"
 expect_exit 2 "$WORK/b13.mha" "mask is 100x100, the frames are 820x616" -- "$C" "$CUT" --plus-config "$CFG" -o "$WORK/b13.mha" --mask "$WORK/mask.png"
+expect_exit 2 "$WORK/b14.mha" "--shadows" -- "$C" "$CUT" --plus-config "$CFG" -o "$WORK/b14.mha" --shadows sometimes
+expect_exit 2 "$WORK/b15.mha" "--shadow-threshold" -- "$C" "$CUT" --plus-config "$CFG" -o "$WORK/b15.mha" --shadow-threshold 2
 expect_exit 2 "" "output exists" -- "$C" "$SEQ" --plus-config "$CFG" -o "$WORK/n1.mha"
 finish
