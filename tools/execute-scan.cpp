@@ -88,6 +88,10 @@ int main(int argc, char** argv) {
     log::info("preflight: ", pre.poses_checked, " poses reachable (worst ", 1e3 * pre.worst_position_error_m,
               " mm), closest joint margin ", pre.min_joint_margin_rad, " rad, largest posture step ",
               pre.max_posture_step_rad, " rad at ", pre.max_posture_step_t, " s");
+    if (pre.branch_changes > 0)
+      log::warn("preflight: no joint path on one branch of the redundancy; the arm must reconfigure ",
+                pre.branch_changes, " time(s), first at ", pre.first_branch_change, " (t = ", pre.first_branch_change_t,
+                " s), and may stop at a joint limit there");
 
     ProgressBar bar("scan", 1000);
     scan::ScanRunner runner(model, config, reference, pre);

@@ -25,9 +25,8 @@ InverseKinematicsResult solve_inverse_kinematics(const RobotModel& model, RobotD
                                                  const Vector7d& posture, const InverseKinematicsOptions& o) {
   InverseKinematicsResult r;
   r.q = clamp_to_limits(model, seed, o.joint_margin_rad);
-  const Vector7d zero = Vector7d::Zero();
   for (r.iterations = 0; r.iterations <= o.max_iterations; ++r.iterations) {
-    update(model, data, r.q, zero);
+    update_kinematics(model, data, r.q);
     Vector6d e;
     e.head<3>() = target.translation() - data.position;
     e.tail<3>() = -rotation_error(data.rotation, target.linear());

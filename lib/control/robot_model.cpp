@@ -302,28 +302,13 @@ RobotData RobotModel::makeData() const {
   return d;
 }
 
-void update(const RobotModel& model, RobotData& data, const Vector7d& q, const Vector7d& dq) {
+void update_kinematics(const RobotModel& model, RobotData& data, const Vector7d& q) {
   const mjModel* m = model.mj_.get();
   mjData* d = data.mj_.get();
   data.q = q;
-  data.dq = dq;
-  for (int i = 0; i < kDof; ++i) {
-    d->qpos[i] = q[i];
-    d->qvel[i] = 0.0;
-  }
-  // Positions, com frames, mass matrix.
+  for (int i = 0; i < kDof; ++i) d->qpos[i] = q[i];
   mj_kinematics(m, d);
-  mj_comPos(m, d);
-  mj_crb(m, d);
-  mj_fullM(m, data.A.data(), d->qM);  // symmetric: row/column major does not matter
-  // Gravity: RNE with dq = 0; then b + g with dq.
-  mj_comVel(m, d);
-  mj_rne(m, d, 0, data.g.data());
-  for (int i = 0; i < kDof; ++i) d->qvel[i] = dq[i];
-  mj_comVel(m, d);
-  Vector7d c;
-  mj_rne(m, d, 0, c.data());
-  data.b = c - data.g;
+  mj_comPos(m, d);  // com frames: the mass matrix and mj_jac need them
 
   // Task point pose.
   const int body = model.mj_body_;
@@ -341,6 +326,25 @@ void update(const RobotModel& model, RobotData& data, const Vector7d& q, const V
   mj_jac(m, d, jp.data(), jr.data(), data.position.data(), body);
   data.J.topRows<3>() = jp;
   data.J.bottomRows<3>() = jr;
+}
+
+void update(const RobotModel& model, RobotData& data, const Vector7d& q, const Vector7d& dq) {
+  const mjModel* m = model.mj_.get();
+  mjData* d = data.mj_.get();
+  data.dq = dq;
+  for (int i = 0; i < kDof; ++i) d->qvel[i] = 0.0;
+  // Positions, com frames, task point and Jacobian; then the mass matrix.
+  update_kinematics(model, data, q);
+  mj_crb(m, d);
+  mj_fullM(m, data.A.data(), d->qM);  // symmetric: row/column major does not matter
+  // Gravity: RNE with dq = 0; then b + g with dq.
+  mj_comVel(m, d);
+  mj_rne(m, d, 0, data.g.data());
+  for (int i = 0; i < kDof; ++i) d->qvel[i] = dq[i];
+  mj_comVel(m, d);
+  Vector7d c;
+  mj_rne(m, d, 0, c.data());
+  data.b = c - data.g;
 
   // Jdot dq, analytic for a serial chain of hinges: column i is [z_i x (p - a_i); z_i] with
   // z_i, a_i the joint axis and anchor in world; dz_i/dt = w_{i-1} x z_i, where w_{i-1} is the

@@ -101,6 +101,7 @@ struct RobotData {
   friend class RobotModel;
   friend void update(const RobotModel&, RobotData&, const Vector7d&, const Vector7d&);
   friend void updateOperationalSpace(const RobotModel&, RobotData&);
+  friend void update_kinematics(const RobotModel&, RobotData&, const Vector7d&);
   struct MjDataDeleter {
     void operator()(mjData_* d) const;
   };
@@ -151,6 +152,7 @@ class RobotModel {
   RobotModel() = default;
   friend void update(const RobotModel&, RobotData&, const Vector7d&, const Vector7d&);
   friend void updateOperationalSpace(const RobotModel&, RobotData&);
+  friend void update_kinematics(const RobotModel&, RobotData&, const Vector7d&);
   struct MjModelDeleter {
     void operator()(mjModel_* m) const;
   };
@@ -168,6 +170,10 @@ class RobotModel {
 // Fill every quantity of data for the joint state (q, dq). No heap allocation. Inputs must be
 // finite (not checked here: the caller validates sensor data).
 void update(const RobotModel& model, RobotData& data, const Vector7d& q, const Vector7d& dq);
+
+// Only the kinematics: q, flange, position, rotation and J (for inverse kinematics, where the
+// dynamics would triple the cost). The other fields keep their previous values.
+void update_kinematics(const RobotModel& model, RobotData& data, const Vector7d& q);
 
 // Only the operational-space part: from data.A, b, g, J, Jdot_dq compute A_llt, Ainv_JT,
 // Lambda_inv, Lambda, Jbar, mu, p, N. update() calls it; exposed so that another dynamics

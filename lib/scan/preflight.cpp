@@ -2,10 +2,9 @@
 
 #include <cmath>
 #include <cstdio>
-#include <random>
 #include <cstdlib>
 
-#include "control/inverse_kinematics.h"
+#include "control/path_redundancy.h"
 #include "core/errors.h"
 
 namespace robus::scan {
@@ -16,16 +15,6 @@ std::string describe(const Eigen::Vector3d& p) {
   std::snprintf(buf, sizeof buf, "(%.3f, %.3f, %.3f) m", p.x(), p.y(), p.z());
   return buf;
 }
-
-double joint_margin(const control::RobotModel& model, const control::Vector7d& q) {
-  double m = 1e9;
-  for (int i = 0; i < control::kDof; ++i) {
-    const auto& l = model.jointLimits()[i];
-    if (l.continuous) continue;
-    m = std::min({m, q[i] - l.lower, l.upper - q[i]});
-  }
-  return m;
-}
 }  // namespace
 
 PreflightResult preflight(const control::RobotModel& model, const ReferenceTrajectory& ref, const ScanConfig& config,
@@ -33,82 +22,17 @@ PreflightResult preflight(const control::RobotModel& model, const ReferenceTraje
   if (ref.samples.size() < 2) throw InputError(ref.input, "the reference has fewer than 2 poses");
   const auto& s = config.safety;
   PreflightResult r;
-  r.min_joint_margin_rad = 1e9;
-  control::RobotData data = model.makeData();
-  control::InverseKinematicsOptions ik;
-  ik.joint_margin_rad = s.planning_joint_margin_rad;
-  ik.position_tolerance_m = 0.2 * o.position_tolerance_m;
-  ik.orientation_tolerance_rad = 0.2 * o.orientation_tolerance_rad;
 
-  // The inverse kinematics pulls toward the middle of the joint ranges (limit avoidance), so
-  // the chain of solutions along the path stays away from the limits and from branch switches.
-  control::Vector7d middle = q_now;
-  for (int i = 0; i < control::kDof; ++i) {
-    const auto& l = model.jointLimits()[i];
-    if (!l.continuous) middle[i] = 0.5 * (l.lower + l.upper);
-  }
-  auto check = [&](const Eigen::Vector3d& p_ph, const Eigen::Quaterniond& q_ph, const std::string& what,
-                   control::Vector7d& seed) {
-    for (int i = 0; i < 3; ++i)
-      if (p_ph[i] < s.workspace_min_m[i] || p_ph[i] > s.workspace_max_m[i])
-        throw InputError(ref.input, what + " at " + describe(p_ph) + " (phantom frame) is outside the workspace box");
-    Eigen::Isometry3d target = Eigen::Isometry3d::Identity();
-    target.translation() = p_ph;
-    target.linear() = q_ph.toRotationMatrix();
-    target = config.base_from_phantom * target;
-    auto sol = control::solve_inverse_kinematics(model, data, target, seed, middle, ik);
-    if (!sol.converged) {
-      // The chain from the previous pose can run into a joint limit where another branch of the
-      // arm's redundancy still reaches the pose: retry from the arm's own configuration and
-      // from a fixed set of spread-out seeds, keeping the solution nearest the previous one.
-      std::mt19937_64 rng(17);
-      control::InverseKinematicsResult best;
-      double best_distance = 1e18;
-      for (int k = 0; k < 5 + o.restarts; ++k) {
-        control::Vector7d start = q_now;
-        // First the arm's own configuration with the wrist turned (the probe's roll is what a
-        // new plane usually needs), then spread-out random seeds.
-        static const double kWristTurns[] = {0.0, M_PI / 2, -M_PI / 2, M_PI, -M_PI};
-        if (k < 5) {
-          start[control::kDof - 1] += kWristTurns[k];
-          start = control::clamp_to_limits(model, start, s.planning_joint_margin_rad);
-        } else
-          for (int i = 0; i < control::kDof; ++i) {
-            const auto& l = model.jointLimits()[i];
-            const double lo = l.continuous ? -M_PI : l.lower, hi = l.continuous ? M_PI : l.upper;
-            start[i] = std::uniform_real_distribution<double>(lo, hi)(rng);
-          }
-        auto again = control::solve_inverse_kinematics(model, data, target, start, middle, ik);
-        if (!again.converged) {
-          if (!best.converged && again.position_error_m + again.orientation_error_rad <
-                                     sol.position_error_m + sol.orientation_error_rad)
-            sol = again;
-          continue;
-        }
-        const double distance = (again.q - seed).norm();
-        if (distance < best_distance) {
-          best = again;
-          best_distance = distance;
-        }
-      }
-      if (best.converged) sol = best;
-    }
-    if (sol.position_error_m > o.position_tolerance_m || sol.orientation_error_rad > o.orientation_tolerance_rad) {
-      char buf[200];
-      std::snprintf(buf, sizeof buf,
-                    " is unreachable with the joints %.2f rad inside their limits: best pose is %.1f mm and %.1f deg off",
-                    s.planning_joint_margin_rad, 1e3 * sol.position_error_m, sol.orientation_error_rad * 180.0 / M_PI);
-      throw InputError(ref.input, what + " at " + describe(p_ph) + buf);
-    }
-    r.worst_position_error_m = std::max(r.worst_position_error_m, sol.position_error_m);
-    r.worst_orientation_error_rad = std::max(r.worst_orientation_error_rad, sol.orientation_error_rad);
-    r.min_joint_margin_rad = std::min(r.min_joint_margin_rad, joint_margin(model, sol.q));
-    ++r.poses_checked;
-    seed = sol.q;
-    return sol.q;
+  // The poses to check, in the order the arm visits them: the clearance pose above pose 0 (the
+  // end of the joint-space move), the stand-off above pose 0, the path's poses every
+  // sample_spacing_m of travel or sample_interval_s, and the retraction above the last pose.
+  struct Checked {
+    std::string what;
+    Eigen::Vector3d position;
+    Eigen::Quaterniond orientation;
+    double t = 0.0;
   };
-
-  control::Vector7d seed = q_now;
+  std::vector<Checked> checks;
   const ReferenceSample& first = ref.samples.front();
   const Eigen::Vector3d up_first = first.orientation * Eigen::Vector3d::UnitZ();
   // The body's top from the poses in contact (a replay's lifts do not count).
@@ -118,10 +42,14 @@ PreflightResult preflight(const control::RobotModel& model, const ReferenceTraje
   if (top < -1e8) top = first.position.y();
   const Eigen::Vector3d standoff = first.position + (first.contact ? config.contact.standoff_m : 0.0) * up_first;
   r.clearance_y_m = std::max(standoff.y(), top + config.contact.clearance_m);
-  r.start_q = check(standoff, first.orientation, "the stand-off above pose 0", seed);
-  control::Vector7d clearance_seed = r.start_q;
-  r.clearance_q = check(Eigen::Vector3d(standoff.x(), r.clearance_y_m, standoff.z()), first.orientation,
-                        "the clearance pose above pose 0", clearance_seed);
+  // Times of the free-space poses (for the redundancy resolution's rate limit): as if the arm
+  // moved there at the approach speed, which is slower than the runner does.
+  const double v = std::max(1e-3, config.contact.approach_speed_m_per_s);
+  const double t_standoff = first.t - (standoff - first.position).norm() / v;
+  const Eigen::Vector3d clearance(standoff.x(), r.clearance_y_m, standoff.z());
+  checks.push_back({"the clearance pose above pose 0", clearance, first.orientation,
+                    t_standoff - (clearance - standoff).norm() / v});
+  checks.push_back({"the stand-off above pose 0", standoff, first.orientation, t_standoff});
   std::size_t last_checked = 0;
   for (std::size_t i = 0; i < ref.samples.size(); ++i) {
     const ReferenceSample& p = ref.samples[i];
@@ -129,8 +57,63 @@ PreflightResult preflight(const control::RobotModel& model, const ReferenceTraje
     const bool due = i == 0 || i + 1 == ref.samples.size() || (p.position - l.position).norm() >= o.sample_spacing_m ||
                      p.t - l.t >= o.sample_interval_s;
     if (!due) continue;
-    r.postures.push_back({p.t, check(p.position, p.orientation, "pose " + std::to_string(i), seed)});
+    checks.push_back({"pose " + std::to_string(i), p.position, p.orientation, p.t});
     last_checked = i;
+  }
+  const ReferenceSample& last = ref.samples.back();
+  checks.push_back({"the retraction above the last pose",
+                    last.position + config.contact.retract_m * (last.orientation * Eigen::Vector3d::UnitZ()),
+                    last.orientation, last.t + config.contact.retract_m / v});
+
+  std::vector<Eigen::Isometry3d> targets;
+  std::vector<double> times;
+  targets.reserve(checks.size());
+  for (const Checked& c : checks) {
+    for (int i = 0; i < 3; ++i)
+      if (c.position[i] < s.workspace_min_m[i] || c.position[i] > s.workspace_max_m[i])
+        throw InputError(ref.input, c.what + " at " + describe(c.position) +
+                                        " (phantom frame) is outside the workspace box");
+    Eigen::Isometry3d target = Eigen::Isometry3d::Identity();
+    target.translation() = c.position;
+    target.linear() = c.orientation.toRotationMatrix();
+    targets.push_back(config.base_from_phantom * target);
+    times.push_back(c.t);
+  }
+
+  // The inverse kinematics prefers the middle of the joint ranges for the first pose; along the
+  // path the redundancy resolution keeps the chain on one branch and away from the limits.
+  control::Vector7d middle = q_now;
+  for (int i = 0; i < control::kDof; ++i) {
+    const auto& l = model.jointLimits()[i];
+    if (!l.continuous) middle[i] = 0.5 * (l.lower + l.upper);
+  }
+  control::PathRedundancyOptions ro = o.redundancy;
+  ro.ik.joint_margin_rad = s.planning_joint_margin_rad;
+  ro.ik.position_tolerance_m = 0.2 * o.position_tolerance_m;
+  ro.ik.orientation_tolerance_rad = 0.2 * o.orientation_tolerance_rad;
+  // Links no faster than the runner's posture generator moves the null-space target.
+  ro.link_rate_rad_per_s = s.posture_speed_rad_per_s;
+  const control::PathRedundancyResult chain = control::resolve_path_redundancy(model, targets, times, q_now, middle, ro);
+  if (!chain.reachable) {
+    const Checked& c = checks[chain.unreachable_index];
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  " is unreachable with the joints %.2f rad inside their limits: best pose is %.1f mm and %.1f deg off",
+                  s.planning_joint_margin_rad, 1e3 * chain.best_failure.position_error_m,
+                  chain.best_failure.orientation_error_rad * 180.0 / M_PI);
+    throw InputError(ref.input, c.what + " at " + describe(c.position) + buf);
+  }
+  r.clearance_q = chain.q[0];
+  r.start_q = chain.q[1];
+  for (std::size_t i = 2; i + 1 < checks.size(); ++i) r.postures.push_back({checks[i].t, chain.q[i]});
+  r.poses_checked = static_cast<int>(checks.size());
+  r.worst_position_error_m = chain.worst_position_error_m;
+  r.worst_orientation_error_rad = chain.worst_orientation_error_rad;
+  r.min_joint_margin_rad = chain.min_joint_margin_rad;
+  r.branch_changes = chain.jumps;
+  if (chain.jumps > 0) {
+    r.first_branch_change = checks[chain.first_jump_index].what;
+    r.first_branch_change_t = checks[chain.first_jump_index].t;
   }
   for (std::size_t i = 1; i < r.postures.size(); ++i) {
     const double step = (r.postures[i].q - r.postures[i - 1].q).cwiseAbs().maxCoeff();
@@ -139,10 +122,6 @@ PreflightResult preflight(const control::RobotModel& model, const ReferenceTraje
       r.max_posture_step_t = r.postures[i].t;
     }
   }
-  const ReferenceSample& last = ref.samples.back();
-  control::Vector7d end_seed = seed;
-  check(last.position + config.contact.retract_m * (last.orientation * Eigen::Vector3d::UnitZ()), last.orientation,
-        "the retraction above the last pose", end_seed);
   return r;
 }
 

@@ -2,10 +2,13 @@
 // Checks a scan before the arm moves (exit 2 on failure): every reference pose, the stand-off
 // above the first one and the retraction above the last one lie inside the workspace and are
 // reachable by inverse kinematics with the joints inside their limits by the planning margin.
-// The joint configurations found become the posture of the controller's null-space task, so
-// the arm keeps to the configuration family the check found reachable.
+// The joint configurations are resolved along the whole path at once (control/path_redundancy):
+// one chain on one branch of the arm's redundancy that keeps away from the joint limits. They
+// become the posture of the controller's null-space task, so the arm keeps to that chain.
+#include <string>
 #include <vector>
 
+#include "control/path_redundancy.h"
 #include "control/robot_model.h"
 #include "scan/reference_trajectory.h"
 #include "scan/scan_config.h"
@@ -30,6 +33,10 @@ struct PreflightResult {
   int poses_checked = 0;
   double max_posture_step_rad = 0.0;  // largest joint change between consecutive postures
   double max_posture_step_t = 0.0;    // where it is (s)
+  // Steps where no chain on one branch was found (the arm would have to reconfigure there).
+  int branch_changes = 0;
+  std::string first_branch_change;    // which pose, e.g. "pose 412"
+  double first_branch_change_t = 0.0;
 };
 
 struct PreflightOptions {
@@ -37,7 +44,9 @@ struct PreflightOptions {
   double sample_interval_s = 0.5;    // ... and every 0.5 s
   double position_tolerance_m = 1e-3;
   double orientation_tolerance_rad = 0.5 * M_PI / 180.0;
-  int restarts = 24;                 // random restarts of the inverse kinematics when the chain fails
+  // Candidates, links and costs of the redundancy resolution (its ik tolerances and margin are
+  // set from the options above and the configuration's planning margin).
+  control::PathRedundancyOptions redundancy;
 };
 
 // Throws InputError(reference.input, ...) naming the first pose that fails.
