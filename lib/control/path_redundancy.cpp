@@ -24,7 +24,7 @@ namespace {
 
 struct Node {
   Vector7d q;
-  Matrix7d nullspace = Matrix7d::Identity();  // I - J^+ J at q (projector onto the self-motion)
+  Vector7d self_motion = Vector7d::Zero();  // unit null vector of J at q (the arm has one redundant DOF)
   double cost = 0.0;
   int parent = -1;
   bool jumped = false;
@@ -73,6 +73,7 @@ PathRedundancyResult resolve_path_redundancy(const RobotModel& model, const std:
   for (std::size_t i = 0; i < targets.size(); ++i) {
     const Eigen::Isometry3d& target = targets[i];
     const std::vector<Node>* previous = i > 0 ? &layers[i - 1] : nullptr;
+    const double allowed = previous ? std::max(o.link_floor_rad, o.link_rate_rad_per_s * (times[i] - times[i - 1])) : 0.0;
     std::vector<Vector7d> found;
     InverseKinematicsResult best_failure;
     best_failure.position_error_m = std::numeric_limits<double>::infinity();
@@ -112,13 +113,10 @@ PathRedundancyResult resolve_path_redundancy(const RobotModel& model, const std:
     } else {
       // Each candidate continues, and also moves both ways along its self-motion by what a link
       // allows, so the candidates spread along the self-motion as the path goes on.
-      const double allowed = std::max(o.link_floor_rad, o.link_rate_rad_per_s * (times[i] - times[i - 1]));
       for (const Node& p : *previous) {
         attempt(p.q, p.q);
-        update_kinematics(model, data, p.q);
-        const Eigen::JacobiSVD<Matrix6x7d> svd(data.J, Eigen::ComputeFullV);
-        Vector7d self_motion = svd.matrixV().col(kDof - 1);
-        self_motion /= std::max(1e-9, self_motion.cwiseAbs().maxCoeff());  // the fastest joint moves `allowed`
+        // Scaled so that the fastest joint moves `allowed`.
+        const Vector7d self_motion = p.self_motion / std::max(1e-9, p.self_motion.cwiseAbs().maxCoeff());
         for (const double sign : {-1.0, 1.0}) {
           const Vector7d seed = clamp_to_limits(model, p.q + sign * 0.8 * allowed * self_motion, o.ik.joint_margin_rad);
           attempt(seed, seed);
@@ -140,11 +138,7 @@ PathRedundancyResult resolve_path_redundancy(const RobotModel& model, const std:
       Node n;
       n.q = q;
       update_kinematics(model, data, q);
-      {
-        const Eigen::JacobiSVD<Matrix6x7d> svd(data.J, Eigen::ComputeFullV);
-        const Vector7d v = svd.matrixV().col(kDof - 1);
-        n.nullspace = v * v.transpose();  // rank one: the arm has one redundant degree of freedom
-      }
+      n.self_motion = Eigen::JacobiSVD<Matrix6x7d>(data.J, Eigen::ComputeFullV).matrixV().col(kDof - 1);
       // A weak pull toward the preferred posture keeps the arm well-conditioned where the
       // limits do not decide; the first pose also pays the way from the arm's configuration.
       const double penalty = limit_penalty(model, q, o) + o.preferred_weight * (q - preferred).norm();
@@ -153,14 +147,13 @@ PathRedundancyResult resolve_path_redundancy(const RobotModel& model, const std:
       } else {
         double best_linked = std::numeric_limits<double>::infinity(), best_jump = best_linked;
         int linked = -1, jump = -1;
-        const double allowed = std::max(o.link_floor_rad, o.link_rate_rad_per_s * (times[i] - times[i - 1]));
         for (std::size_t j = 0; j < previous->size(); ++j) {
           const Node& p = (*previous)[j];
           const Vector7d dq = q - p.q;
           const double c = p.cost + dq.norm();
           // The part of the step that moves the probe is the task's; only the rest, along the
           // self-motion, has to be made by the posture task and is rate-limited.
-          const double self = (p.nullspace * dq).cwiseAbs().maxCoeff();
+          const double self = (p.self_motion * p.self_motion.dot(dq)).cwiseAbs().maxCoeff();
           if (dq.cwiseAbs().maxCoeff() <= o.max_step_rad && self <= allowed) {
             if (c < best_linked) best_linked = c, linked = static_cast<int>(j);
           } else if (c < best_jump) {

@@ -2,7 +2,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 
 #include "control/path_redundancy.h"
 #include "core/errors.h"
