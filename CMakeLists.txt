@@ -1,5 +1,7 @@
 cmake_minimum_required(VERSION 3.18)
-# C is enabled because Debian's PCL config pulls in VTK, whose MPI target needs it.
+cmake_policy(SET CMP0057 NEW)  # if(... IN_LIST ...)
+# C is enabled because FindHDF5's C component compiles a C test program (checked: with CXX alone
+# the configure fails there); PCL's config, once the vision layer uses it, also needs it (VTK's MPI).
 project(robus VERSION 0.1.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 17)
@@ -50,25 +52,97 @@ add_custom_command(OUTPUT ${ROBUS_ROBOT_CPP}
   DEPENDS ${CMAKE_SOURCE_DIR}/examples/robots/panda_arm.urdf ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake
   COMMENT "Embedding the default robot")
 
-file(GLOB_RECURSE ROBUS_LIB_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/lib/*.cpp)
-add_library(robus STATIC ${ROBUS_LIB_SOURCES} ${ROBUS_SCHEMA_CPP} ${ROBUS_ROBOT_CPP})
-target_include_directories(robus PUBLIC ${CMAKE_SOURCE_DIR}/lib ${CMAKE_BINARY_DIR}/generated)
-target_include_directories(robus SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
-target_compile_definitions(robus PUBLIC ${HDF5_DEFINITIONS})
-target_link_libraries(robus PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
-  ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES} ${OpenCV_LIBS} ZLIB::ZLIB Threads::Threads Open3D::Open3D ${MUJOCO_LIBRARY} ${URDFDOM_MODEL_LIBRARY}
-  ${OPENIGTLINK_LIBRARY} ${HIREDIS_LIBRARY})
+# ---- lib/: one library target per layer (cmake/layers.cmake says which layers each may use;
+# docs/architecture.md shows it). A layer links PUBLIC what its headers show, PRIVATE the rest.
+include(cmake/layers.cmake)
+set(ROOT ${CMAKE_SOURCE_DIR})
+include(cmake/check_layers.cmake)  # configure fails on an include against the layering
+
+# robus_layer(NAME [SOURCES extra...] [PUBLIC deps...] [PRIVATE deps...]): lib/NAME/*.cpp as
+# the static library robus_NAME (an INTERFACE library when the layer has headers only). Layer
+# dependencies are given by layer name and must be allowed by cmake/layers.cmake.
+function(robus_layer name)
+  cmake_parse_arguments(L "" "" "SOURCES;PUBLIC;PRIVATE" ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/lib/${name}/*.cpp)
+  list(APPEND sources ${L_SOURCES})
+  set(target robus_${name})
+  foreach(kind PUBLIC PRIVATE)
+    set(libs_${kind} "")
+    foreach(dep ${L_${kind}})
+      if(dep IN_LIST ROBUS_LAYERS)
+        if(NOT dep IN_LIST ROBUS_LAYER_ALLOWED_${name})
+          message(FATAL_ERROR "layer ${name} may not link layer ${dep} (cmake/layers.cmake)")
+        endif()
+        list(APPEND libs_${kind} robus_${dep})
+      else()
+        list(APPEND libs_${kind} ${dep})
+      endif()
+    endforeach()
+  endforeach()
+  if(sources)
+    add_library(${target} STATIC ${sources})
+    target_include_directories(${target} PUBLIC ${CMAKE_SOURCE_DIR}/lib)
+    target_link_libraries(${target} PUBLIC ${libs_PUBLIC} PRIVATE ${libs_PRIVATE})
+  else()
+    add_library(${target} INTERFACE)
+    target_include_directories(${target} INTERFACE ${CMAKE_SOURCE_DIR}/lib)
+    target_link_libraries(${target} INTERFACE ${libs_PUBLIC})
+  endif()
+endfunction()
+
+add_library(robus_hdf5 INTERFACE)  # HDF5's C++ API as a target (its CMake variables are not one)
+target_include_directories(robus_hdf5 SYSTEM INTERFACE ${HDF5_INCLUDE_DIRS})
+target_compile_definitions(robus_hdf5 INTERFACE ${HDF5_DEFINITIONS})
+target_link_libraries(robus_hdf5 INTERFACE ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES})
+add_library(robus_opencv INTERFACE)
+target_include_directories(robus_opencv SYSTEM INTERFACE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(robus_opencv INTERFACE ${OpenCV_LIBS})
+set(ROBUS_CLI11 "")
 if(TARGET CLI11::CLI11)
-  target_link_libraries(robus PUBLIC CLI11::CLI11)
+  set(ROBUS_CLI11 CLI11::CLI11)
 endif()
 
-# One executable per tools/<name>.cpp; the binary is named after the file.
+robus_layer(core PUBLIC nlohmann_json::nlohmann_json Eigen3::Eigen ${ROBUS_CLI11} PRIVATE robus_hdf5 Threads::Threads)
+target_include_directories(robus_core PRIVATE ${CMAKE_BINARY_DIR}/generated)  # robus_version.h
+robus_layer(io SOURCES ${ROBUS_SCHEMA_CPP} PUBLIC core robus_hdf5 Eigen3::Eigen PRIVATE ZLIB::ZLIB)
+robus_layer(image PUBLIC robus_opencv nlohmann_json::nlohmann_json PRIVATE core io)
+robus_layer(force PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE core io)
+robus_layer(mesh PUBLIC io PRIVATE core Open3D::Open3D)
+robus_layer(robot SOURCES ${ROBUS_ROBOT_CPP} PUBLIC Eigen3::Eigen PRIVATE core ${MUJOCO_LIBRARY} ${URDFDOM_MODEL_LIBRARY})
+robus_layer(plan PUBLIC io mesh robus_opencv PRIVATE core)
+robus_layer(control PUBLIC robot PRIVATE core ${MUJOCO_LIBRARY})
+robus_layer(arm PUBLIC Eigen3::Eigen)
+robus_layer(ribs PUBLIC mesh robus_opencv PRIVATE core io plan)
+robus_layer(volume PUBLIC io PRIVATE core image robus_opencv)
+robus_layer(record PUBLIC io PRIVATE core image arm robus_opencv ZLIB::ZLIB Threads::Threads
+            ${OPENIGTLINK_LIBRARY} ${HIREDIS_LIBRARY})
+robus_layer(scan PUBLIC arm control image io ribs robot PRIVATE core force mesh plan volume)
+robus_layer(sim PUBLIC arm io robot robus_opencv PRIVATE core image mesh ${MUJOCO_LIBRARY})
+robus_layer(bench PUBLIC arm record robot scan sim PRIVATE core robus_opencv)
+
+# Every layer, for the tests and benchmarks.
+add_library(robus INTERFACE)
+foreach(layer ${ROBUS_LAYERS})
+  target_link_libraries(robus INTERFACE robus_${layer})
+endforeach()
+
+# One executable per tools/<name>.cpp; the binary is named after the file. A tool links the
+# layers it includes.
 file(GLOB ROBUS_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/*.cpp)
 set(ROBUS_TOOLS "")
 foreach(src ${ROBUS_TOOL_SOURCES})
   get_filename_component(tool ${src} NAME_WE)
   add_executable(${tool} ${src})
-  target_link_libraries(${tool} PRIVATE robus)
+  file(STRINGS ${src} includes REGEX "^#include \"[a-z0-9_]+/")
+  set(layers "")
+  foreach(line ${includes})
+    string(REGEX REPLACE "^#include \"([a-z0-9_]+)/.*" "\\1" layer "${line}")
+    if(layer IN_LIST ROBUS_LAYERS)
+      list(APPEND layers robus_${layer})
+    endif()
+  endforeach()
+  list(REMOVE_DUPLICATES layers)
+  target_link_libraries(${tool} PRIVATE ${layers})
   set_target_properties(${tool} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
   list(APPEND ROBUS_TOOLS ${tool})
 endforeach()

@@ -18,9 +18,10 @@
 #include "scan/robot_loader.h"
 #include "scan/scan_config.h"
 #include "scan/scan_runner.h"
-#include "scan/simulated_bench.h"
+#include "bench/simulated_bench.h"
 #include "sim/phantom.h"
 #include "sim/simulated_arm.h"
+#include "arm_support.h"
 
 using namespace robus;
 
@@ -55,7 +56,7 @@ control::Vector7d middle_of_ranges(const control::RobotModel& model) {
 }  // namespace
 
 TEST(PathRedundancy, KeepsTheFlankSweepOnOneBranchAwayFromTheJointLimits) {
-  const scan::ScanConfig config;
+  const scan::ScanConfig config = bench::default_bench_scan_config();
   const auto model = scan::load_robot_model("", config);
   const auto ref = scan::read_path_reference(kFlank, config.safety.force_cap_N);
   const Targets targets = sample_targets(ref, config);
@@ -63,7 +64,7 @@ TEST(PathRedundancy, KeepsTheFlankSweepOnOneBranchAwayFromTheJointLimits) {
 
   control::PathRedundancyOptions o;
   o.ik.joint_margin_rad = config.safety.planning_joint_margin_rad;
-  const auto r = control::resolve_path_redundancy(model, targets.poses, targets.times, config.sim.initial_q,
+  const auto r = control::resolve_path_redundancy(model, targets.poses, targets.times, bench::SimulatedBenchConfig().initial_q,
                                                   middle_of_ranges(model), o);
   ASSERT_TRUE(r.reachable);
   EXPECT_EQ(r.jumps, 0);
@@ -89,7 +90,7 @@ TEST(PathRedundancy, KeepsTheFlankSweepOnOneBranchAwayFromTheJointLimits) {
   // toward the middle of the ranges, as the preflight did before): it comes much closer to a
   // limit, or jumps.
   control::InverseKinematicsOptions ik = o.ik;
-  control::Vector7d seed = config.sim.initial_q;
+  control::Vector7d seed = bench::SimulatedBenchConfig().initial_q;
   double greedy_margin = 1e9, greedy_step = 0.0;
   for (std::size_t i = 0; i < targets.poses.size(); ++i) {
     const auto s = control::solve_inverse_kinematics(model, data, targets.poses[i], seed, middle_of_ranges(model), ik);
@@ -105,31 +106,31 @@ TEST(PathRedundancy, KeepsTheFlankSweepOnOneBranchAwayFromTheJointLimits) {
 }
 
 TEST(PathRedundancy, NamesTheFirstPoseNoConfigurationReaches) {
-  const scan::ScanConfig config;
+  const scan::ScanConfig config = bench::default_bench_scan_config();
   const auto model = scan::load_robot_model("", config);
   const auto ref = scan::read_path_reference(kFlank, config.safety.force_cap_N);
   Targets targets = sample_targets(ref, config);
   targets.poses.resize(20);
   targets.times.resize(20);
   targets.poses[12].translation() += Eigen::Vector3d(0.0, 0.0, 0.8);  // 0.8 m up: out of reach
-  const auto r = control::resolve_path_redundancy(model, targets.poses, targets.times, config.sim.initial_q,
+  const auto r = control::resolve_path_redundancy(model, targets.poses, targets.times, bench::SimulatedBenchConfig().initial_q,
                                                   middle_of_ranges(model));
   EXPECT_FALSE(r.reachable);
   EXPECT_EQ(r.unreachable_index, 12u);
   EXPECT_GT(r.best_failure.position_error_m, 0.01);  // the arm stretched toward it, still centimetres short
-  EXPECT_THROW(control::resolve_path_redundancy(model, targets.poses, {0.0}, config.sim.initial_q,
+  EXPECT_THROW(control::resolve_path_redundancy(model, targets.poses, {0.0}, bench::SimulatedBenchConfig().initial_q,
                                                 middle_of_ranges(model)),
                std::invalid_argument);
 }
 
 TEST(PathRedundancy, TheArmFollowsTheFlankSweepToItsEnd) {
-  const scan::ScanConfig config;
+  const scan::ScanConfig config = bench::default_bench_scan_config();
   const auto model = scan::load_robot_model("", config);
   const auto ref = scan::read_path_reference(kFlank, config.safety.force_cap_N);
   static const sim::Phantom phantom;
-  auto options = scan::simulated_arm_options(config);
+  auto options = bench::simulated_arm_options(config, bench::SimulatedBenchConfig());
   options.images = false;
-  sim::SimulatedArm arm(model, phantom, options);
+  sim::SimulatedArm arm(test::panda_urdf(), phantom, test::with_probe_of(options, model));
   const auto pre = scan::preflight(model, ref, config, arm.joint_state().q);
   EXPECT_EQ(pre.branch_changes, 0);
   scan::ScanRunner runner(model, config, ref, pre);

@@ -12,6 +12,7 @@
 #include "io/json_schema.h"
 #include "plan/mesh_input.h"
 #include "plan/rib_sweeps.h"
+#include "bench/simulated_bench.h"
 #include "scan/preflight.h"
 #include "scan/reference_trajectory.h"
 #include "scan/robot_loader.h"
@@ -252,14 +253,14 @@ TEST(RibSweeps, BothSweepsPassTheExecuteScanPreflight) {
   so.serpentine.band_metric = plan::SerpentineOptions::BandMetric::kSurface;
   so.path.normal_smoothing_m = 0.015;
   const auto soft = plan::plan_soft_tissue(skin().surface, surface(), ribs, so);
-  const scan::ScanConfig config = scan::parse_scan_config(nlohmann::json::object(), "<defaults>");
+  const scan::ScanConfig config = bench::default_bench_scan_config();
   const auto model = scan::load_robot_model("", config);
   for (const auto& [name, legs, path] :
        {std::tuple{"under-rib.json", &under.legs, &under.path}, std::tuple{"soft-tissue.json", &soft.legs, &soft.path}}) {
     const auto file = write_path(name, *legs, *path);
     const auto ref = scan::read_path_reference(file, config.safety.force_cap_N);
     scan::PreflightResult pre;
-    EXPECT_NO_THROW(pre = scan::preflight(model, ref, config, config.sim.initial_q)) << name;
+    EXPECT_NO_THROW(pre = scan::preflight(model, ref, config, bench::SimulatedBenchConfig().initial_q)) << name;
     std::printf("%s: preflight %d poses, worst %.2f mm, joint margin %.3f rad\n", name, pre.poses_checked,
                 1e3 * pre.worst_position_error_m, pre.min_joint_margin_rad);
     EXPECT_GT(pre.poses_checked, 10);

@@ -35,8 +35,8 @@ struct FieldProbe {
   const sim::Phantom& ph;
   double tip = 0.010;
   int touches = 0;
-  scan::StiffnessMeasurement operator()(const Eigen::Vector3d& p, const Eigen::Vector3d&, const Eigen::Vector3d&) {
-    scan::StiffnessMeasurement m;
+  ribs::StiffnessMeasurement operator()(const Eigen::Vector3d& p, const Eigen::Vector3d&, const Eigen::Vector3d&) {
+    ribs::StiffnessMeasurement m;
     m.point = p;
     double k = 0.0;
     int n = 0;
@@ -128,8 +128,8 @@ TEST(RibDelineation, AFailedTouchSkipsItsRowAndTheSearchGoesOn) {
                                           const Eigen::Vector3d& a) {
     auto m = field(p, n, a);
     ++calls;
-    if (calls == 6) m.status = scan::StiffnessStatus::kNonMonotonic, m.detail = "R^2 0.5";
-    if (calls == 12) m.status = scan::StiffnessStatus::kNoContact, m.detail = "nothing within 60 mm";
+    if (calls == 6) m.status = ribs::StiffnessStatus::kNonMonotonic, m.detail = "R^2 0.5";
+    if (calls == 12) m.status = ribs::StiffnessStatus::kNoContact, m.detail = "nothing within 60 mm";
     return m;
   };
   const auto r = ribs::delineate_ribs(rows, phantom_normals(ph), probe, {});
@@ -150,7 +150,7 @@ TEST(RibDelineation, NoSoftCentreMeansNoBoundary) {
   const sim::Phantom ph;
   const auto rows = phantom_rows(ph);
   const ribs::StiffnessProber rigid = [](const Eigen::Vector3d& p, const Eigen::Vector3d&, const Eigen::Vector3d&) {
-    scan::StiffnessMeasurement m;
+    ribs::StiffnessMeasurement m;
     m.point = p;
     m.stiffness_N_per_m = 6000.0;
     m.r2 = 1.0;

@@ -7,6 +7,7 @@
 
 #include "control/inverse_kinematics.h"
 #include "core/errors.h"
+#include "bench/simulated_bench.h"
 #include "scan/preflight.h"
 #include "scan/reference_trajectory.h"
 #include "scan/robot_loader.h"
@@ -14,25 +15,27 @@
 #include "scan/scan_runner.h"
 #include "sim/phantom.h"
 #include "sim/simulated_arm.h"
+#include "arm_support.h"
 
 using namespace robus;
 
 namespace {
 const std::string kExcerpt = ROBUS_EXAMPLES_DIR "/paths/transverse-excerpt.json";
 
-sim::SimulatedArmOptions sim_options(const scan::ScanConfig& c) {
+sim::SimulatedArmOptions sim_options(const scan::ScanConfig& c, const bench::SimulatedBenchConfig& b) {
   sim::SimulatedArmOptions o;
   o.base_from_phantom = c.base_from_phantom;
   o.images = false;
-  o.fault_ft_freeze_at_s = c.sim.fault_ft_freeze_at_s;
-  o.fault_ft_nonfinite_at_s = c.sim.fault_ft_nonfinite_at_s;
+  o.fault_ft_freeze_at_s = b.fault_ft_freeze_at_s;
+  o.fault_ft_nonfinite_at_s = b.fault_ft_nonfinite_at_s;
   return o;
 }
 
-scan::ScanResult run(const scan::ScanConfig& config, const scan::ReferenceTrajectory& ref) {
+scan::ScanResult run(const scan::ScanConfig& config, const scan::ReferenceTrajectory& ref,
+                     const bench::SimulatedBenchConfig& bench_config = {}) {
   static const sim::Phantom phantom;
   const control::RobotModel model = scan::load_robot_model("", config);
-  sim::SimulatedArm arm(model, phantom, sim_options(config));
+  sim::SimulatedArm arm(test::panda_urdf(), phantom, test::with_probe_of(sim_options(config, bench_config), model));
   const auto pre = scan::preflight(model, ref, config, arm.joint_state().q);
   scan::ScanRunner runner(model, config, ref, pre);
   return runner.run(arm);
@@ -42,7 +45,10 @@ scan::ScanResult run(const scan::ScanConfig& config, const scan::ReferenceTrajec
 TEST(ScanConfig, DefaultsAreValidAndMistakesAreRefused) {
   const auto c = scan::parse_scan_config(nlohmann::json::object(), "<defaults>");
   EXPECT_DOUBLE_EQ(c.safety.force_cap_N, 20.0);
-  EXPECT_TRUE(c.base_from_phantom.isApprox(sim::SimulatedArmOptions::default_phantom_placement()));
+  // No calibration given: the scan layer leaves it to the arm's bench, which places the phantom.
+  EXPECT_FALSE(c.calibration_given);
+  EXPECT_TRUE(bench::default_bench_scan_config().base_from_phantom.isApprox(
+      sim::SimulatedArmOptions::default_phantom_placement()));
   // The effective configuration written into sessions parses back to the same values.
   const auto again = scan::parse_scan_config(scan::scan_config_json(c), "<round trip>");
   EXPECT_DOUBLE_EQ(again.gains.kp_motion_translation, c.gains.kp_motion_translation);
@@ -56,10 +62,10 @@ TEST(ScanConfig, DefaultsAreValidAndMistakesAreRefused) {
 }
 
 TEST(InverseKinematics, ReachesAPoseInsideTheLimitsAndReportsAnUnreachableOne) {
-  scan::ScanConfig c;
+  scan::ScanConfig c = bench::default_bench_scan_config();
   const auto model = scan::load_robot_model("", c);
   auto data = model.makeData();
-  const control::Vector7d q0 = c.sim.initial_q;
+  const control::Vector7d q0 = bench::SimulatedBenchConfig().initial_q;
   control::update(model, data, q0, control::Vector7d::Zero());
   Eigen::Isometry3d target = Eigen::Isometry3d::Identity();
   target.linear() = data.rotation;
@@ -75,7 +81,7 @@ TEST(InverseKinematics, ReachesAPoseInsideTheLimitsAndReportsAnUnreachableOne) {
 }
 
 TEST(ScanRunner, FollowsAPlannedStretchWithinThePapersErrorBudget) {
-  scan::ScanConfig config;
+  scan::ScanConfig config = bench::default_bench_scan_config();
   const auto ref = scan::read_path_reference(kExcerpt, config.safety.force_cap_N);
   const auto r = run(config, ref);
   ASSERT_TRUE(r.completed) << r.stop_reason;
@@ -99,10 +105,11 @@ TEST(ScanRunner, FollowsAPlannedStretchWithinThePapersErrorBudget) {
 }
 
 TEST(ScanRunner, AFrozenForceSensorStopsTheArmAndTheRecordingSurvives) {
-  scan::ScanConfig config;
-  config.sim.fault_ft_freeze_at_s = 3.0;
+  scan::ScanConfig config = bench::default_bench_scan_config();
+  bench::SimulatedBenchConfig faulty;
+  faulty.fault_ft_freeze_at_s = 3.0;
   const auto ref = scan::read_path_reference(kExcerpt, config.safety.force_cap_N);
-  const auto r = run(config, ref);
+  const auto r = run(config, ref, faulty);
   EXPECT_TRUE(r.safety_stop);
   EXPECT_FALSE(r.completed);
   ASSERT_FALSE(r.events.empty());
@@ -116,26 +123,26 @@ TEST(ScanRunner, AFrozenForceSensorStopsTheArmAndTheRecordingSurvives) {
 }
 
 TEST(Preflight, RefusesPosesTheArmCannotReach) {
-  scan::ScanConfig config;
+  scan::ScanConfig config = bench::default_bench_scan_config();
   auto ref = scan::read_path_reference(kExcerpt, config.safety.force_cap_N);
   const auto model = scan::load_robot_model("", config);
   // Far outside the workspace box.
   auto far = ref;
   for (auto& s : far.samples) s.position.z() += 1.0;
-  EXPECT_THROW(scan::preflight(model, far, config, config.sim.initial_q), InputError);
+  EXPECT_THROW(scan::preflight(model, far, config, bench::SimulatedBenchConfig().initial_q), InputError);
   // Inside the box but out of reach: the box widened, the stretch moved 0.6 m to the side.
   config.safety.workspace_min_m = Eigen::Vector3d::Constant(-5.0);
   config.safety.workspace_max_m = Eigen::Vector3d::Constant(5.0);
   auto side = ref;
   for (auto& s : side.samples) s.position.x() += 0.9;
   try {
-    scan::preflight(model, side, config, config.sim.initial_q);
+    scan::preflight(model, side, config, bench::SimulatedBenchConfig().initial_q);
     ADD_FAILURE() << "an unreachable path passed the preflight";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("unreachable"), std::string::npos) << e.what();
   }
   // The real stretch passes, with every posture inside the planning margin.
-  const auto ok = scan::preflight(model, ref, config, config.sim.initial_q);
+  const auto ok = scan::preflight(model, ref, config, bench::SimulatedBenchConfig().initial_q);
   EXPECT_GE(ok.min_joint_margin_rad, config.safety.planning_joint_margin_rad - 1e-9);
   EXPECT_GE(ok.poses_checked, 10);
 }

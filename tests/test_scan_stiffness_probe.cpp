@@ -4,22 +4,24 @@
 
 #include <cstdio>
 
+#include "bench/simulated_bench.h"
 #include "scan/robot_loader.h"
 #include "scan/stiffness_probe.h"
 #include "sim/phantom.h"
 #include "sim/simulated_arm.h"
+#include "arm_support.h"
 
 using namespace robus;
 
 namespace {
 struct Bench {
-  scan::ScanConfig config;
+  scan::ScanConfig config = bench::default_bench_scan_config();
   sim::Phantom phantom;
   control::RobotModel model = scan::load_robot_model("", config);
-  sim::SimulatedArm arm{model, phantom, [] {
+  sim::SimulatedArm arm{test::panda_urdf(), phantom, [this] {
                           sim::SimulatedArmOptions o;
                           o.images = false;
-                          return o;
+                          return test::with_probe_of(o, model);
                         }()};
 };
 }  // namespace
@@ -41,7 +43,7 @@ TEST(StiffnessProbe, ReadsSoftTissueAndRibNearTheirTrueStiffness) {
     const double truth = b.phantom.contact_stiffness(c.x, c.z);
     const auto m = scan::measure_stiffness(b.model, b.arm, b.config, p, n, Eigen::Vector3d::UnitX());
     std::printf("touch (%.3f, %.3f): %s, k %.0f N/m (truth %.0f), R^2 %.3f, %.1f mm, %.1f s\n", c.x, c.z,
-                scan::to_string(m.status), m.stiffness_N_per_m, truth, m.r2, 1e3 * m.displacement_m, m.duration_s);
+                ribs::to_string(m.status), m.stiffness_N_per_m, truth, m.r2, 1e3 * m.displacement_m, m.duration_s);
     ASSERT_TRUE(m.ok()) << m.detail;
     EXPECT_GT(m.r2, 0.95);
     (truth > 3000.0 ? rib : soft) = m.stiffness_N_per_m;

@@ -10,6 +10,7 @@
 #include "core/errors.h"
 #include "sim/phantom.h"
 #include "sim/simulated_arm.h"
+#include "arm_support.h"
 
 using namespace robus;
 
@@ -33,7 +34,7 @@ TEST(SimulatedArm, ClockGravityCompensationAndFreeSpaceFT) {
   sim::Phantom ph;
   sim::SimulatedArmOptions o;
   o.images = false;
-  sim::SimulatedArm arm(panda(), ph, o);
+  sim::SimulatedArm arm(test::panda_urdf(), ph, test::with_probe_of(o, panda()));
   const auto q0 = arm.joint_state().q;
   for (int i = 0; i < 1000; ++i) {
     arm.command(arm::Vector7d::Zero());
@@ -46,7 +47,7 @@ TEST(SimulatedArm, ClockGravityCompensationAndFreeSpaceFT) {
   sim::SimulatedArmOptions exact = o;
   exact.payload_error_kg = 0.0;
   exact.torque_noise_Nm = 0.0;
-  sim::SimulatedArm still(panda(), ph, exact);
+  sim::SimulatedArm still(test::panda_urdf(), ph, test::with_probe_of(exact, panda()));
   for (int i = 0; i < 1000; ++i) {
     still.command(arm::Vector7d::Zero());
     still.wait_cycle();
@@ -65,7 +66,7 @@ TEST(SimulatedArm, RefusesNonFiniteCommands) {
   sim::Phantom ph;
   sim::SimulatedArmOptions o;
   o.images = false;
-  sim::SimulatedArm arm(panda(), ph, o);
+  sim::SimulatedArm arm(test::panda_urdf(), ph, test::with_probe_of(o, panda()));
   arm::Vector7d bad = arm::Vector7d::Zero();
   bad[3] = std::nan("");
   EXPECT_THROW(arm.command(bad), SafetyStop);
@@ -75,7 +76,7 @@ TEST(SimulatedArm, ProbeOverThePhantomFrameIsConsistent) {
   sim::Phantom ph;
   sim::SimulatedArmOptions o;
   o.images = true;
-  sim::SimulatedArm arm(panda(), ph, o);
+  sim::SimulatedArm arm(test::panda_urdf(), ph, test::with_probe_of(o, panda()));
   const Eigen::Isometry3d in_phantom = arm.probe_in_phantom();
   EXPECT_TRUE((o.base_from_phantom * in_phantom).isApprox(arm.probe_in_base(), 1e-12));
   arm.command(arm::Vector7d::Zero());

@@ -3,6 +3,7 @@
 // record the scan as a session file.
 #include <cstdio>
 
+#include "bench/simulated_bench.h"
 #include "core/atomic_output.h"
 #include "core/command.h"
 #include "core/errors.h"
@@ -14,9 +15,6 @@
 #include "scan/reference_trajectory.h"
 #include "scan/robot_loader.h"
 #include "scan/scan_runner.h"
-#include "scan/simulated_bench.h"
-#include "sim/phantom.h"
-#include "sim/simulated_arm.h"
 
 int main(int argc, char** argv) {
   using namespace robus;
@@ -53,19 +51,23 @@ int main(int argc, char** argv) {
     // Everything is validated before the arm moves.
     scan::ScanConfig config = config_file.empty() ? scan::parse_scan_config(nlohmann::json::object(), "<defaults>")
                                                   : scan::read_scan_config(config_file);
+    bench::apply_bench_calibration(config);
+    bench::SimulatedBenchConfig bench_config =
+        bench::read_bench_config(config, config_file.empty() ? "<defaults>" : config_file);
     if (beta >= 0.0) config.modulation.beta = beta;
     if (record_rate > 0.0) config.record_rate_hz = record_rate;
-    if (no_images) config.sim.images = false;
-    if (seed >= 0) config.sim.seed = static_cast<std::uint64_t>(seed);
+    if (no_images) bench_config.images = false;
+    if (seed >= 0) bench_config.seed = static_cast<std::uint64_t>(seed);
     if (print_config) {
-      io::write_json_output("-", scan::scan_config_json(config), "scan-config", false);
+      io::write_json_output("-", bench::effective_config_json(config, bench_config), "scan-config", false);
       return;
     }
     if (cmd.output().empty()) throw UsageError("-o SCAN.h5 is required");
     if (file_extension(cmd.output()) != "h5") throw UsageError("-o must name a .h5 session file");
     check_output_writable(cmd.output(), cmd.force());
     if (!summary_file.empty() && summary_file != "-") check_output_writable(summary_file, cmd.force());
-    const control::RobotModel model = scan::load_robot_model(robot_file, config);
+    const robot::UrdfText urdf = scan::read_robot_urdf(robot_file);
+    const control::RobotModel model = scan::load_robot_model(urdf, config);
     scan::ReferenceTrajectory reference;
     if (!path_file.empty()) {
       int saturated = 0;
@@ -81,8 +83,8 @@ int main(int argc, char** argv) {
     log::info("reference: ", reference.samples.size(), " poses, ", reference.duration(), " s, ", reference.legs,
               reference.source == "path" ? " legs" : " contact episodes");
 
-    sim::Phantom phantom;
-    sim::SimulatedArm arm(model, phantom, scan::simulated_arm_options(config));
+    bench::SimulatedBench simulated_bench(urdf, bench::simulated_arm_options(config, bench_config));
+    sim::SimulatedArm& arm = simulated_bench.arm();
 
     const scan::PreflightResult pre = scan::preflight(model, reference, config, arm.joint_state().q);
     log::info("preflight: ", pre.poses_checked, " poses reachable (worst ", 1e3 * pre.worst_position_error_m,
@@ -95,7 +97,7 @@ int main(int argc, char** argv) {
 
     ProgressBar bar("scan", 1000);
     scan::ScanRunner runner(model, config, reference, pre);
-    const scan::ScanResult result = runner.run(arm, [&](const scan::ScanProgress& p) {
+    scan::ScanResult result = runner.run(arm, [&](const scan::ScanProgress& p) {
       bar.set(static_cast<std::size_t>(1000.0 * p.fraction));
       char status[160];
       std::snprintf(status, sizeof status, "%s leg %d/%d  F %.1f/%.1f N  e %.1f mm  t %.0f s",
@@ -105,7 +107,9 @@ int main(int argc, char** argv) {
     });
     bar.finish();
 
-    io::write_session(cmd.output(), result.session, cmd.force());
+    io::Session session = std::move(result.session);
+    session.metadata["configuration"] = bench::effective_config_json(config, bench_config);
+    io::write_session(cmd.output(), session, cmd.force());
     if (!summary_file.empty())
       io::write_json_output(summary_file, scan::scan_summary_json(result, reference, config), "scan-summary",
                             cmd.force());

@@ -5,6 +5,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "bench/simulated_bench.h"
 #include "core/atomic_output.h"
 #include "core/command.h"
 #include "core/errors.h"
@@ -18,10 +19,7 @@
 #include "ribs/rib_delineation.h"
 #include "ribs/ribs_output.h"
 #include "scan/robot_loader.h"
-#include "scan/simulated_bench.h"
 #include "scan/stiffness_probe.h"
-#include "sim/phantom.h"
-#include "sim/simulated_arm.h"
 
 int main(int argc, char** argv) {
   using namespace robus;
@@ -82,24 +80,28 @@ int main(int argc, char** argv) {
     // Everything is read and checked before the arm moves.
     scan::ScanConfig config = config_file.empty() ? scan::parse_scan_config(nlohmann::json::object(), "<defaults>")
                                                   : scan::read_scan_config(config_file);
-    if (seed >= 0) config.sim.seed = static_cast<std::uint64_t>(seed);
+    bench::apply_bench_calibration(config);
+    bench::SimulatedBenchConfig bench_config =
+        bench::read_bench_config(config, config_file.empty() ? "<defaults>" : config_file);
+    if (seed >= 0) bench_config.seed = static_cast<std::uint64_t>(seed);
     config.contact.clearance_m = clearance_m;
     const plan::PlanningMesh pm = plan::read_planning_mesh(mesh_path);
     const mesh::MeshSurface surface(pm.mesh.vertices, pm.mesh.triangles, pm.mesh.normals);
     const nlohmann::json path_doc = io::read_json_file(path_file);
     io::validate_input_json(path_doc, "path", path_file);
     const auto rows = ribs::lateral_paths_from_path_json(path_doc, path_file);
-    const control::RobotModel model = scan::load_robot_model(robot_file, config);
+    const robot::UrdfText urdf = scan::read_robot_urdf(robot_file);
+    const control::RobotModel model = scan::load_robot_model(urdf, config);
 
-    sim::Phantom phantom;
-    sim::SimulatedArmOptions so = scan::simulated_arm_options(config);
+    sim::SimulatedArmOptions so = bench::simulated_arm_options(config, bench_config);
     so.images = false;
     if (tip_m > 0.0) {  // the touch probe: a small flat tip at the tool centre point
       so.contact.face_length_m = tip_m;
       so.contact.face_width_m = tip_m;
       so.contact.face_radius_m = 0.0;
     }
-    sim::SimulatedArm arm(model, phantom, so);
+    bench::SimulatedBench simulated_bench(urdf, so);
+    sim::SimulatedArm& arm = simulated_bench.arm();
 
     // The skin normal under a touch: the mesh normal averaged over the tip's neighbourhood.
     const ribs::NormalAt normal_at = [&](const Eigen::Vector3d& p) {
@@ -122,7 +124,7 @@ int main(int argc, char** argv) {
       bar.set(static_cast<std::size_t>(touches));
       char status[160];
       std::snprintf(status, sizeof status, "#%d (%.3f, %.3f, %.3f): %s k %.0f N/m", touches, p.x(), p.y(), p.z(),
-                    scan::to_string(m.status), m.stiffness_N_per_m);
+                    ribs::to_string(m.status), m.stiffness_N_per_m);
       bar.set_status(status);
       log::debug("touch ", status, " ", m.detail);
       return m;
@@ -140,7 +142,7 @@ int main(int argc, char** argv) {
                              {"clearance_m", clearance_m},
                              {"force_ramp_N", {po.force_start_N, po.force_end_N}},
                              {"ramp_s", po.ramp_s},
-                             {"seed", config.sim.seed}};
+                             {"seed", bench_config.seed}};
     nlohmann::json j = ribs::ribs_json(result, rows, ro, inputs);
     j["provenance"] = provenance().to_json();
     log::info(result.probe_count, " touches (", result.failed_count, " failed), ", result.probing_time_s,

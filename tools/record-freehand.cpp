@@ -10,7 +10,7 @@
 #include "core/provenance.h"
 #include "io/json_schema.h"
 #include "record/recorder.h"
-#include "record/simulate.h"
+#include "bench/simulated_rig.h"
 
 using namespace robus;
 
@@ -87,16 +87,16 @@ int main(int argc, char** argv) {
     o.status_line = !cmd.quiet();
     o.narration_from_stdin = !no_narration;
     o.duration_s = duration;
-    std::unique_ptr<record::SimulatedRig> rig;
+    std::unique_ptr<bench::SimulatedRig> rig;
     if (simulate) {
       if (!urls.ft.empty() || !urls.tracker.empty() || !urls.images.empty() || !calibration_path.empty())
         throw UsageError("--simulate brings its own sensors: drop --ft, --tracker, --images and --calibration");
-      record::SimulatedRigOptions so;
+      bench::SimulatedRigOptions so;
       so.seed = seed;
       so.time_scale = time_scale;
       log::info("simulating the expert's exam ...");
-      rig = std::make_unique<record::SimulatedRig>(so);
-      record::configure_for_rig(o, *rig);
+      rig = std::make_unique<bench::SimulatedRig>(so);
+      bench::configure_for_rig(o, *rig);
       log::info("exam of ", rig->duration_s(), " s on loopback: RDT port ", rig->ft_port(), ", OpenIGTLink port ",
                 rig->igtl_port());
     } else {

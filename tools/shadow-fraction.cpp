@@ -1,5 +1,7 @@
 // shadow-fraction: the fraction of shadowed image area in a scan session (acoustic shadows of
 // bone, measured from the images), optionally against the digital phantom's shadow truth.
+#include <optional>
+
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/atomic_output.h"
@@ -10,6 +12,7 @@
 #include "io/json_schema.h"
 #include "io/session.h"
 #include "plan/rib_sweeps.h"
+#include "bench/simulated_probe.h"
 #include "scan/shadow_report.h"
 
 using namespace robus;
@@ -59,6 +62,14 @@ int main(int argc, char** argv) {
     req.ultrasound = true;
     req.probe_pose = o.truth || !o.near.empty();
     const io::Session session = io::read_session(session_path, req);
+    // Frames of the digital phantom's simulated probe are recognised by their calibration; only
+    // --truth brings in the phantom's shadow truth.
+    std::optional<bench::SimulatedProbe> simulated_probe;
+    if (session.ultrasound && session.ultrasound->width >= 2 && session.ultrasound->height >= 2) {
+      simulated_probe.emplace(session.ultrasound->width, session.ultrasound->height);
+      o.probe = &*simulated_probe;
+      if (o.truth) o.truth_source = &*simulated_probe;
+    }
     const scan::ShadowReport rep = scan::measure_shadows(session, session_path, o);
     if (rep.frames_used == 0) throw RuntimeFailure(session_path + ": no frame with an image in the selection");
     auto j = scan::shadow_report_json(rep, o);

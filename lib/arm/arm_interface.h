@@ -1,7 +1,8 @@
 #pragma once
 // The one interface through which robus drives an arm: joint state and F/T in, joint torques
-// out, on a cycle clock. The controller (lib/control) sees only this; the simulated arm
-// (lib/sim/simulated_arm) and real-driver transports implement it.
+// out, on a cycle clock. The scan runner and the stiffness probe (lib/scan) drive an arm only
+// through this; the simulated arm (lib/sim/simulated_arm) implements it, and so will the
+// real-driver transports. lib/control knows no arm: it computes torques from states.
 #include <Eigen/Core>
 #include <cstdint>
 
@@ -37,6 +38,15 @@ struct UltrasoundFrame {
   Eigen::Matrix4d image_to_probe = Eigen::Matrix4d::Identity();
 };
 
+// What an arm's imaging probe announces before the scan, so that the recording reserves its
+// buffers up front and the cycle allocates nothing: no stream, or frames of this size at about
+// this rate.
+struct UltrasoundStreamInfo {
+  bool present = false;
+  double rate_hz = 0.0;
+  int width = 0, height = 0;
+};
+
 class Arm {
  public:
   virtual ~Arm() = default;
@@ -50,6 +60,7 @@ class Arm {
   // Advance one cycle: a simulation steps its physics; a real transport waits for the next
   // state from its driver.
   virtual void wait_cycle() = 0;
+  virtual UltrasoundStreamInfo ultrasound_stream() const { return {}; }
   // The newest ultrasound frame, if the arm has an imaging probe attached (false: none yet).
   virtual bool latest_ultrasound(UltrasoundFrame& frame) const {
     (void)frame;

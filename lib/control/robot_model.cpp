@@ -1,8 +1,6 @@
 #include "control/robot_model.h"
 
 #include <mujoco/mujoco.h>
-#include <urdf_model/model.h>
-#include <urdf_parser/urdf_parser.h>
 
 #include <Eigen/Eigenvalues>
 #include <cctype>
@@ -21,59 +19,6 @@ namespace {
   throw std::invalid_argument("robot model: " + what);
 }
 
-bool finite3(double x, double y, double z) {
-  return std::isfinite(x) && std::isfinite(y) && std::isfinite(z);
-}
-
-void checkPose(const urdf::Pose& pose, const std::string& where) {
-  const auto& p = pose.position;
-  const auto& r = pose.rotation;
-  if (!finite3(p.x, p.y, p.z) || !finite3(r.x, r.y, r.z) || !std::isfinite(r.w)) {
-    refuse("non-finite <origin> in " + where);
-  }
-}
-
-Eigen::Isometry3d toIsometry(const urdf::Pose& pose) {
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  Eigen::Quaterniond qr(pose.rotation.w, pose.rotation.x, pose.rotation.y, pose.rotation.z);
-  t.linear() = qr.normalized().toRotationMatrix();
-  t.translation() = Eigen::Vector3d(pose.position.x, pose.position.y, pose.position.z);
-  return t;
-}
-
-bool isMoving(const urdf::Joint& j) {
-  return j.type != urdf::Joint::FIXED && j.type != urdf::Joint::UNKNOWN;
-}
-
-// Remove every <tag ...>...</tag> and <tag .../> element. URDF never nests visual/collision.
-void stripElement(std::string& s, const std::string& tag) {
-  const std::string open = "<" + tag;
-  const std::string close = "</" + tag;
-  size_t pos = 0;
-  while ((pos = s.find(open, pos)) != std::string::npos) {
-    const size_t after = pos + open.size();
-    if (after >= s.size()) break;
-    const char c = s[after];
-    if (!(c == '>' || c == '/' || std::isspace(static_cast<unsigned char>(c)))) {
-      pos = after;  // e.g. <visualization>: not ours
-      continue;
-    }
-    const size_t gt = s.find('>', after);
-    if (gt == std::string::npos) break;  // malformed: leave it to the parser
-    size_t end;
-    if (s[gt - 1] == '/') {
-      end = gt + 1;
-    } else {
-      const size_t c2 = s.find(close, gt);
-      if (c2 == std::string::npos) break;
-      const size_t gt2 = s.find('>', c2);
-      if (gt2 == std::string::npos) break;
-      end = gt2 + 1;
-    }
-    s.erase(pos, end - pos);
-  }
-}
-
 }  // namespace
 
 void RobotData::MjDataDeleter::operator()(mjData_* d) const {
@@ -90,19 +35,7 @@ RobotModel::RobotModel(RobotModel&&) noexcept = default;
 RobotModel& RobotModel::operator=(RobotModel&&) noexcept = default;
 RobotModel::~RobotModel() = default;
 
-std::string RobotModel::stripGeometry(const std::string& urdf_text) {
-  std::string s = urdf_text;
-  // Comments first: they may contain element-like text.
-  size_t pos = 0;
-  while ((pos = s.find("<!--", pos)) != std::string::npos) {
-    const size_t end = s.find("-->", pos + 4);
-    if (end == std::string::npos) break;
-    s.erase(pos, end + 3 - pos);
-  }
-  stripElement(s, "visual");
-  stripElement(s, "collision");
-  return s;
-}
+std::string RobotModel::stripGeometry(const std::string& urdf_text) { return robot::strip_geometry(urdf_text); }
 
 RobotModel RobotModel::fromUrdfFile(const std::string& path, const Eigen::Isometry3d& tool,
                                     const RobotModelOptions& options) {
@@ -125,169 +58,24 @@ RobotModel RobotModel::fromUrdfString(const std::string& urdf_text, const Eigen:
     refuse("lambda_rcond_min and lambda_damping must be >= 0");
   }
 
-  // ---- Parse and validate with urdfdom.
-  const std::string stripped = stripGeometry(urdf_text);
-  urdf::ModelInterfaceSharedPtr urdf;
-  try {
-    urdf = urdf::parseURDF(stripped);
-  } catch (const std::exception& e) {
-    refuse(std::string("malformed URDF: ") + e.what());
-  }
-  if (!urdf) refuse("malformed URDF (urdfdom could not parse it)");
-  urdf::LinkConstSharedPtr root = urdf->getRoot();
-  if (!root) refuse("URDF has no root link");
-
+  // ---- Parse, validate and compile (lib/robot: the plant compiles its own copy).
+  robot::SerialChainOptions chain_options;
+  chain_options.tip_link = options.tip_link;
+  robot::SerialChain chain = robot::load_serial_chain(urdf_text, chain_options);
   RobotModel model;
-  model.robot_name_ = urdf->getName();
-  model.base_link_ = root->name;
+  model.robot_name_ = chain.robot_name;
+  model.base_link_ = chain.base_link;
+  model.tip_link_ = chain.tip_link;
+  model.last_moving_link_ = chain.last_moving_link;
+  model.limits_ = chain.limits;
+  model.mj_joint_ = chain.mujoco_joint;
+  model.mj_body_ = chain.mujoco_body;
+  model.flange_offset_ = chain.flange_offset;
   model.options_ = options;
   model.tool_ = tool;
-
-  // Tip link.
-  urdf::LinkConstSharedPtr tip;
-  if (!options.tip_link.empty()) {
-    tip = urdf->getLink(options.tip_link);
-    if (!tip) refuse("tip link '" + options.tip_link + "' is not in the URDF");
-  } else {
-    std::vector<urdf::LinkSharedPtr> links;
-    urdf->getLinks(links);
-    for (const auto& l : links) {
-      if (l->child_links.empty()) {
-        if (tip) {
-          refuse("the URDF tree has several leaf links ('" + tip->name + "', '" + l->name +
-                 "'): name the flange link (tip_link)");
-        }
-        tip = l;
-      }
-    }
-    if (!tip) refuse("URDF has no leaf link");
-  }
-  model.tip_link_ = tip->name;
-
-  // Chain root -> tip (walking up from the tip).
-  std::vector<urdf::JointConstSharedPtr> chain;
-  for (urdf::LinkConstSharedPtr l = tip; l && l != root; l = l->getParent()) {
-    if (!l->parent_joint) refuse("link '" + l->name + "' has no parent joint");
-    chain.insert(chain.begin(), l->parent_joint);
-  }
-  int moving = 0;
-  for (const auto& j : chain) {
-    checkPose(j->parent_to_joint_origin_transform, "joint '" + j->name + "'");
-    if (j->type == urdf::Joint::REVOLUTE || j->type == urdf::Joint::CONTINUOUS) {
-      ++moving;
-    } else if (j->type != urdf::Joint::FIXED) {
-      refuse("joint '" + j->name + "' is neither revolute, continuous nor fixed");
-    }
-  }
-  if (moving != kDof) {
-    refuse("the chain " + root->name + " -> " + tip->name + " has " + std::to_string(moving) +
-           " revolute/continuous joints, expected exactly 7");
-  }
-  {  // No other movable joint anywhere (MuJoCo would add degrees of freedom).
-    int total = 0;
-    for (const auto& [name, j] : urdf->joints_) {
-      if (j && isMoving(*j)) ++total;
-    }
-    if (total != kDof) {
-      refuse("the URDF has " + std::to_string(total) +
-             " movable joints; only a bare serial 7-DOF arm is supported");
-    }
-  }
-
-  // Limits, inertials, finiteness; flange offset = fixed joints after the 7th joint.
-  int k = 0;
-  urdf::LinkConstSharedPtr last_moving;
-  for (const auto& j : chain) {
-    if (!isMoving(*j)) {
-      if (last_moving) model.flange_offset_ = model.flange_offset_ *
-                                              toIsometry(j->parent_to_joint_origin_transform);
-      continue;
-    }
-    model.flange_offset_.setIdentity();
-    const auto& ax = j->axis;
-    if (!finite3(ax.x, ax.y, ax.z) || ax.x * ax.x + ax.y * ax.y + ax.z * ax.z < 1e-12) {
-      refuse("joint '" + j->name + "' has a non-finite or zero axis");
-    }
-    JointLimits& lim = model.limits_[k];
-    lim.name = j->name;
-    lim.continuous = j->type == urdf::Joint::CONTINUOUS;
-    if (j->limits) {
-      if (!lim.continuous) {
-        lim.lower = j->limits->lower;
-        lim.upper = j->limits->upper;
-        if (!std::isfinite(lim.lower) || !std::isfinite(lim.upper)) {
-          refuse("joint '" + j->name + "' has non-finite position limits");
-        }
-        if (lim.lower > lim.upper) refuse("joint '" + j->name + "' has lower > upper");
-      }
-      lim.velocity = j->limits->velocity;
-      lim.effort = j->limits->effort;
-      if (!std::isfinite(lim.velocity) || !std::isfinite(lim.effort) || lim.velocity < 0 ||
-          lim.effort < 0) {
-        refuse("joint '" + j->name + "' has non-finite or negative velocity/effort limits");
-      }
-    } else if (!lim.continuous) {
-      refuse("revolute joint '" + j->name + "' has no <limit>");
-    }
-    urdf::LinkConstSharedPtr child = urdf->getLink(j->child_link_name);
-    if (!child) refuse("joint '" + j->name + "' has no child link");
-    const auto& in = child->inertial;
-    if (!in) refuse("link '" + child->name + "' (moved by '" + j->name + "') has no <inertial>");
-    checkPose(in->origin, "the inertial of link '" + child->name + "'");
-    if (!std::isfinite(in->mass) || !finite3(in->ixx, in->iyy, in->izz) ||
-        !finite3(in->ixy, in->ixz, in->iyz)) {
-      refuse("link '" + child->name + "' has a non-finite mass or inertia");
-    }
-    if (!(in->mass > 0.0)) refuse("link '" + child->name + "' has a non-positive mass");
-    last_moving = child;
-    ++k;
-  }
-  model.last_moving_link_ = last_moving->name;
-  // Inertials of fixed links (e.g. a flange or root) must still be finite.
-  {
-    std::vector<urdf::LinkSharedPtr> links;
-    urdf->getLinks(links);
-    for (const auto& l : links) {
-      if (!l->inertial) continue;
-      const auto& in = l->inertial;
-      checkPose(in->origin, "the inertial of link '" + l->name + "'");
-      if (!std::isfinite(in->mass) || !finite3(in->ixx, in->iyy, in->izz) ||
-          !finite3(in->ixy, in->ixz, in->iyz)) {
-        refuse("link '" + l->name + "' has a non-finite mass or inertia");
-      }
-    }
-  }
   model.body_to_task_ = model.flange_offset_ * tool;
-
-  // ---- MuJoCo from the stripped text through a virtual file system.
-  auto vfs = std::make_unique<mjVFS>();
-  mj_defaultVFS(vfs.get());
-  const char* vname = "robus_robot_model.urdf";
-  if (mj_makeEmptyFileVFS(vfs.get(), vname, static_cast<int>(stripped.size())) != 0) {
-    refuse("cannot create MuJoCo virtual file");
-  }
-  const int fi = mj_findFileVFS(vfs.get(), vname);
-  std::memcpy(vfs->filedata[fi], stripped.data(), stripped.size());
-  char err[1000] = {0};
-  mjModel* m = mj_loadXML(vname, vfs.get(), err, sizeof(err));
-  mj_deleteVFS(vfs.get());
-  if (!m) refuse(std::string("MuJoCo could not load the URDF: ") + err);
+  mjModel* m = chain.mujoco.release();
   model.mj_.reset(m);
-  if (m->nv != kDof || m->nq != kDof) {
-    refuse("MuJoCo model has " + std::to_string(m->nv) + " degrees of freedom, expected 7");
-  }
-  k = 0;
-  for (const auto& j : chain) {
-    if (!isMoving(*j)) continue;
-    const int id = mj_name2id(m, mjOBJ_JOINT, j->name.c_str());
-    if (id < 0) refuse("MuJoCo model lost joint '" + j->name + "'");
-    if (m->jnt_type[id] != mjJNT_HINGE || m->jnt_dofadr[id] != k || m->jnt_qposadr[id] != k) {
-      refuse("MuJoCo joint '" + j->name + "' is not hinge number " + std::to_string(k));
-    }
-    model.mj_joint_[k] = id;
-    ++k;
-  }
-  model.mj_body_ = m->jnt_bodyid[model.mj_joint_[kDof - 1]];
   // Gravity is a model constant here; collisions, contacts and passive forces are not used.
   m->opt.gravity[0] = options.gravity.x();
   m->opt.gravity[1] = options.gravity.y();

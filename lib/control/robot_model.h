@@ -5,7 +5,8 @@
 //
 // Pinocchio style: RobotModel is immutable after construction; RobotData is the preallocated
 // scratch/output struct; update(model, data, q, dq) fills every quantity and allocates nothing.
-// MuJoCo 2.2 (mj_loadXML on a geometry-stripped copy of the URDF) does the rigid-body work.
+// MuJoCo 2.2 (the SerialChain of lib/robot: mj_loadXML on a geometry-stripped copy of the URDF)
+// does the rigid-body work.
 // Conventions (frames, row order, how each term is computed): docs/robot-model.md.
 //
 // Frames: "base" = the URDF root link frame (MuJoCo's world). Every vector and matrix below is
@@ -18,12 +19,14 @@
 #include <memory>
 #include <string>
 
+#include "robot/serial_chain.h"
+
 struct mjModel_;
 struct mjData_;
 
 namespace robus::control {
 
-inline constexpr int kDof = 7;
+inline constexpr int kDof = robot::kDof;
 
 using Vector6d = Eigen::Matrix<double, 6, 1>;
 using Vector7d = Eigen::Matrix<double, kDof, 1>;
@@ -32,16 +35,8 @@ using Matrix7d = Eigen::Matrix<double, kDof, kDof>;
 using Matrix6x7d = Eigen::Matrix<double, 6, kDof>;
 using Matrix7x6d = Eigen::Matrix<double, kDof, 6>;
 
-// Limits of one actuated joint as written in the URDF. A continuous joint has lower = -inf and
-// upper = +inf. velocity (rad/s) and effort (N m) are 0 when the URDF gives no <limit>.
-struct JointLimits {
-  std::string name;
-  bool continuous = false;
-  double lower = -std::numeric_limits<double>::infinity();
-  double upper = std::numeric_limits<double>::infinity();
-  double velocity = 0.0;
-  double effort = 0.0;
-};
+// Limits of one actuated joint as written in the URDF (lib/robot/serial_chain.h).
+using JointLimits = robot::JointLimits;
 
 struct RobotModelOptions {
   // Link whose frame is the flange. Empty: the single leaf link of the URDF tree (an error if

@@ -124,7 +124,7 @@ class Delineator {
       row.centre_class = rec.cls;
       if (rec.cls == PointClass::kFailed) {
         r_.notes.push_back("row " + std::to_string(i) + ": centre touch failed (" +
-                           scan::to_string(rec.measurement.status) + ": " + rec.measurement.detail +
+                           to_string(rec.measurement.status) + ": " + rec.measurement.detail +
                            "); row skipped");
         continue;
       }
@@ -209,7 +209,7 @@ class Delineator {
   bool failed(const ProbeRecord& rec, RowSide& rs) {
     if (rec.cls != PointClass::kFailed) return false;
     rs.status = RowSide::Status::kFailed;
-    rs.note = "touch at " + mm(rec.offset_m) + " failed (" + scan::to_string(rec.measurement.status) + ": " +
+    rs.note = "touch at " + mm(rec.offset_m) + " failed (" + to_string(rec.measurement.status) + ": " +
               rec.measurement.detail + ")";
     return true;
   }

@@ -30,7 +30,7 @@
 #include <vector>
 
 #include "ribs/lateral_paths.h"
-#include "scan/stiffness_probe.h"
+#include "ribs/stiffness_measurement.h"
 
 namespace robus::ribs {
 
@@ -54,7 +54,7 @@ struct RibDelineationOptions {
 };
 
 // One touch: where, along which normal and with the array (or tip) along which axis.
-using StiffnessProber = std::function<scan::StiffnessMeasurement(const Eigen::Vector3d& point,
+using StiffnessProber = std::function<StiffnessMeasurement(const Eigen::Vector3d& point,
                                                                  const Eigen::Vector3d& normal,
                                                                  const Eigen::Vector3d& array_axis)>;
 // The skin normal (outward, unit) at a point of a lateral path.
@@ -71,7 +71,7 @@ struct ProbeRecord {
   double offset_m = 0.0;
   Eigen::Vector3d position = Eigen::Vector3d::Zero();
   Eigen::Vector3d normal = Eigen::Vector3d::UnitY();
-  scan::StiffnessMeasurement measurement;
+  StiffnessMeasurement measurement;
   PointClass cls = PointClass::kFailed;
 };
 

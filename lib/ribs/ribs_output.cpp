@@ -44,7 +44,7 @@ nlohmann::json ribs_json(const RibDelineation& r, const std::vector<LateralPath>
                         {"position_m", vec(m.position)},
                         {"normal", vec(m.normal)},
                         {"class", to_string(m.cls)},
-                        {"status", scan::to_string(m.measurement.status)},
+                        {"status", to_string(m.measurement.status)},
                         {"duration_s", m.measurement.duration_s}};
     if (m.measurement.ok()) {
       j["stiffness_N_per_m"] = m.measurement.stiffness_N_per_m;

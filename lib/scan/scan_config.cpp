@@ -7,7 +7,7 @@
 
 #include "core/errors.h"
 #include "io/json_schema.h"
-#include "sim/simulated_arm.h"
+#include "scan/config_reader.h"
 
 namespace robus::scan {
 
@@ -16,10 +16,6 @@ Eigen::Isometry3d ScanConfig::default_tool() {
   T.translation() = Eigen::Vector3d(0, 0, 0.18);
   T.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
   return T;
-}
-
-Eigen::Isometry3d ScanConfig::default_base_from_phantom() {
-  return sim::SimulatedArmOptions::default_phantom_placement();
 }
 
 control::ControllerGains ScanConfig::default_gains() {
@@ -38,76 +34,30 @@ namespace {
 
 using nlohmann::json;
 
-// One numeric field of a section: its JSON key, where it goes, and whether it must be > 0.
-struct Field {
-  const char* key;
-  double* value;
-  enum Check { kAny, kPositive, kNonNegative } check = kPositive;
-};
-
-class Reader {
- public:
-  explicit Reader(const std::string& path) : path_(path) {}
-  void numbers(const json& doc, const char* section, std::initializer_list<Field> fields) {
-    if (!doc.contains(section)) return;
-    const json& s = doc.at(section);
-    for (const Field& f : fields) {
-      if (!s.contains(f.key)) continue;
-      const double v = s.at(f.key).get<double>();
-      const std::string name = std::string(section) + "." + f.key;
-      if (!std::isfinite(v)) fail(name + " is not finite");
-      if (f.check == Field::kPositive && !(v > 0.0)) fail(name + " must be > 0 (got " + std::to_string(v) + ")");
-      if (f.check == Field::kNonNegative && v < 0.0) fail(name + " must be >= 0 (got " + std::to_string(v) + ")");
-      *f.value = v;
-    }
-  }
-  [[noreturn]] void fail(const std::string& what) const { throw InputError(path_, what); }
-
- private:
-  std::string path_;
-};
-
-Eigen::Isometry3d read_pose(const json& j, const std::string& name, const Reader& r) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  const auto t = j.at("translation_m").get<std::vector<double>>();
-  const auto q = j.at("rotation_wxyz").get<std::vector<double>>();
-  Eigen::Quaterniond quat(q[0], q[1], q[2], q[3]);
-  const double norm = quat.norm();
-  if (!std::isfinite(norm) || std::abs(norm - 1.0) > 1e-3)
-    r.fail(name + ".rotation_wxyz is not a unit quaternion (norm " + std::to_string(norm) + ")");
-  T.linear() = quat.normalized().toRotationMatrix();
-  T.translation() = Eigen::Vector3d(t[0], t[1], t[2]);
-  if (!T.matrix().allFinite()) r.fail(name + " is not finite");
-  return T;
-}
-
-json pose_json(const Eigen::Isometry3d& T) {
-  const Eigen::Quaterniond q(T.linear());
-  return {{"translation_m", {T.translation().x(), T.translation().y(), T.translation().z()}},
-          {"rotation_wxyz", {q.w(), q.x(), q.y(), q.z()}}};
-}
-
 json vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
 }  // namespace
 
 ScanConfig parse_scan_config(const json& doc, const std::string& path) {
   io::validate_input_json(doc, "scan-config", path);
-  Reader r(path);
+  ConfigReader r(path);
   ScanConfig c;
   c.source = doc;
-  if (doc.contains("tool")) c.tool = read_pose(doc.at("tool"), "tool", r);
-  if (doc.contains("phantom_in_base")) c.base_from_phantom = read_pose(doc.at("phantom_in_base"), "phantom_in_base", r);
+  if (doc.contains("tool")) c.tool = r.pose(doc.at("tool"), "tool");
+  if (doc.contains("phantom_in_base")) {
+    c.base_from_phantom = r.pose(doc.at("phantom_in_base"), "phantom_in_base");
+    c.calibration_given = true;
+  }
   auto& g = c.gains;
   r.numbers(doc, "gains",
             {{"kp_motion_translation", &g.kp_motion_translation}, {"kv_motion_translation", &g.kv_motion_translation},
              {"kp_motion_rotation", &g.kp_motion_rotation}, {"kv_motion_rotation", &g.kv_motion_rotation},
-             {"kp_force", &g.kp_force, Field::kNonNegative}, {"ki_force", &g.ki_force, Field::kNonNegative},
-             {"kv_force", &g.kv_force, Field::kNonNegative}, {"kp_posture", &g.kp_posture, Field::kNonNegative},
-             {"kv_posture", &g.kv_posture, Field::kNonNegative}, {"integral_limit_N_s", &g.integral_limit_N_s}});
+             {"kp_force", &g.kp_force, ConfigField::kNonNegative}, {"ki_force", &g.ki_force, ConfigField::kNonNegative},
+             {"kv_force", &g.kv_force, ConfigField::kNonNegative}, {"kp_posture", &g.kp_posture, ConfigField::kNonNegative},
+             {"kv_posture", &g.kv_posture, ConfigField::kNonNegative}, {"integral_limit_N_s", &g.integral_limit_N_s}});
   r.numbers(doc, "force_modulation",
-            {{"beta_per_m", &c.modulation.beta, Field::kNonNegative},
-             {"min_force_N", &c.modulation.min_force_N, Field::kNonNegative}});
+            {{"beta_per_m", &c.modulation.beta, ConfigField::kNonNegative},
+             {"min_force_N", &c.modulation.min_force_N, ConfigField::kNonNegative}});
   auto& s = c.safety;
   r.numbers(doc, "safety",
             {{"force_cap_N", &s.force_cap_N}, {"force_stop_N", &s.force_stop_N},
@@ -121,11 +71,11 @@ ScanConfig parse_scan_config(const json& doc, const std::string& path) {
              {"max_joint_accel_rad_per_s2", &s.max_joint_accel_rad_per_s2},
              {"max_joint_jerk_rad_per_s3", &s.max_joint_jerk_rad_per_s3},
              {"posture_speed_rad_per_s", &s.posture_speed_rad_per_s},
-             {"joint_position_margin_rad", &s.joint_position_margin_rad, Field::kNonNegative},
-             {"planning_joint_margin_rad", &s.planning_joint_margin_rad, Field::kNonNegative},
+             {"joint_position_margin_rad", &s.joint_position_margin_rad, ConfigField::kNonNegative},
+             {"planning_joint_margin_rad", &s.planning_joint_margin_rad, ConfigField::kNonNegative},
              {"joint_velocity_fraction", &s.joint_velocity_fraction},
              {"soft_velocity_fraction", &s.soft_velocity_fraction},
-             {"soft_velocity_damping_Nms", &s.soft_velocity_damping_Nms, Field::kNonNegative}, {"torque_fraction", &s.torque_fraction},
+             {"soft_velocity_damping_Nms", &s.soft_velocity_damping_Nms, ConfigField::kNonNegative}, {"torque_fraction", &s.torque_fraction},
              {"stale_sensor_s", &s.stale_sensor_s}});
   if (doc.contains("safety")) {
     const json& js = doc.at("safety");
@@ -137,36 +87,17 @@ ScanConfig parse_scan_config(const json& doc, const std::string& path) {
   auto& k = c.contact;
   double bias_samples = k.ft_bias_samples;
   r.numbers(doc, "contact",
-            {{"clearance_m", &k.clearance_m, Field::kNonNegative}, {"standoff_m", &k.standoff_m, Field::kNonNegative}, {"approach_speed_m_per_s", &k.approach_speed_m_per_s},
+            {{"clearance_m", &k.clearance_m, ConfigField::kNonNegative}, {"standoff_m", &k.standoff_m, ConfigField::kNonNegative}, {"approach_speed_m_per_s", &k.approach_speed_m_per_s},
              {"contact_threshold_N", &k.contact_threshold_N}, {"max_approach_m", &k.max_approach_m},
-             {"settle_force_tolerance_N", &k.settle_force_tolerance_N}, {"retract_m", &k.retract_m, Field::kNonNegative},
+             {"settle_force_tolerance_N", &k.settle_force_tolerance_N}, {"retract_m", &k.retract_m, ConfigField::kNonNegative},
              {"ft_bias_samples", &bias_samples}});
   k.ft_bias_samples = static_cast<int>(bias_samples);
   double window = c.replay.pod_window;
   r.numbers(doc, "replay",
             {{"pod_window", &window}, {"contact_on_N", &c.replay.contact_on_N}, {"contact_off_N", &c.replay.contact_off_N},
-             {"pose_smoothing_s", &c.replay.pose_smoothing_s, Field::kNonNegative},
+             {"pose_smoothing_s", &c.replay.pose_smoothing_s, ConfigField::kNonNegative},
              {"max_normal_deviation_rad", &c.replay.max_normal_deviation_rad}});
   c.replay.pod_window = static_cast<int>(window);
-  auto& m = c.sim;
-  double w = m.image_width, h = m.image_height, seed = static_cast<double>(m.seed);
-  r.numbers(doc, "sim",
-            {{"image_rate_hz", &m.image_rate_hz}, {"image_width", &w}, {"image_height", &h},
-             {"seed", &seed, Field::kNonNegative}, {"joint_damping", &m.joint_damping, Field::kNonNegative},
-             {"joint_friction", &m.joint_friction, Field::kNonNegative},
-             {"payload_error_kg", &m.payload_error_kg, Field::kNonNegative},
-             {"torque_noise_Nm", &m.torque_noise_Nm, Field::kNonNegative},
-             {"fault_ft_nonfinite_at_s", &m.fault_ft_nonfinite_at_s, Field::kAny},
-             {"fault_ft_freeze_at_s", &m.fault_ft_freeze_at_s, Field::kAny}});
-  m.image_width = static_cast<int>(w);
-  m.image_height = static_cast<int>(h);
-  m.seed = static_cast<std::uint64_t>(seed);
-  if (doc.contains("sim")) {
-    const json& js = doc.at("sim");
-    if (js.contains("images")) m.images = js.at("images").get<bool>();
-    if (js.contains("initial_q_rad"))
-      for (int i = 0; i < 7; ++i) m.initial_q[i] = js.at("initial_q_rad").at(i).get<double>();
-  }
   if (doc.contains("record_rate_hz")) c.record_rate_hz = doc.at("record_rate_hz").get<double>();
 
   // Relations between fields.
@@ -184,9 +115,6 @@ ScanConfig parse_scan_config(const json& doc, const std::string& path) {
   if (!(c.record_rate_hz > 0.0 && c.record_rate_hz <= 1000.0)) r.fail("record_rate_hz must be in (0, 1000]");
   if (k.ft_bias_samples < 1) r.fail("contact.ft_bias_samples must be at least 1");
   if (c.replay.pod_window < 3) r.fail("replay.pod_window must be at least 3");
-  if (m.image_width < 16 || m.image_height < 16 || m.image_width > 2048 || m.image_height > 2048)
-    r.fail("sim.image_width and sim.image_height must be in [16, 2048]");
-  if (!m.initial_q.allFinite()) r.fail("sim.initial_q_rad is not finite");
   return c;
 }
 
@@ -196,8 +124,6 @@ json scan_config_json(const ScanConfig& c) {
   const auto& g = c.gains;
   const auto& s = c.safety;
   const auto& k = c.contact;
-  const auto& m = c.sim;
-  std::vector<double> q0(m.initial_q.data(), m.initial_q.data() + 7);
   return {
       {"format", "robus-scan-config"},
       {"format_version", "1.0"},
@@ -236,12 +162,6 @@ json scan_config_json(const ScanConfig& c) {
        {{"pod_window", c.replay.pod_window}, {"contact_on_N", c.replay.contact_on_N},
         {"contact_off_N", c.replay.contact_off_N}, {"pose_smoothing_s", c.replay.pose_smoothing_s},
         {"max_normal_deviation_rad", c.replay.max_normal_deviation_rad}}},
-      {"sim",
-       {{"images", m.images}, {"image_rate_hz", m.image_rate_hz}, {"image_width", m.image_width},
-        {"image_height", m.image_height}, {"seed", m.seed}, {"initial_q_rad", q0},
-        {"joint_damping", m.joint_damping}, {"joint_friction", m.joint_friction},
-        {"payload_error_kg", m.payload_error_kg}, {"torque_noise_Nm", m.torque_noise_Nm},
-        {"fault_ft_nonfinite_at_s", m.fault_ft_nonfinite_at_s}, {"fault_ft_freeze_at_s", m.fault_ft_freeze_at_s}}},
       {"record_rate_hz", c.record_rate_hz}};
 }
 

@@ -1,14 +1,13 @@
 #pragma once
 // Configuration of a robot scan (execute-scan --config C.json; schema:
 // schemas/scan-config.schema.json). Every field has a default, so an empty object {} is a
-// valid configuration for the Panda and the digital phantom.
+// valid configuration for the Panda and the digital phantom. The "sim" section belongs to the
+// simulated bench (lib/bench/bench_config.h): it is validated by the schema here and read there.
 #include <Eigen/Geometry>
-#include <cstdint>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
-#include "arm/arm_interface.h"
 #include "control/unified_controller.h"
 
 namespace robus::scan {
@@ -65,35 +64,23 @@ struct ReplayOptions {
   double max_normal_deviation_rad = 0.5;  // POD directions farther than this from the probe axis are not used
 };
 
-// The simulated arm (`--arm sim`).
-struct SimulatedArmConfig {
-  bool images = true;
-  double image_rate_hz = 7.0;
-  int image_width = 256, image_height = 256;
-  std::uint64_t seed = 1;
-  arm::Vector7d initial_q = (arm::Vector7d() << 0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785).finished();
-  double joint_damping = 0.4, joint_friction = 0.15, payload_error_kg = 0.25, torque_noise_Nm = 0.02;
-  // Fault injection for tests of the safety stops (negative: never).
-  double fault_ft_nonfinite_at_s = -1.0;
-  double fault_ft_freeze_at_s = -1.0;
-};
-
 struct ScanConfig {
   Eigen::Isometry3d tool = default_tool();              // flange -> probe face centre
-  Eigen::Isometry3d base_from_phantom = default_base_from_phantom();  // calibration
+  // Calibration: the phantom (patient) frame in the robot base frame. A configuration without
+  // "phantom_in_base" leaves it to the arm's bench: the simulated bench puts the digital
+  // phantom at a known placement (lib/bench); a real arm needs it given.
+  Eigen::Isometry3d base_from_phantom = Eigen::Isometry3d::Identity();
+  bool calibration_given = false;
   control::ControllerGains gains = default_gains();
   control::ForceModulation modulation{50.0, 3.0};  // beta 50 /m: 1 mm of lag blends 5 % toward F_d,min
   SafetyLimits safety;
   ContactOptions contact;
   ReplayOptions replay;
-  SimulatedArmConfig sim;
   double record_rate_hz = 1000.0;   // robot streams (the images keep their own rate)
   nlohmann::json source;            // the JSON it came from (recorded into the session)
 
   // 0.18 m along the flange axis, the probe's z (toward its tail) pointing back at the flange.
   static Eigen::Isometry3d default_tool();
-  // The digital phantom's bench placement (sim::SimulatedArmOptions::default_phantom_placement).
-  static Eigen::Isometry3d default_base_from_phantom();
   // Gains tuned on the simulated Panda over the transverse serpentine (stiffer motion gains and
   // more force damping than the library defaults).
   static control::ControllerGains default_gains();

@@ -249,9 +249,10 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
   const double time_budget_s = arm.joint_state().t + ref_.duration() + 180.0;
   const int record_every = std::max(1, static_cast<int>(std::lround(1.0 / (c.record_rate_hz * dt))));
   const std::size_t expected_rows = static_cast<std::size_t>(expected_s / (dt * record_every)) + 16;
-  const std::size_t expected_frames = static_cast<std::size_t>(expected_s * std::max(1.0, c.sim.image_rate_hz)) + 16;
-  rec.reserve(expected_rows, c.sim.images ? expected_frames : 0,
-              c.sim.images ? static_cast<std::size_t>(c.sim.image_width) * c.sim.image_height : 0);
+  const arm::UltrasoundStreamInfo images = arm.ultrasound_stream();
+  const std::size_t expected_frames = static_cast<std::size_t>(expected_s * std::max(1.0, images.rate_hz)) + 16;
+  rec.reserve(expected_rows, images.present ? expected_frames : 0,
+              images.present ? static_cast<std::size_t>(images.width) * images.height : 0);
   std::vector<float> err_pos[3], err_ori[3], err_force[3], err_nominal[3];
   const std::size_t expected_follow = static_cast<std::size_t>(ref_.duration() / dt) + 1024;
   for (int i = 0; i < 3; ++i)

@@ -2,15 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
+#include <stdexcept>
 
 #include <opencv2/imgproc.hpp>
 
 #include "core/errors.h"
 #include "plan/rib_sweeps.h"
-#include "sim/bmode.h"
-#include "sim/bone_shadow.h"
-#include "sim/phantom.h"
 #include "volume/compounding.h"
 #include "volume/pose_interpolation.h"
 
@@ -48,22 +47,19 @@ ShadowReport measure_shadows(const io::Session& s, const std::string& path, cons
   const bool need_pose = o.truth || !o.near.empty();
   if (need_pose && (!s.probe_pose || s.probe_pose->size() < 2))
     throw InputError(path, "has no probe_pose stream (the truth and the frame selection need the probe pose)");
-  // The imaged area: the simulated probe's fan when the calibration is the simulator's, else the
+  // The imaged area: the known probe's fan when the calibration is that probe's, else the
   // footprint of the frames (pixels non-zero in >= 5 % of them; an area dark in almost every
   // frame, e.g. beneath a rib the whole sweep stays over, then falls out of it).
-  sim::Phantom phantom;
-  sim::ProbeGeometry geometry;
-  geometry.width_px = W;
-  geometry.height_px = H;
-  const sim::BModeSimulator simulator(phantom, geometry);
-  const double calibration_error = (simulator.image_to_probe() - us.image_to_probe).cwiseAbs().maxCoeff();
-  const bool simulated = calibration_error < 1e-6 && std::abs(simulator.spacing_x_m() - us.spacing_x_m) < 1e-9;
-  if (o.truth && !simulated)
-    throw InputError(path, "the shadow truth needs frames of the simulated probe; this image calibration differs (by " +
-                               std::to_string(calibration_error) + " m)");
+  if (o.truth && (!o.truth_source || !o.probe))
+    throw std::logic_error("measure_shadows: the truth needs a ShadowTruth and its KnownProbe");
+  double calibration_error = std::numeric_limits<double>::infinity();
+  const bool known = o.probe && o.probe->matches(us, &calibration_error);
+  if (o.truth && !known)
+    throw InputError(path, "the shadow truth needs frames of " + o.probe->name() +
+                               "; this image calibration differs (by " + std::to_string(calibration_error) + " m)");
   std::vector<std::uint8_t> mask;
-  if (simulated) {
-    mask.assign(simulator.fan_mask().datastart, simulator.fan_mask().dataend);
+  if (known) {
+    mask = o.probe->fan_mask();
   } else {
     std::vector<const std::uint8_t*> all;
     for (std::size_t i = 0; i < us.size(); ++i) all.push_back(us.frame(i));
@@ -80,7 +76,9 @@ ShadowReport measure_shadows(const io::Session& s, const std::string& path, cons
 
   ShadowReport rep;
   rep.frames_total = us.size();
-  rep.fan_source = simulated ? "the simulated probe's fan" : "the footprint of the frames";
+  rep.fan_source = known ? o.probe->name() + "'s fan" : "the footprint of the frames";
+  if (o.truth) rep.truth_definition = o.truth_source->definition();
+  std::vector<std::uint8_t> truth_shadow, truth_fan;
   rep.fan_is_curvilinear = fan.valid;
   std::vector<std::uint8_t> shadow;
   for (std::size_t i = 0; i < us.size(); ++i) {
@@ -114,11 +112,11 @@ ShadowReport measure_shadows(const io::Session& s, const std::string& path, cons
       Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
       pose.linear() = ip.orientation.normalized().toRotationMatrix();
       pose.translation() = ip.position;
-      const auto truth = sim::bone_shadow_truth(phantom, geometry, pose, us.image_to_probe, us.spacing_x_m, W, H);
+      o.truth_source->frame_truth(pose, us, truth_shadow, truth_fan);
       long n_truth = 0, n_fan = 0;
       for (std::size_t k = 0; k < mask.size(); ++k) {
-        if (!mask[k] || !truth.fan[k]) continue;
-        const bool a = shadow[k] != 0, b = truth.shadow[k] != 0;
+        if (!mask[k] || !truth_fan[k]) continue;
+        const bool a = shadow[k] != 0, b = truth_shadow[k] != 0;
         ++n_fan;
         n_truth += b;
         rep.true_positive += a && b;
@@ -142,17 +140,18 @@ ShadowReport measure_shadows(const io::Session& s, const std::string& path, cons
     std::vector<cv::Mat> panels;
     for (const auto& f : top) {
       image::detect_acoustic_shadow(us.frame(f.index), W, H, mask, o.detect, &shadow, &fan);
-      std::optional<sim::BoneShadowTruth> truth;
+      bool with_truth = false;
       if (o.truth) {
         const auto ip = volume::interpolate_pose(ps, f.t_s);
         Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
         pose.linear() = ip.orientation.normalized().toRotationMatrix();
         pose.translation() = ip.position;
-        truth = sim::bone_shadow_truth(phantom, geometry, pose, us.image_to_probe, us.spacing_x_m, W, H);
+        o.truth_source->frame_truth(pose, us, truth_shadow, truth_fan);
+        with_truth = true;
       }
       char label[96];
       std::snprintf(label, sizeof label, "#%zu t=%.1fs %.0f%%", f.index, f.t_s, 100.0 * f.fraction);
-      panels.push_back(panel(us.frame(f.index), W, H, shadow, truth ? &truth->shadow : nullptr, label));
+      panels.push_back(panel(us.frame(f.index), W, H, shadow, with_truth ? &truth_shadow : nullptr, label));
     }
     cv::hconcat(panels, rep.picture);
   }
@@ -203,8 +202,7 @@ nlohmann::json shadow_report_json(const ShadowReport& r, const ShadowReportOptio
   if (o.truth) {
     const double tp = static_cast<double>(r.true_positive);
     const auto ratio = [](double a, double b) { return b > 0 ? nlohmann::json(a / b) : nlohmann::json(); };
-    j["truth"] = {{"definition", "pixels of the imaged area more than 1 mm beyond the first bone along their beam "
-                                 "(the phantom's geometry, sim/bone_shadow.h)"},
+    j["truth"] = {{"definition", r.truth_definition},
                   {"shadow_pixels", r.truth_pixels},
                   {"imaged_pixels", r.truth_imaged_pixels},
                   {"shadow_fraction", r.truth_fraction()},

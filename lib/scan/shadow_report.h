@@ -2,9 +2,10 @@
 // The fraction of shadowed image area in a scan session (the paper's argument for the
 // under-rib sweep: ribs cast acoustic shadows, dark and non-diagnostic areas beneath them).
 // Frames without an image (no contact) are left out; the imaged area is the probe's footprint
-// in the frames (the fan); shadows are measured per frame by image/acoustic_shadow.h. On a
-// session of the digital phantom the geometric shadow truth (sim/bone_shadow.h) can be
-// compared pixel by pixel.
+// in the frames (the fan); shadows are measured per frame by image/acoustic_shadow.h. The
+// report knows no simulator: a caller that knows the probe (the digital phantom's simulated
+// probe, lib/bench/simulated_probe.h) passes its fan, and, only when asked to compare, the true
+// shadow of each frame, pixel by pixel.
 #include <Eigen/Core>
 #include <limits>
 #include <optional>
@@ -19,9 +20,35 @@
 
 namespace robus::scan {
 
+// A probe whose image geometry is known: when a session's image calibration is this probe's,
+// its fan is the imaged area (instead of the footprint of the frames).
+class KnownProbe {
+ public:
+  virtual ~KnownProbe() = default;
+  virtual std::string name() const = 0;  // e.g. "the simulated probe"
+  // Whether the stream's frames are this probe's (image_to_probe within 1e-6 m, the same pixel
+  // spacing); `calibration_error` = the largest difference of image_to_probe (m).
+  virtual bool matches(const io::UltrasoundStream& stream, double* calibration_error) const = 0;
+  // width x height of the stream, 255 = inside the fan.
+  virtual std::vector<std::uint8_t> fan_mask() const = 0;
+};
+
+// The true shadow of a frame, where the anatomy is known (the digital phantom's bones).
+class ShadowTruth {
+ public:
+  virtual ~ShadowTruth() = default;
+  virtual std::string definition() const = 0;
+  // At this probe pose (phantom frame), for frames of `stream`'s calibration: shadow (255 =
+  // beneath bone along its beam) and fan (255 = in the fan of a beam in contact), row-major.
+  virtual void frame_truth(const Eigen::Isometry3d& probe_pose, const io::UltrasoundStream& stream,
+                           std::vector<std::uint8_t>& shadow, std::vector<std::uint8_t>& fan) const = 0;
+};
+
 struct ShadowReportOptions {
   image::ShadowOptions detect;
-  bool truth = false;                       // compare with the phantom's geometric shadow truth
+  const KnownProbe* probe = nullptr;        // the probe the frames may come from (null: unknown)
+  bool truth = false;                       // compare with the true shadow (needs truth_source and probe)
+  const ShadowTruth* truth_source = nullptr;
   // Only frames whose probe position lies within `within_m` of this polyline (e.g. the rib
   // boundary of RIBS.json); empty = every frame.
   std::vector<Eigen::Vector3d> near;
@@ -45,6 +72,7 @@ struct ShadowReport {
   // Truth (when asked): pixels of the imaged area beneath bone, and the agreement of the measure.
   long truth_pixels = 0, truth_imaged_pixels = 0, true_positive = 0, false_positive = 0, false_negative = 0;
   std::string fan_source;
+  std::string truth_definition;   // ShadowTruth::definition() when compared
   bool fan_is_curvilinear = false;
   std::vector<FrameShadow> frames;
   cv::Mat picture;                // BGR: the most shadowed frames with the shadow tinted
@@ -55,7 +83,7 @@ struct ShadowReport {
 };
 
 // `path` names the session in error messages (InputError: no ultrasound, no probe pose for the
-// truth or the selection, a calibration that is not the simulated probe's for the truth).
+// truth or the selection, a calibration that is not the known probe's for the truth).
 ShadowReport measure_shadows(const io::Session& session, const std::string& path, const ShadowReportOptions& options);
 
 nlohmann::json shadow_report_json(const ShadowReport& report, const ShadowReportOptions& options);

@@ -10,18 +10,6 @@
 
 namespace robus::scan {
 
-const char* to_string(StiffnessStatus s) {
-  switch (s) {
-    case StiffnessStatus::kOk: return "ok";
-    case StiffnessStatus::kNoContact: return "no_contact";
-    case StiffnessStatus::kForceLimit: return "force_limit";
-    case StiffnessStatus::kSafetyStop: return "safety_stop";
-    case StiffnessStatus::kNonMonotonic: return "non_monotonic";
-    case StiffnessStatus::kUnreachable: return "unreachable";
-  }
-  return "?";
-}
-
 StiffnessMeasurement measure_stiffness(const control::RobotModel& model, arm::Arm& arm, const ScanConfig& config,
                                        const Eigen::Vector3d& point, const Eigen::Vector3d& normal_in,
                                        const Eigen::Vector3d& array_axis, const StiffnessProbeOptions& o) {
@@ -58,7 +46,6 @@ StiffnessMeasurement measure_stiffness(const control::RobotModel& model, arm::Ar
   }
   ScanConfig c = config;
   c.modulation.beta = 0.0;           // a stiffness probe holds its point: no modulation
-  c.sim.images = false;
   c.record_rate_hz = 1000.0;
   c.safety.force_rate_N_per_s = std::max(c.safety.force_rate_N_per_s, 2.0 * (o.force_end_N - o.force_start_N) / o.ramp_s);
   // A touch starts from rest. After a stop (a force limit, say) the arm may still be moving:

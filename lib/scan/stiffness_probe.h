@@ -1,5 +1,5 @@
 #pragma once
-// measureStiffness: touch one surface point with the arm and fit its linear stiffness — the
+// measure_stiffness: touch one surface point with the arm and fit its linear stiffness — the
 // primitive behind the paper's rib delineation ("Refining Vision-based Ultrasound Paths with
 // Touch"). The probe approaches the point along its normal until contact, the desired force
 // follows a ramp from `force_start_N` to `force_end_N`, the displacement along the normal comes
@@ -12,6 +12,7 @@
 
 #include "arm/arm_interface.h"
 #include "control/robot_model.h"
+#include "ribs/stiffness_measurement.h"
 #include "scan/scan_config.h"
 
 namespace robus::scan {
@@ -25,20 +26,10 @@ struct StiffnessProbeOptions {
   double min_displacement_m = 5e-4;  // the ramp must move the probe at least this far
 };
 
-enum class StiffnessStatus { kOk, kNoContact, kForceLimit, kSafetyStop, kNonMonotonic, kUnreachable };
-const char* to_string(StiffnessStatus status);
-
-struct StiffnessMeasurement {
-  StiffnessStatus status = StiffnessStatus::kOk;
-  std::string detail;                     // why it failed
-  Eigen::Vector3d point = Eigen::Vector3d::Zero();   // the touched point (phantom frame)
-  double stiffness_N_per_m = 0.0;
-  double r2 = 0.0;                        // of the linear fit
-  double displacement_m = 0.0;            // travel along the normal over the ramp
-  double duration_s = 0.0;                // arm time of the whole touch
-  int samples = 0;                        // (force, displacement) pairs in the fit
-  bool ok() const { return status == StiffnessStatus::kOk; }
-};
+// The result of a touch is the rib delineation's input type (lib/ribs): the sensing implements
+// what the algorithm asks for.
+using ribs::StiffnessMeasurement;
+using ribs::StiffnessStatus;
 
 // Touch `point` (phantom frame) along `normal` (outward skin normal, phantom frame) with the
 // probe array along `array_axis` (projected). Never throws for a failed touch: the status says

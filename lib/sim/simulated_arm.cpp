@@ -20,10 +20,22 @@ Eigen::Isometry3d SimulatedArmOptions::default_phantom_placement() {
   return T;
 }
 
-SimulatedArm::SimulatedArm(const control::RobotModel& model, const Phantom& phantom, const SimulatedArmOptions& o)
-    : model_(model), phantom_(phantom), o_(o), contact_(phantom, o.contact), ft_(o.ft), rng_(o.seed) {
-  m_ = mj_copyModel(nullptr, model.mujoco());
-  nominal_ = mj_copyModel(nullptr, model.mujoco());
+namespace {
+
+robot::SerialChain plant_chain(const std::string& urdf_text, const SimulatedArmOptions& o) {
+  robot::SerialChainOptions co;
+  co.tip_link = o.tip_link;
+  return robot::load_serial_chain(urdf_text, co);
+}
+
+}  // namespace
+
+SimulatedArm::SimulatedArm(const std::string& urdf_text, const Phantom& phantom, const SimulatedArmOptions& o)
+    : chain_(plant_chain(urdf_text, o)), phantom_(phantom), o_(o), contact_(phantom, o.contact), ft_(o.ft),
+      rng_(o.seed) {
+  if (!o_.tool.matrix().allFinite()) throw std::invalid_argument("simulated arm: non-finite tool transform");
+  m_ = mj_copyModel(nullptr, chain_.mujoco.get());
+  nominal_ = mj_copyModel(nullptr, chain_.mujoco.get());
   if (!m_ || !nominal_) throw RuntimeFailure("cannot copy the MuJoCo model of the arm");
   if (m_->nv != 7 || m_->nq != 7) throw RuntimeFailure("the simulated arm needs a 7-DOF MuJoCo model");
   m_->opt.timestep = o_.timestep_s;
@@ -32,8 +44,8 @@ SimulatedArm::SimulatedArm(const control::RobotModel& model, const Phantom& phan
     m_->dof_damping[i] = o_.joint_damping;
     m_->dof_frictionloss[i] = o_.joint_friction;
   }
-  body_ = mj_name2id(m_, mjOBJ_BODY, model.lastMovingLink().c_str());
-  if (body_ < 0) throw RuntimeFailure("MuJoCo model has no body " + model.lastMovingLink());
+  body_ = mj_name2id(m_, mjOBJ_BODY, chain_.last_moving_link.c_str());
+  if (body_ < 0) throw RuntimeFailure("MuJoCo model has no body " + chain_.last_moving_link);
   // Payload error: extra mass at an offset, folded into the body's mass and centre of mass.
   const double m0 = m_->body_mass[body_], dm = o_.payload_error_kg;
   if (dm > 0.0) {
@@ -62,7 +74,7 @@ Eigen::Isometry3d SimulatedArm::probe_in_base() const {
   Eigen::Isometry3d body = Eigen::Isometry3d::Identity();
   body.translation() = Eigen::Map<const Eigen::Vector3d>(d_->xpos + 3 * body_);
   body.linear() = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(d_->xmat + 9 * body_);
-  return body * model_.flangeOffset() * model_.toolTransform();
+  return body * chain_.flange_offset * o_.tool;
 }
 
 Eigen::Isometry3d SimulatedArm::probe_in_phantom() const { return phantom_from_base_ * probe_in_base(); }
@@ -86,8 +98,8 @@ void SimulatedArm::sense() {
   Eigen::Isometry3d body = Eigen::Isometry3d::Identity();
   body.translation() = Eigen::Map<const Eigen::Vector3d>(d_->xpos + 3 * body_);
   body.linear() = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(d_->xmat + 9 * body_);
-  const Eigen::Isometry3d flange = body * model_.flangeOffset();
-  const Eigen::Isometry3d probe = flange * model_.toolTransform();
+  const Eigen::Isometry3d flange = body * chain_.flange_offset;
+  const Eigen::Isometry3d probe = flange * o_.tool;
   const ContactState& c = contact_.state();
   const Eigen::Matrix3d R_bp = o_.base_from_phantom.linear();
   const Eigen::Vector3d f_env = -(R_bp * c.force_on_probe);

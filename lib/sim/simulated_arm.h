@@ -1,6 +1,7 @@
 #pragma once
-// The simulated arm (`--arm sim`): a MuJoCo plant built from the same URDF as the controller's
-// model but deliberately different from it — joint damping and friction, a payload error, torque
+// The simulated arm (`--arm sim`): a MuJoCo plant compiled from the same URDF as the controller's
+// model (its own robot::SerialChain, never the controller's RobotModel) but deliberately
+// different from it — joint damping and friction, a payload error, torque
 // noise — stepped at 1 kHz, carrying the probe and pressing on the digital phantom through the
 // tissue-contact model, with a wrist F/T sensor (noise, bias) and B-mode images from the probe
 // pose. Like a real Franka it compensates gravity itself, with its own nominal model (which does
@@ -9,12 +10,13 @@
 #include <memory>
 #include <optional>
 #include <random>
+#include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
 
 #include "arm/arm_interface.h"
-#include "control/robot_model.h"
+#include "robot/serial_chain.h"
 #include "sim/bmode.h"
 #include "sim/phantom.h"
 #include "sim/sensors.h"
@@ -26,6 +28,10 @@ struct mjData_;
 namespace robus::sim {
 
 struct SimulatedArmOptions {
+  // The probe on the flange: flange -> probe face centre (the scan configuration's tool), and
+  // the flange link (empty: the URDF's single leaf link).
+  Eigen::Isometry3d tool = Eigen::Isometry3d::Identity();
+  std::string tip_link;
   double timestep_s = 0.001;
   arm::Vector7d initial_q = (arm::Vector7d() << 0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785).finished();
   double joint_damping = 0.4;        // N m s / rad, every joint (the controller's model has none)
@@ -60,7 +66,9 @@ struct SimulatedImage {
 
 class SimulatedArm : public arm::Arm {
  public:
-  SimulatedArm(const control::RobotModel& model, const Phantom& phantom, const SimulatedArmOptions& options = {});
+  // `urdf_text`: the arm's URDF (robot::read_urdf). Throws std::invalid_argument for a URDF that
+  // is not a serial 7-DOF arm, RuntimeFailure when MuJoCo cannot build the plant.
+  SimulatedArm(const std::string& urdf_text, const Phantom& phantom, const SimulatedArmOptions& options = {});
   ~SimulatedArm() override;
   SimulatedArm(const SimulatedArm&) = delete;
   SimulatedArm& operator=(const SimulatedArm&) = delete;
@@ -72,6 +80,9 @@ class SimulatedArm : public arm::Arm {
   void command(const arm::Vector7d& tau) override;
   bool gravity_compensated() const override { return true; }
   void wait_cycle() override;
+  arm::UltrasoundStreamInfo ultrasound_stream() const override {
+    return {o_.images, o_.image_rate_hz, o_.probe.width_px, o_.probe.height_px};
+  }
   bool latest_ultrasound(arm::UltrasoundFrame& frame) const override;
 
   // Ground truth for tests and figures.
@@ -86,7 +97,7 @@ class SimulatedArm : public arm::Arm {
  private:
   void sense();
 
-  const control::RobotModel& model_;
+  robot::SerialChain chain_;  // the plant's own copy of the description
   const Phantom& phantom_;
   SimulatedArmOptions o_;
   mjModel_* m_ = nullptr;     // the plant (with damping, friction, payload)

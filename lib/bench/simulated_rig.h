@@ -1,5 +1,5 @@
 #pragma once
-// `record-freehand --simulate`: the digital phantom's expert (sim::simulate_freehand_exam)
+// `record-freehand --simulate` (part of the simulated bench, lib/bench): the digital phantom's expert (sim::simulate_freehand_exam)
 // played in real time through loopback protocol peers - an RDT sensor carrying the expert's
 // force as raw counts in the F/T sensor's frame, an OpenIGTLink server carrying the tracked
 // marker pose (mm, tracker frame) and B-mode frames rendered at the tracked pose - so the
@@ -12,6 +12,12 @@
 #include "sim/expert.h"
 
 namespace robus::record {
+struct RecorderOptions;
+}
+
+namespace robus::bench {
+
+using record::Calibration;
 
 struct SimulatedRigOptions {
   std::uint64_t seed = 1;
@@ -41,16 +47,15 @@ class SimulatedRig {
   sim::ExamResult exam_;
   Calibration calibration_;
   std::chrono::steady_clock::time_point epoch_;
-  std::unique_ptr<RdtSensorPeer> ft_;
-  std::unique_ptr<IgtlServerPeer> igtl_;
+  std::unique_ptr<record::RdtSensorPeer> ft_;
+  std::unique_ptr<record::IgtlServerPeer> igtl_;
 };
 
-struct RecorderOptions;
 // Points the recorder's sources, calibration, narration and (when not set) duration at the rig.
-void configure_for_rig(RecorderOptions& o, const SimulatedRig& rig);
+void configure_for_rig(record::RecorderOptions& o, const SimulatedRig& rig);
 
 // The simulated rig's calibration (marker 12 cm up the handle, sensor 9 cm behind the face and
 // turned 30 degrees, tracker off to the side of the phantom).
 Calibration simulated_rig_calibration();
 
-}  // namespace robus::record
+}  // namespace robus::bench

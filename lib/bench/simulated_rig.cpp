@@ -1,4 +1,4 @@
-#include "record/simulate.h"
+#include "bench/simulated_rig.h"
 
 #include <algorithm>
 #include <cmath>
@@ -10,7 +10,9 @@
 #include "sim/bmode.h"
 #include "sim/phantom.h"
 
-namespace robus::record {
+namespace robus::bench {
+
+using namespace record;
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
@@ -168,4 +170,4 @@ std::vector<std::pair<double, std::string>> SimulatedRig::narration() const {
   return lines;
 }
 
-}  // namespace robus::record
+}  // namespace robus::bench

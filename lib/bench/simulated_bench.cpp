@@ -1,0 +1,103 @@
+#include "bench/simulated_bench.h"
+
+#include <stdexcept>
+#include <vector>
+
+#include "core/errors.h"
+#include "scan/config_reader.h"
+
+namespace robus::bench {
+
+SimulatedBenchConfig read_bench_config(const scan::ScanConfig& config, const std::string& path) {
+  SimulatedBenchConfig m;
+  const nlohmann::json& doc = config.source;
+  if (!doc.is_object()) return m;
+  const scan::ConfigReader r(path);
+  using F = scan::ConfigField;
+  double w = m.image_width, h = m.image_height, seed = static_cast<double>(m.seed);
+  r.numbers(doc, "sim",
+            {{"image_rate_hz", &m.image_rate_hz}, {"image_width", &w}, {"image_height", &h},
+             {"seed", &seed, F::kNonNegative}, {"joint_damping", &m.joint_damping, F::kNonNegative},
+             {"joint_friction", &m.joint_friction, F::kNonNegative},
+             {"payload_error_kg", &m.payload_error_kg, F::kNonNegative},
+             {"torque_noise_Nm", &m.torque_noise_Nm, F::kNonNegative},
+             {"fault_ft_nonfinite_at_s", &m.fault_ft_nonfinite_at_s, F::kAny},
+             {"fault_ft_freeze_at_s", &m.fault_ft_freeze_at_s, F::kAny}});
+  m.image_width = static_cast<int>(w);
+  m.image_height = static_cast<int>(h);
+  m.seed = static_cast<std::uint64_t>(seed);
+  if (doc.contains("sim")) {
+    const nlohmann::json& js = doc.at("sim");
+    if (js.contains("images")) m.images = js.at("images").get<bool>();
+    if (js.contains("initial_q_rad"))
+      for (int i = 0; i < 7; ++i) m.initial_q[i] = js.at("initial_q_rad").at(i).get<double>();
+  }
+  if (m.image_width < 16 || m.image_height < 16 || m.image_width > 2048 || m.image_height > 2048)
+    r.fail("sim.image_width and sim.image_height must be in [16, 2048]");
+  if (!m.initial_q.allFinite()) r.fail("sim.initial_q_rad is not finite");
+  return m;
+}
+
+nlohmann::json bench_config_json(const SimulatedBenchConfig& m) {
+  const std::vector<double> q0(m.initial_q.data(), m.initial_q.data() + 7);
+  return {{"images", m.images},
+          {"image_rate_hz", m.image_rate_hz},
+          {"image_width", m.image_width},
+          {"image_height", m.image_height},
+          {"seed", m.seed},
+          {"initial_q_rad", q0},
+          {"joint_damping", m.joint_damping},
+          {"joint_friction", m.joint_friction},
+          {"payload_error_kg", m.payload_error_kg},
+          {"torque_noise_Nm", m.torque_noise_Nm},
+          {"fault_ft_nonfinite_at_s", m.fault_ft_nonfinite_at_s},
+          {"fault_ft_freeze_at_s", m.fault_ft_freeze_at_s}};
+}
+
+Eigen::Isometry3d phantom_placement() { return sim::SimulatedArmOptions::default_phantom_placement(); }
+
+void apply_bench_calibration(scan::ScanConfig& config) {
+  if (!config.calibration_given) config.base_from_phantom = phantom_placement();
+}
+
+scan::ScanConfig default_bench_scan_config() {
+  scan::ScanConfig c = scan::parse_scan_config(nlohmann::json::object(), "<defaults>");
+  apply_bench_calibration(c);
+  return c;
+}
+
+nlohmann::json effective_config_json(const scan::ScanConfig& config, const SimulatedBenchConfig& bench) {
+  nlohmann::json j = scan::scan_config_json(config);
+  j["sim"] = bench_config_json(bench);
+  return j;
+}
+
+sim::SimulatedArmOptions simulated_arm_options(const scan::ScanConfig& config, const SimulatedBenchConfig& bench) {
+  sim::SimulatedArmOptions so;
+  so.tool = config.tool;
+  so.base_from_phantom = config.base_from_phantom;
+  so.initial_q = bench.initial_q;
+  so.joint_damping = bench.joint_damping;
+  so.joint_friction = bench.joint_friction;
+  so.payload_error_kg = bench.payload_error_kg;
+  so.torque_noise_Nm = bench.torque_noise_Nm;
+  so.seed = bench.seed;
+  so.ft.seed = bench.seed + 11;
+  so.images = bench.images;
+  so.image_rate_hz = bench.image_rate_hz;
+  so.probe.width_px = bench.image_width;
+  so.probe.height_px = bench.image_height;
+  so.fault_ft_nonfinite_at_s = bench.fault_ft_nonfinite_at_s;
+  so.fault_ft_freeze_at_s = bench.fault_ft_freeze_at_s;
+  return so;
+}
+
+SimulatedBench::SimulatedBench(const robot::UrdfText& urdf, const sim::SimulatedArmOptions& options) {
+  try {
+    arm_ = std::make_unique<sim::SimulatedArm>(urdf.text, phantom_, options);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(urdf.source, e.what());
+  }
+}
+
+}  // namespace robus::bench

@@ -1,0 +1,74 @@
+#pragma once
+// The simulated bench (`--arm sim`): the digital phantom at its placement and the simulated arm
+// (a MuJoCo plant with the probe and a wrist F/T) pressing on it. This is where the tools
+// compose the simulator with the scan layer, so that lib/scan and lib/control never know
+// whether the arm is simulated.
+//
+// Its settings are the "sim" section of the scan configuration (schemas/scan-config.schema.json
+// validates the whole file; the section is read here, not by lib/scan).
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "arm/arm_interface.h"
+#include "robot/serial_chain.h"
+#include "scan/scan_config.h"
+#include "sim/phantom.h"
+#include "sim/simulated_arm.h"
+
+namespace robus::bench {
+
+// The "sim" section.
+struct SimulatedBenchConfig {
+  bool images = true;
+  double image_rate_hz = 7.0;
+  int image_width = 256, image_height = 256;
+  std::uint64_t seed = 1;
+  arm::Vector7d initial_q = (arm::Vector7d() << 0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785).finished();
+  double joint_damping = 0.4, joint_friction = 0.15, payload_error_kg = 0.25, torque_noise_Nm = 0.02;
+  // Fault injection for tests of the safety stops (negative: never).
+  double fault_ft_nonfinite_at_s = -1.0;
+  double fault_ft_freeze_at_s = -1.0;
+};
+
+// The "sim" section of a parsed scan configuration (config.source; `path` names the file in
+// an InputError). Absent section: the defaults.
+SimulatedBenchConfig read_bench_config(const scan::ScanConfig& config, const std::string& path);
+nlohmann::json bench_config_json(const SimulatedBenchConfig& bench);
+
+// Where the bench puts the digital phantom in the robot base frame
+// (sim::SimulatedArmOptions::default_phantom_placement).
+Eigen::Isometry3d phantom_placement();
+
+// A scan configuration completed for the bench: the phantom's placement as the calibration when
+// the configuration gives none.
+void apply_bench_calibration(scan::ScanConfig& config);
+
+// The defaults of every layer for the bench: parse_scan_config({}) with the bench calibration.
+scan::ScanConfig default_bench_scan_config();
+
+// The scan configuration's effective JSON with the bench's "sim" section (as --print-config
+// shows it and the session records it).
+nlohmann::json effective_config_json(const scan::ScanConfig& config, const SimulatedBenchConfig& bench);
+
+sim::SimulatedArmOptions simulated_arm_options(const scan::ScanConfig& config, const SimulatedBenchConfig& bench);
+
+// The phantom and the arm on it. The arm is built from the URDF text on its own (the controller
+// loads its model from the same text, separately).
+class SimulatedBench {
+ public:
+  SimulatedBench(const robot::UrdfText& urdf, const sim::SimulatedArmOptions& options);
+  SimulatedBench(const SimulatedBench&) = delete;
+  SimulatedBench& operator=(const SimulatedBench&) = delete;
+  sim::SimulatedArm& arm() { return *arm_; }
+  const sim::Phantom& phantom() const { return phantom_; }
+
+ private:
+  sim::Phantom phantom_;
+  std::unique_ptr<sim::SimulatedArm> arm_;
+};
+
+}  // namespace robus::bench
