@@ -98,9 +98,11 @@ std::string strip_geometry(const std::string& urdf_text) {
   return s;
 }
 
-SerialChain load_serial_chain(const std::string& urdf_text, const SerialChainOptions& options) {
-  // ---- Parse and validate with urdfdom.
-  const std::string stripped = strip_geometry(urdf_text);
+namespace {
+
+using JointList = std::vector<urdf::JointConstSharedPtr>;
+
+urdf::ModelInterfaceSharedPtr parse_urdf(const std::string& stripped) {
   urdf::ModelInterfaceSharedPtr urdf;
   try {
     urdf = urdf::parseURDF(stripped);
@@ -108,36 +110,37 @@ SerialChain load_serial_chain(const std::string& urdf_text, const SerialChainOpt
     refuse(std::string("malformed URDF: ") + e.what());
   }
   if (!urdf) refuse("malformed URDF (urdfdom could not parse it)");
-  urdf::LinkConstSharedPtr root = urdf->getRoot();
-  if (!root) refuse("URDF has no root link");
+  if (!urdf->getRoot()) refuse("URDF has no root link");
+  return urdf;
+}
 
-  SerialChain model;
-  model.robot_name = urdf->getName();
-  model.base_link = root->name;
-
-  // Tip link.
-  urdf::LinkConstSharedPtr tip;
-  if (!options.tip_link.empty()) {
-    tip = urdf->getLink(options.tip_link);
-    if (!tip) refuse("tip link '" + options.tip_link + "' is not in the URDF");
-  } else {
-    std::vector<urdf::LinkSharedPtr> links;
-    urdf->getLinks(links);
-    for (const auto& l : links) {
-      if (l->child_links.empty()) {
-        if (tip) {
-          refuse("the URDF tree has several leaf links ('" + tip->name + "', '" + l->name +
-                 "'): name the flange link (tip_link)");
-        }
-        tip = l;
-      }
-    }
-    if (!tip) refuse("URDF has no leaf link");
+// The named link, or the tree's single leaf.
+urdf::LinkConstSharedPtr find_tip(const urdf::ModelInterface& urdf, const std::string& tip_link) {
+  if (!tip_link.empty()) {
+    urdf::LinkConstSharedPtr tip = urdf.getLink(tip_link);
+    if (!tip) refuse("tip link '" + tip_link + "' is not in the URDF");
+    return tip;
   }
-  model.tip_link = tip->name;
+  urdf::LinkConstSharedPtr tip;
+  std::vector<urdf::LinkSharedPtr> links;
+  urdf.getLinks(links);
+  for (const auto& l : links) {
+    if (!l->child_links.empty()) continue;
+    if (tip) {
+      refuse("the URDF tree has several leaf links ('" + tip->name + "', '" + l->name +
+             "'): name the flange link (tip_link)");
+    }
+    tip = l;
+  }
+  if (!tip) refuse("URDF has no leaf link");
+  return tip;
+}
 
-  // Chain root -> tip (walking up from the tip).
-  std::vector<urdf::JointConstSharedPtr> chain;
+// The joints from the root to the tip: exactly 7 revolute/continuous ones, the rest fixed, and
+// no other movable joint anywhere in the tree (MuJoCo would add degrees of freedom).
+JointList serial_joints(const urdf::ModelInterface& urdf, const urdf::LinkConstSharedPtr& root,
+                        const urdf::LinkConstSharedPtr& tip) {
+  JointList chain;
   for (urdf::LinkConstSharedPtr l = tip; l && l != root; l = l->getParent()) {
     if (!l->parent_joint) refuse("link '" + l->name + "' has no parent joint");
     chain.insert(chain.begin(), l->parent_joint);
@@ -155,82 +158,82 @@ SerialChain load_serial_chain(const std::string& urdf_text, const SerialChainOpt
     refuse("the chain " + root->name + " -> " + tip->name + " has " + std::to_string(moving) +
            " revolute/continuous joints, expected exactly 7");
   }
-  {  // No other movable joint anywhere (MuJoCo would add degrees of freedom).
-    int total = 0;
-    for (const auto& [name, j] : urdf->joints_) {
-      if (j && is_moving(*j)) ++total;
-    }
-    if (total != kDof) {
-      refuse("the URDF has " + std::to_string(total) +
-             " movable joints; only a bare serial 7-DOF arm is supported");
-    }
+  int total = 0;
+  for (const auto& [name, j] : urdf.joints_) {
+    if (j && is_moving(*j)) ++total;
   }
+  if (total != kDof) {
+    refuse("the URDF has " + std::to_string(total) + " movable joints; only a bare serial 7-DOF arm is supported");
+  }
+  return chain;
+}
 
-  // Limits, inertials, finiteness; flange offset = fixed joints after the 7th joint.
+JointLimits joint_limits(const urdf::Joint& j) {
+  const auto& ax = j.axis;
+  if (!finite3(ax.x, ax.y, ax.z) || ax.x * ax.x + ax.y * ax.y + ax.z * ax.z < 1e-12) {
+    refuse("joint '" + j.name + "' has a non-finite or zero axis");
+  }
+  JointLimits lim;
+  lim.name = j.name;
+  lim.continuous = j.type == urdf::Joint::CONTINUOUS;
+  if (j.limits) {
+    if (!lim.continuous) {
+      lim.lower = j.limits->lower;
+      lim.upper = j.limits->upper;
+      if (!std::isfinite(lim.lower) || !std::isfinite(lim.upper)) {
+        refuse("joint '" + j.name + "' has non-finite position limits");
+      }
+      if (lim.lower > lim.upper) refuse("joint '" + j.name + "' has lower > upper");
+    }
+    lim.velocity = j.limits->velocity;
+    lim.effort = j.limits->effort;
+    if (!std::isfinite(lim.velocity) || !std::isfinite(lim.effort) || lim.velocity < 0 || lim.effort < 0) {
+      refuse("joint '" + j.name + "' has non-finite or negative velocity/effort limits");
+    }
+  } else if (!lim.continuous) {
+    refuse("revolute joint '" + j.name + "' has no <limit>");
+  }
+  return lim;
+}
+
+void check_inertial(const urdf::Inertial& in, const std::string& link) {
+  check_pose(in.origin, "the inertial of link '" + link + "'");
+  if (!std::isfinite(in.mass) || !finite3(in.ixx, in.iyy, in.izz) || !finite3(in.ixy, in.ixz, in.iyz)) {
+    refuse("link '" + link + "' has a non-finite mass or inertia");
+  }
+}
+
+// Limits and inertials of the moving joints and links; the flange offset = the fixed joints
+// after the 7th joint.
+void read_moving_joints(const urdf::ModelInterface& urdf, const JointList& chain, SerialChain& out) {
   int k = 0;
   urdf::LinkConstSharedPtr last_moving;
   for (const auto& j : chain) {
     if (!is_moving(*j)) {
-      if (last_moving) model.flange_offset = model.flange_offset *
-                                              to_isometry(j->parent_to_joint_origin_transform);
+      if (last_moving) out.flange_offset = out.flange_offset * to_isometry(j->parent_to_joint_origin_transform);
       continue;
     }
-    model.flange_offset.setIdentity();
-    const auto& ax = j->axis;
-    if (!finite3(ax.x, ax.y, ax.z) || ax.x * ax.x + ax.y * ax.y + ax.z * ax.z < 1e-12) {
-      refuse("joint '" + j->name + "' has a non-finite or zero axis");
-    }
-    JointLimits& lim = model.limits[k];
-    lim.name = j->name;
-    lim.continuous = j->type == urdf::Joint::CONTINUOUS;
-    if (j->limits) {
-      if (!lim.continuous) {
-        lim.lower = j->limits->lower;
-        lim.upper = j->limits->upper;
-        if (!std::isfinite(lim.lower) || !std::isfinite(lim.upper)) {
-          refuse("joint '" + j->name + "' has non-finite position limits");
-        }
-        if (lim.lower > lim.upper) refuse("joint '" + j->name + "' has lower > upper");
-      }
-      lim.velocity = j->limits->velocity;
-      lim.effort = j->limits->effort;
-      if (!std::isfinite(lim.velocity) || !std::isfinite(lim.effort) || lim.velocity < 0 ||
-          lim.effort < 0) {
-        refuse("joint '" + j->name + "' has non-finite or negative velocity/effort limits");
-      }
-    } else if (!lim.continuous) {
-      refuse("revolute joint '" + j->name + "' has no <limit>");
-    }
-    urdf::LinkConstSharedPtr child = urdf->getLink(j->child_link_name);
+    out.flange_offset.setIdentity();
+    out.limits[k] = joint_limits(*j);
+    urdf::LinkConstSharedPtr child = urdf.getLink(j->child_link_name);
     if (!child) refuse("joint '" + j->name + "' has no child link");
-    const auto& in = child->inertial;
-    if (!in) refuse("link '" + child->name + "' (moved by '" + j->name + "') has no <inertial>");
-    check_pose(in->origin, "the inertial of link '" + child->name + "'");
-    if (!std::isfinite(in->mass) || !finite3(in->ixx, in->iyy, in->izz) ||
-        !finite3(in->ixy, in->ixz, in->iyz)) {
-      refuse("link '" + child->name + "' has a non-finite mass or inertia");
-    }
-    if (!(in->mass > 0.0)) refuse("link '" + child->name + "' has a non-positive mass");
+    if (!child->inertial) refuse("link '" + child->name + "' (moved by '" + j->name + "') has no <inertial>");
+    check_inertial(*child->inertial, child->name);
+    if (!(child->inertial->mass > 0.0)) refuse("link '" + child->name + "' has a non-positive mass");
     last_moving = child;
     ++k;
   }
-  model.last_moving_link = last_moving->name;
+  out.last_moving_link = last_moving->name;
   // Inertials of fixed links (e.g. a flange or root) must still be finite.
-  {
-    std::vector<urdf::LinkSharedPtr> links;
-    urdf->getLinks(links);
-    for (const auto& l : links) {
-      if (!l->inertial) continue;
-      const auto& in = l->inertial;
-      check_pose(in->origin, "the inertial of link '" + l->name + "'");
-      if (!std::isfinite(in->mass) || !finite3(in->ixx, in->iyy, in->izz) ||
-          !finite3(in->ixy, in->ixz, in->iyz)) {
-        refuse("link '" + l->name + "' has a non-finite mass or inertia");
-      }
-    }
+  std::vector<urdf::LinkSharedPtr> links;
+  urdf.getLinks(links);
+  for (const auto& l : links) {
+    if (l->inertial) check_inertial(*l->inertial, l->name);
   }
+}
 
-  // ---- MuJoCo from the stripped text through a virtual file system.
+// MuJoCo from the stripped text through a virtual file system; hinge k must be dof k.
+void compile_mujoco(const std::string& stripped, const JointList& chain, SerialChain& out) {
   auto vfs = std::make_unique<mjVFS>();
   mj_defaultVFS(vfs.get());
   const char* vname = "robus_robot_model.urdf";
@@ -243,11 +246,11 @@ SerialChain load_serial_chain(const std::string& urdf_text, const SerialChainOpt
   mjModel* m = mj_loadXML(vname, vfs.get(), err, sizeof(err));
   mj_deleteVFS(vfs.get());
   if (!m) refuse(std::string("MuJoCo could not load the URDF: ") + err);
-  model.mujoco.reset(m);
+  out.mujoco.reset(m);
   if (m->nv != kDof || m->nq != kDof) {
     refuse("MuJoCo model has " + std::to_string(m->nv) + " degrees of freedom, expected 7");
   }
-  k = 0;
+  int k = 0;
   for (const auto& j : chain) {
     if (!is_moving(*j)) continue;
     const int id = mj_name2id(m, mjOBJ_JOINT, j->name.c_str());
@@ -255,11 +258,27 @@ SerialChain load_serial_chain(const std::string& urdf_text, const SerialChainOpt
     if (m->jnt_type[id] != mjJNT_HINGE || m->jnt_dofadr[id] != k || m->jnt_qposadr[id] != k) {
       refuse("MuJoCo joint '" + j->name + "' is not hinge number " + std::to_string(k));
     }
-    model.mujoco_joint[k] = id;
+    out.mujoco_joint[k] = id;
     ++k;
   }
-  model.mujoco_body = m->jnt_bodyid[model.mujoco_joint[kDof - 1]];
-  return model;
+  out.mujoco_body = m->jnt_bodyid[out.mujoco_joint[kDof - 1]];
+}
+
+}  // namespace
+
+SerialChain load_serial_chain(const std::string& urdf_text, const SerialChainOptions& options) {
+  const std::string stripped = strip_geometry(urdf_text);
+  const urdf::ModelInterfaceSharedPtr urdf = parse_urdf(stripped);
+  const urdf::LinkConstSharedPtr root = urdf->getRoot();
+  const urdf::LinkConstSharedPtr tip = find_tip(*urdf, options.tip_link);
+  SerialChain chain;
+  chain.robot_name = urdf->getName();
+  chain.base_link = root->name;
+  chain.tip_link = tip->name;
+  const JointList joints = serial_joints(*urdf, root, tip);
+  read_moving_joints(*urdf, joints, chain);
+  compile_mujoco(stripped, joints, chain);
+  return chain;
 }
 
 const char* default_robot_urdf() { return detail::default_robot_urdf(); }
