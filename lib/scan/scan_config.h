@@ -78,6 +78,35 @@ struct SimulatedArmConfig {
   double fault_ft_freeze_at_s = -1.0;
 };
 
+// Tuning numbers of the scan runner: phase time budgets, settle criteria, margins of the run's
+// budget and of the reserved recording, and the generators' constants (docs/scan-runner.md).
+struct RunnerOptions {
+  // Time budgets (s) of the phases that wait for the arm to settle: a phase that does not
+  // complete in its budget ends the scan (kPhaseTimeout, a runtime failure), instead of waiting
+  // forever on a target the arm cannot reach. The follow is bounded by its reference, the
+  // force ramp by its own timeout below.
+  double bias_budget_s = 10.0;
+  double move_budget_s = 120.0;
+  double approach_budget_margin_s = 10.0;  // approach: max_approach_m / approach_speed + this
+  double release_budget_s = 15.0;
+  double retract_budget_s = 30.0;
+  double run_budget_margin_s = 180.0;      // the whole run: the reference's duration + this
+  double reserve_margin_s = 60.0;          // recording reserved for the reference's duration + this
+  // Completion of the move to the start and of the retraction (task-point distances, m).
+  double lift_settle_m = 2e-3;             // the lift is done this close to its target
+  double standoff_settle_m = 3e-3;         // the descent is done at rest this close to the stand-off ...
+  double standoff_settle_far_m = 5e-3;     // ... or this close after standoff_settle_s at rest
+  double standoff_settle_s = 2.0;
+  double rest_speed_m_per_s = 5e-3;        // at rest: task-point speed below this
+  double force_ramp_timeout_s = 3.0;       // the ramp ends unsettled after this + F_d / force rate
+  // Null-space posture generator (its speed is safety.posture_speed_rad_per_s).
+  double posture_accel_rad_per_s2 = 1.0;
+  double posture_jerk_rad_per_s3 = 5.0;
+  double pose_recenter_rad = 0.05;         // the pose generator's orientation anchor moves along past this
+  int brake_min_cycles = 300;              // after a stop, brake at least this many cycles
+  int progress_every_cycles = 100;         // the progress callback's period
+};
+
 struct ScanConfig {
   Eigen::Isometry3d tool = default_tool();              // flange -> probe face centre
   Eigen::Isometry3d base_from_phantom = default_base_from_phantom();  // calibration
@@ -87,6 +116,7 @@ struct ScanConfig {
   ContactOptions contact;
   ReplayOptions replay;
   SimulatedArmConfig sim;
+  RunnerOptions runner;
   double record_rate_hz = 1000.0;   // robot streams (the images keep their own rate)
   nlohmann::json source;            // the JSON it came from (recorded into the session)
 

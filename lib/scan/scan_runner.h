@@ -1,19 +1,34 @@
 #pragma once
 // The scan session runner: a reference (planned sweep or expert replay), the unified
 // motion/force controller and an arm, in one 1 kHz loop with the safety layer around it, and
-// the recording of everything as a robus session.
+// the recording of everything as a robus session. docs/scan-runner.md describes it whole.
 //
-// Phases: bias (F/T zeroed at rest) -> move to the stand-off above the first pose (free space,
-// jerk-limited) -> approach along the probe axis until the contact threshold -> ramp the force
-// to F_d -> follow the reference (contact specification from its normal, force modulation;
-// free space where a replayed expert lifted off) -> release the force -> retract -> done.
+// One cycle, in this order (ScanRunner::run's loop):
+//   sensors      scan/sensor_checks.h: non-finite or stale joint state and F/T, joint position
+//                margin, joint velocity cap; then the whole run's time budget (watchdog);
+//   kinematics   the robot model at the joint state, the F/T on the tissue (bias removed), and
+//                outside the bias phase the force stop;
+//   phase step   scan/scan_phases.h: the phase's target of this cycle (bias -> move -> approach
+//                -> force ramp -> follow -> release -> retract -> done), its entry and the
+//                completions it decides on the sensing alone;
+//   posture      the null-space posture target through a slow jerk-limited generator;
+//   contact spec contact along the phase's normal or free space;
+//   shaping      scan/command_shaping.h: the target projected into the workspace box, the pose
+//                (or joint-space) generator, the force command capped and interpolated; after
+//                the law, the soft joint-velocity limit and the torque saturation;
+//   law          the unified controller (control/unified_controller.h);
+//   completion   the phase completions that depend on this cycle's motion, the phase budgets;
+//   statistics   scan/tracking_statistics.h, in the follow phase;
+//   recording    scan/scan_recording.h, at the record rate, and every new ultrasound frame;
+//   command      the torque to the arm, progress, the next cycle.
 //
 // Safety: motion commands through jerk-limited generators (velocity, acceleration, jerk) and
 // projected into the workspace box; the force command interpolated (rate, acceleration, jerk)
 // and saturated at the cap; torques saturated at a fraction of the URDF effort; joint position
-// and velocity limits, sensed force, stale or non-finite sensor data stop the arm (exit 3) and
-// the recording up to the stop is kept. The cycle allocates nothing: buffers are reserved for
-// the expected duration before the loop starts.
+// and velocity limits, sensed force, stale or non-finite sensor data stop the arm (exit 3),
+// which then brakes to rest if its joint state can be trusted, and the recording up to the stop
+// is kept. A phase that cannot complete in its budget ends the scan (a runtime failure). The
+// cycle allocates nothing: buffers are reserved for the expected duration before the loop.
 #include <functional>
 #include <string>
 #include <vector>
@@ -25,45 +40,12 @@
 #include "io/session.h"
 #include "scan/preflight.h"
 #include "scan/reference_trajectory.h"
+#include "scan/safety.h"
 #include "scan/scan_config.h"
+#include "scan/scan_phases.h"
+#include "scan/tracking_statistics.h"
 
 namespace robus::scan {
-
-enum class ScanPhase : int { kBias = 0, kMoveToStart, kApproach, kForceRamp, kFollow, kRelease, kRetract, kDone };
-const char* to_string(ScanPhase phase);
-
-enum class SafetyEventKind : int {
-  kWorkspaceProjection,    // a motion command was projected into the workspace box
-  kForceCommandSaturated,  // the desired force was saturated at the cap
-  kTorqueSaturated,        // a joint torque was saturated at its effort limit
-  kForceStop,              // sensed force above the stop threshold
-  kJointPositionStop,      // a joint came within the margin of its limit
-  kJointVelocityStop,      // a joint exceeded its velocity limit fraction
-  kStaleSensor,            // F/T or joint state did not update in time
-  kNonFiniteSensor,        // NaN or infinite joint state or F/T
-  kCommandRefused,         // the arm refused a command
-  kNoContact,              // the approach found no contact
-  kPhaseTimeout,           // a phase did not complete in its time budget (the arm could not settle)
-};
-const char* to_string(SafetyEventKind kind);
-
-struct SafetyEvent {
-  double t_s = 0.0;
-  SafetyEventKind kind = SafetyEventKind::kWorkspaceProjection;
-  int index = -1;        // joint or axis, -1 if none
-  double value = 0.0;    // what was seen
-  double limit = 0.0;    // the limit it met
-  bool stop = false;     // the scan stopped here
-  int count = 1;         // repeats of a non-stopping event merged into this one
-};
-nlohmann::json safety_event_json(const SafetyEvent& event);
-
-// Per-axis (phantom x, y, z) error statistics of the follow phase.
-struct AxisStatistics {
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  Eigen::Vector3d p95 = Eigen::Vector3d::Zero();
-  std::size_t samples = 0;
-};
 
 struct ScanProgress {
   ScanPhase phase = ScanPhase::kBias;
@@ -96,7 +78,8 @@ class ScanRunner {
   ScanRunner(const control::RobotModel& model, const ScanConfig& config, const ReferenceTrajectory& reference,
              const PreflightResult& preflight);
   // Run until done, a safety stop or a runtime failure; never throws for those (the result says
-  // which), so the recording always survives. `progress` is called about 10 times per arm second.
+  // which), so the recording always survives. `progress` is called every
+  // runner.progress_every_cycles cycles (by default 100: 10 times per arm second at 1 kHz).
   ScanResult run(arm::Arm& arm, const std::function<void(const ScanProgress&)>& progress = {});
 
  private:
