@@ -49,6 +49,38 @@ TEST(ScanConfig, DefaultsAreValidAndMistakesAreRefused) {
   EXPECT_DOUBLE_EQ(again.modulation.beta, c.modulation.beta);
   EXPECT_THROW(scan::parse_scan_config({{"safety", {{"force_cap_N", 30.0}, {"force_stop_N", 25.0}}}}, "c.json"),
                InputError);
+  // The runner's tuning numbers: today's values by default, written out and read back.
+  const scan::RunnerOptions& o = c.runner;
+  EXPECT_EQ(o.bias_budget_s, 10.0);
+  EXPECT_EQ(o.move_budget_s, 120.0);
+  EXPECT_EQ(o.approach_budget_margin_s, 10.0);
+  EXPECT_EQ(o.release_budget_s, 15.0);
+  EXPECT_EQ(o.retract_budget_s, 30.0);
+  EXPECT_EQ(o.run_budget_margin_s, 180.0);
+  EXPECT_EQ(o.reserve_margin_s, 60.0);
+  EXPECT_EQ(o.lift_settle_m, 2e-3);
+  EXPECT_EQ(o.standoff_settle_m, 3e-3);
+  EXPECT_EQ(o.standoff_settle_far_m, 5e-3);
+  EXPECT_EQ(o.standoff_settle_s, 2.0);
+  EXPECT_EQ(o.rest_speed_m_per_s, 5e-3);
+  EXPECT_EQ(o.force_ramp_timeout_s, 3.0);
+  EXPECT_EQ(o.posture_accel_rad_per_s2, 1.0);
+  EXPECT_EQ(o.posture_jerk_rad_per_s3, 5.0);
+  EXPECT_EQ(o.pose_recenter_rad, 0.05);
+  EXPECT_EQ(o.brake_min_cycles, 300);
+  EXPECT_EQ(o.progress_every_cycles, 100);
+  const auto tuned = scan::parse_scan_config(
+      {{"runner", {{"move_budget_s", 60.0}, {"brake_min_cycles", 0}, {"standoff_settle_far_m", 4e-3}}}}, "c.json");
+  EXPECT_EQ(tuned.runner.move_budget_s, 60.0);
+  EXPECT_EQ(tuned.runner.brake_min_cycles, 0);
+  const auto tuned_again = scan::parse_scan_config(scan::scan_config_json(tuned), "<round trip>");
+  EXPECT_EQ(tuned_again.runner.move_budget_s, 60.0);
+  EXPECT_EQ(tuned_again.runner.standoff_settle_far_m, 4e-3);
+  EXPECT_EQ(tuned_again.runner.progress_every_cycles, 100);
+  EXPECT_THROW(scan::parse_scan_config({{"runner", {{"move_budget_s", 0.0}}}}, "c.json"), InputError);
+  EXPECT_THROW(scan::parse_scan_config({{"runner", {{"standoff_settle_far_m", 1e-3}}}}, "c.json"), InputError);
+  EXPECT_THROW(scan::parse_scan_config({{"runner", {{"progress_every_cycles", 0}}}}, "c.json"), InputError);
+  EXPECT_THROW(scan::parse_scan_config({{"runner", {{"settle_m", 1e-3}}}}, "c.json"), InputError);
   EXPECT_THROW(scan::parse_scan_config({{"gains", {{"kp_motion_translaton", 1.0}}}}, "c.json"), InputError);
   EXPECT_THROW(scan::parse_scan_config({{"tool", {{"translation_m", {0, 0, 0.1}}, {"rotation_wxyz", {1, 1, 0, 0}}}}},
                                        "c.json"),
