@@ -89,6 +89,32 @@ json pose_json(const Eigen::Isometry3d& T) {
 
 json vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
+// The runner's tuning numbers (section "runner").
+RunnerOptions read_runner_options(const json& doc, Reader& r) {
+  RunnerOptions o;
+  double brake_cycles = o.brake_min_cycles, progress_cycles = o.progress_every_cycles;
+  r.numbers(doc, "runner",
+            {{"bias_budget_s", &o.bias_budget_s}, {"move_budget_s", &o.move_budget_s},
+             {"approach_budget_margin_s", &o.approach_budget_margin_s, Field::kNonNegative},
+             {"release_budget_s", &o.release_budget_s}, {"retract_budget_s", &o.retract_budget_s},
+             {"run_budget_margin_s", &o.run_budget_margin_s, Field::kNonNegative},
+             {"reserve_margin_s", &o.reserve_margin_s, Field::kNonNegative}, {"lift_settle_m", &o.lift_settle_m},
+             {"standoff_settle_m", &o.standoff_settle_m}, {"standoff_settle_far_m", &o.standoff_settle_far_m},
+             {"standoff_settle_s", &o.standoff_settle_s, Field::kNonNegative},
+             {"rest_speed_m_per_s", &o.rest_speed_m_per_s},
+             {"force_ramp_timeout_s", &o.force_ramp_timeout_s, Field::kNonNegative},
+             {"posture_accel_rad_per_s2", &o.posture_accel_rad_per_s2},
+             {"posture_jerk_rad_per_s3", &o.posture_jerk_rad_per_s3}, {"pose_recenter_rad", &o.pose_recenter_rad},
+             {"brake_min_cycles", &brake_cycles, Field::kNonNegative}, {"progress_every_cycles", &progress_cycles}});
+  o.brake_min_cycles = static_cast<int>(brake_cycles);
+  o.progress_every_cycles = static_cast<int>(progress_cycles);
+  if (o.standoff_settle_far_m < o.standoff_settle_m)
+    r.fail("runner.standoff_settle_far_m must be at least runner.standoff_settle_m");
+  if (o.progress_every_cycles < 1) r.fail("runner.progress_every_cycles must be at least 1");
+  if (o.pose_recenter_rad > 0.5) r.fail("runner.pose_recenter_rad must be at most 0.5");
+  return o;
+}
+
 }  // namespace
 
 ScanConfig parse_scan_config(const json& doc, const std::string& path) {
@@ -167,23 +193,7 @@ ScanConfig parse_scan_config(const json& doc, const std::string& path) {
     if (js.contains("initial_q_rad"))
       for (int i = 0; i < 7; ++i) m.initial_q[i] = js.at("initial_q_rad").at(i).get<double>();
   }
-  auto& o = c.runner;
-  double brake_cycles = o.brake_min_cycles, progress_cycles = o.progress_every_cycles;
-  r.numbers(doc, "runner",
-            {{"bias_budget_s", &o.bias_budget_s}, {"move_budget_s", &o.move_budget_s},
-             {"approach_budget_margin_s", &o.approach_budget_margin_s, Field::kNonNegative},
-             {"release_budget_s", &o.release_budget_s}, {"retract_budget_s", &o.retract_budget_s},
-             {"run_budget_margin_s", &o.run_budget_margin_s, Field::kNonNegative},
-             {"reserve_margin_s", &o.reserve_margin_s, Field::kNonNegative}, {"lift_settle_m", &o.lift_settle_m},
-             {"standoff_settle_m", &o.standoff_settle_m}, {"standoff_settle_far_m", &o.standoff_settle_far_m},
-             {"standoff_settle_s", &o.standoff_settle_s, Field::kNonNegative},
-             {"rest_speed_m_per_s", &o.rest_speed_m_per_s},
-             {"force_ramp_timeout_s", &o.force_ramp_timeout_s, Field::kNonNegative},
-             {"posture_accel_rad_per_s2", &o.posture_accel_rad_per_s2},
-             {"posture_jerk_rad_per_s3", &o.posture_jerk_rad_per_s3}, {"pose_recenter_rad", &o.pose_recenter_rad},
-             {"brake_min_cycles", &brake_cycles, Field::kNonNegative}, {"progress_every_cycles", &progress_cycles}});
-  o.brake_min_cycles = static_cast<int>(brake_cycles);
-  o.progress_every_cycles = static_cast<int>(progress_cycles);
+  c.runner = read_runner_options(doc, r);
   if (doc.contains("record_rate_hz")) c.record_rate_hz = doc.at("record_rate_hz").get<double>();
 
   // Relations between fields.
@@ -204,10 +214,6 @@ ScanConfig parse_scan_config(const json& doc, const std::string& path) {
   if (m.image_width < 16 || m.image_height < 16 || m.image_width > 2048 || m.image_height > 2048)
     r.fail("sim.image_width and sim.image_height must be in [16, 2048]");
   if (!m.initial_q.allFinite()) r.fail("sim.initial_q_rad is not finite");
-  if (o.standoff_settle_far_m < o.standoff_settle_m)
-    r.fail("runner.standoff_settle_far_m must be at least runner.standoff_settle_m");
-  if (o.progress_every_cycles < 1) r.fail("runner.progress_every_cycles must be at least 1");
-  if (o.pose_recenter_rad > 0.5) r.fail("runner.pose_recenter_rad must be at most 0.5");
   return c;
 }
 

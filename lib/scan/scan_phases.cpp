@@ -30,7 +30,8 @@ const char* to_string(ScanPhase p) {
 MotionDrives::MotionDrives(double dt, const ScanConfig& c)
     : motion(dt, c.runner.pose_recenter_rad), joint_move(dt), force_cmd(dt), controller(c.gains, c.modulation) {
   const SafetyLimits& lim = c.safety;
-  joint_move.setLimits(Vector7d::Constant(lim.max_joint_speed_rad_per_s), Vector7d::Constant(lim.max_joint_accel_rad_per_s2),
+  joint_move.setLimits(Vector7d::Constant(lim.max_joint_speed_rad_per_s),
+                       Vector7d::Constant(lim.max_joint_accel_rad_per_s2),
                        Vector7d::Constant(lim.max_joint_jerk_rad_per_s3));
   force_cmd.setLimits(ForceVector::Constant(lim.force_rate_N_per_s), ForceVector::Constant(lim.force_accel_N_per_s2),
                       ForceVector::Constant(lim.force_jerk_N_per_s3));
