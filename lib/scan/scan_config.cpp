@@ -36,6 +36,32 @@ using nlohmann::json;
 
 json vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
+// The runner's tuning numbers (section "runner").
+RunnerOptions read_runner_options(const json& doc, const ConfigReader& r) {
+  RunnerOptions o;
+  double brake_cycles = o.brake_min_cycles, progress_cycles = o.progress_every_cycles;
+  r.numbers(doc, "runner",
+            {{"bias_budget_s", &o.bias_budget_s}, {"move_budget_s", &o.move_budget_s},
+             {"approach_budget_margin_s", &o.approach_budget_margin_s, ConfigField::kNonNegative},
+             {"release_budget_s", &o.release_budget_s}, {"retract_budget_s", &o.retract_budget_s},
+             {"run_budget_margin_s", &o.run_budget_margin_s, ConfigField::kNonNegative},
+             {"reserve_margin_s", &o.reserve_margin_s, ConfigField::kNonNegative}, {"lift_settle_m", &o.lift_settle_m},
+             {"standoff_settle_m", &o.standoff_settle_m}, {"standoff_settle_far_m", &o.standoff_settle_far_m},
+             {"standoff_settle_s", &o.standoff_settle_s, ConfigField::kNonNegative},
+             {"rest_speed_m_per_s", &o.rest_speed_m_per_s},
+             {"force_ramp_timeout_s", &o.force_ramp_timeout_s, ConfigField::kNonNegative},
+             {"posture_accel_rad_per_s2", &o.posture_accel_rad_per_s2},
+             {"posture_jerk_rad_per_s3", &o.posture_jerk_rad_per_s3}, {"pose_recenter_rad", &o.pose_recenter_rad},
+             {"brake_min_cycles", &brake_cycles, ConfigField::kNonNegative}, {"progress_every_cycles", &progress_cycles}});
+  o.brake_min_cycles = static_cast<int>(brake_cycles);
+  o.progress_every_cycles = static_cast<int>(progress_cycles);
+  if (o.standoff_settle_far_m < o.standoff_settle_m)
+    r.fail("runner.standoff_settle_far_m must be at least runner.standoff_settle_m");
+  if (o.progress_every_cycles < 1) r.fail("runner.progress_every_cycles must be at least 1");
+  if (o.pose_recenter_rad > 0.5) r.fail("runner.pose_recenter_rad must be at most 0.5");
+  return o;
+}
+
 }  // namespace
 
 ScanConfig parse_scan_config(const json& doc, const std::string& path) {
@@ -98,6 +124,7 @@ ScanConfig parse_scan_config(const json& doc, const std::string& path) {
              {"pose_smoothing_s", &c.replay.pose_smoothing_s, ConfigField::kNonNegative},
              {"max_normal_deviation_rad", &c.replay.max_normal_deviation_rad}});
   c.replay.pod_window = static_cast<int>(window);
+  c.runner = read_runner_options(doc, r);
   if (doc.contains("record_rate_hz")) c.record_rate_hz = doc.at("record_rate_hz").get<double>();
 
   // Relations between fields.
@@ -124,6 +151,7 @@ json scan_config_json(const ScanConfig& c) {
   const auto& g = c.gains;
   const auto& s = c.safety;
   const auto& k = c.contact;
+  const auto& o = c.runner;
   return {
       {"format", "robus-scan-config"},
       {"format_version", "1.0"},
@@ -162,6 +190,16 @@ json scan_config_json(const ScanConfig& c) {
        {{"pod_window", c.replay.pod_window}, {"contact_on_N", c.replay.contact_on_N},
         {"contact_off_N", c.replay.contact_off_N}, {"pose_smoothing_s", c.replay.pose_smoothing_s},
         {"max_normal_deviation_rad", c.replay.max_normal_deviation_rad}}},
+      {"runner",
+       {{"bias_budget_s", o.bias_budget_s}, {"move_budget_s", o.move_budget_s},
+        {"approach_budget_margin_s", o.approach_budget_margin_s}, {"release_budget_s", o.release_budget_s},
+        {"retract_budget_s", o.retract_budget_s}, {"run_budget_margin_s", o.run_budget_margin_s},
+        {"reserve_margin_s", o.reserve_margin_s}, {"lift_settle_m", o.lift_settle_m},
+        {"standoff_settle_m", o.standoff_settle_m}, {"standoff_settle_far_m", o.standoff_settle_far_m},
+        {"standoff_settle_s", o.standoff_settle_s}, {"rest_speed_m_per_s", o.rest_speed_m_per_s},
+        {"force_ramp_timeout_s", o.force_ramp_timeout_s}, {"posture_accel_rad_per_s2", o.posture_accel_rad_per_s2},
+        {"posture_jerk_rad_per_s3", o.posture_jerk_rad_per_s3}, {"pose_recenter_rad", o.pose_recenter_rad},
+        {"brake_min_cycles", o.brake_min_cycles}, {"progress_every_cycles", o.progress_every_cycles}}},
       {"record_rate_hz", c.record_rate_hz}};
 }
 
