@@ -37,7 +37,7 @@ Eigen::Isometry3d probeTool() {
 }
 
 const RobotModel& model() {
-  static RobotModel m = RobotModel::fromUrdfFile(kPanda, probeTool());
+  static RobotModel m = RobotModel::from_urdf_file(kPanda, probeTool());
   return m;
 }
 
@@ -46,7 +46,7 @@ std::vector<std::pair<Vector7d, Vector7d>> states() {
   std::vector<std::pair<Vector7d, Vector7d>> out(256);
   for (auto& [q, dq] : out) {
     for (int i = 0; i < kDof; ++i) {
-      const auto& l = model().jointLimits()[i];
+      const auto& l = model().joint_limits()[i];
       q[i] = std::uniform_real_distribution<double>(l.lower + 0.1, l.upper - 0.1)(rng);
       dq[i] = std::uniform_real_distribution<double>(-l.velocity, l.velocity)(rng);
     }
@@ -70,7 +70,7 @@ struct KdlModel {
   KdlModel() {
     KDL::Tree tree;
     if (!kdl_parser::treeFromFile(kPanda, tree)) throw std::runtime_error("kdl_parser failed");
-    if (!tree.getChain(model().baseLink(), model().tipLink(), chain)) {
+    if (!tree.getChain(model().base_link(), model().tip_link(), chain)) {
       throw std::runtime_error("KDL getChain failed");
     }
     const Eigen::Isometry3d t = probeTool();
@@ -105,13 +105,13 @@ struct KdlModel {
     for (int r = 0; r < 3; ++r)
       for (int k = 0; k < 3; ++k) d.rotation(r, k) = f.M(r, k);
     d.Jdot_dq << jd.vel.x(), jd.vel.y(), jd.vel.z(), jd.rot.x(), jd.rot.y(), jd.rot.z();
-    updateOperationalSpace(model(), d);
+    update_operational_space(model(), d);
   }
 };
 
 void BM_RobotModelUpdate(benchmark::State& state) {
   const auto s = states();
-  RobotData d = model().makeData();
+  RobotData d = model().make_data();
   std::size_t i = 0;
   for (auto _ : state) {
     update(model(), d, s[i].first, s[i].second);
@@ -124,7 +124,7 @@ BENCHMARK(BM_RobotModelUpdate);
 void BM_KdlUpdate(benchmark::State& state) {
   const auto s = states();
   KdlModel kdl;
-  RobotData d = model().makeData();
+  RobotData d = model().make_data();
   std::size_t i = 0;
   for (auto _ : state) {
     kdl.update(d, s[i].first, s[i].second);
@@ -144,7 +144,7 @@ void BM_Compare(benchmark::State& state) {
   using clock = std::chrono::steady_clock;
   const auto s = states();
   KdlModel kdl;
-  RobotData d = model().makeData(), dk = model().makeData();
+  RobotData d = model().make_data(), dk = model().make_data();
   const std::size_t n = 20000;
   std::vector<double> ours, theirs;
   ours.reserve(n);

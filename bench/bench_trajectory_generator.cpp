@@ -15,7 +15,7 @@ template <int N>
 void BM_OtgPointToPoint(benchmark::State& state) {
   using F = JerkLimitedFilter<N>;
   F f(1e-3);
-  f.setLimits(F::Vector::Constant(0.3), F::Vector::Constant(2.0), F::Vector::Constant(30.0));
+  f.set_limits(F::Vector::Constant(0.3), F::Vector::Constant(2.0), F::Vector::Constant(30.0));
   f.reset(F::Vector::Zero());
   std::mt19937_64 rng(1);
   std::uniform_real_distribution<double> u(-0.5, 0.5);
@@ -37,7 +37,7 @@ template <int N>
 void BM_OtgJumpingTarget(benchmark::State& state) {
   using F = JerkLimitedFilter<N>;
   F f(1e-3);
-  f.setLimits(F::Vector::Constant(0.3), F::Vector::Constant(2.0), F::Vector::Constant(30.0));
+  f.set_limits(F::Vector::Constant(0.3), F::Vector::Constant(2.0), F::Vector::Constant(30.0));
   f.reset(F::Vector::Zero());
   std::mt19937_64 rng(2);
   std::uniform_real_distribution<double> u(-0.5, 0.5);
@@ -56,7 +56,7 @@ template <int N>
 void BM_OtgSweep(benchmark::State& state) {
   using F = JerkLimitedFilter<N>;
   F f(1e-3);
-  f.setLimits(F::Vector::Constant(0.3), F::Vector::Constant(2.0), F::Vector::Constant(30.0));
+  f.set_limits(F::Vector::Constant(0.3), F::Vector::Constant(2.0), F::Vector::Constant(30.0));
   f.reset(F::Vector::Zero());
   std::mt19937_64 rng(3);
   std::normal_distribution<double> noise(0.0, 2e-5);

@@ -12,8 +12,8 @@ namespace robus::test {
 inline std::string panda_urdf() { return robot::default_robot_urdf(); }
 
 inline sim::SimulatedArmOptions with_probe_of(sim::SimulatedArmOptions options, const control::RobotModel& model) {
-  options.tool = model.toolTransform();
-  options.tip_link = model.tipLink();
+  options.tool = model.tool_transform();
+  options.tip_link = model.tip_link();
   return options;
 }
 

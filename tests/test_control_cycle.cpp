@@ -15,12 +15,12 @@ using namespace robus;
 TEST(ControlCycle, AllocatesNothing) {
   Eigen::Isometry3d tool = Eigen::Isometry3d::Identity();
   tool.translation() = Eigen::Vector3d(0, 0, 0.18);
-  auto model = control::RobotModel::fromUrdfFile(ROBUS_EXAMPLES_DIR "/robots/panda_arm.urdf", tool);
-  auto data = model.makeData();
+  auto model = control::RobotModel::from_urdf_file(ROBUS_EXAMPLES_DIR "/robots/panda_arm.urdf", tool);
+  auto data = model.make_data();
   control::UnifiedController ctl;
   control::JerkLimitedFilter<3> otg(1e-3);
-  ASSERT_FALSE(control::isError(otg.setLimits(Eigen::Vector3d::Constant(0.1), Eigen::Vector3d::Constant(1.0), Eigen::Vector3d::Constant(20.0))));
-  ASSERT_FALSE(control::isError(otg.reset(Eigen::Vector3d::Zero())));
+  ASSERT_FALSE(control::is_error(otg.set_limits(Eigen::Vector3d::Constant(0.1), Eigen::Vector3d::Constant(1.0), Eigen::Vector3d::Constant(20.0))));
+  ASSERT_FALSE(control::is_error(otg.reset(Eigen::Vector3d::Zero())));
   force::ContactDirectionEstimator pod({100});
   sim::Phantom ph;
   sim::TissueContact contact(ph);

@@ -56,7 +56,7 @@ std::vector<std::pair<Vector7d, Vector7d>> states(const RobotModel& model, int n
   for (int k = 0; k < n; ++k) {
     Vector7d q, dq;
     for (int i = 0; i < kDof; ++i) {
-      const auto& l = model.jointLimits()[i];
+      const auto& l = model.joint_limits()[i];
       std::uniform_real_distribution<double> u(l.lower + 0.05, l.upper - 0.05);
       std::uniform_real_distribution<double> v(-l.velocity, l.velocity);
       q[i] = u(rng);
@@ -107,7 +107,7 @@ KDL::JntArray toKdl(const Vector7d& v) {
 class RobotModelPanda : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    model_ = new RobotModel(RobotModel::fromUrdfFile(kPanda, testTool()));
+    model_ = new RobotModel(RobotModel::from_urdf_file(kPanda, testTool()));
   }
   static void TearDownTestSuite() {
     delete model_;
@@ -119,16 +119,16 @@ RobotModel* RobotModelPanda::model_ = nullptr;
 
 TEST_F(RobotModelPanda, ChainAndLimitsMatchThePublishedPanda) {
   const RobotModel& m = *model_;
-  EXPECT_EQ(m.baseLink(), "panda_link0");
-  EXPECT_EQ(m.tipLink(), "panda_link8");
-  EXPECT_EQ(m.lastMovingLink(), "panda_link7");
-  EXPECT_NEAR(m.flangeOffset().translation().z(), 0.107, 1e-15);
+  EXPECT_EQ(m.base_link(), "panda_link0");
+  EXPECT_EQ(m.tip_link(), "panda_link8");
+  EXPECT_EQ(m.last_moving_link(), "panda_link7");
+  EXPECT_NEAR(m.flange_offset().translation().z(), 0.107, 1e-15);
   const double qmax[7] = {2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973};
   const double qmin[7] = {-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973};
   const double vmax[7] = {2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61};
   const double emax[7] = {87, 87, 87, 87, 12, 12, 12};
   for (int i = 0; i < kDof; ++i) {
-    const auto& l = m.jointLimits()[i];
+    const auto& l = m.joint_limits()[i];
     EXPECT_EQ(l.name, "panda_joint" + std::to_string(i + 1));
     EXPECT_FALSE(l.continuous);
     EXPECT_DOUBLE_EQ(l.lower, qmin[i]);
@@ -139,7 +139,7 @@ TEST_F(RobotModelPanda, ChainAndLimitsMatchThePublishedPanda) {
 }
 
 TEST_F(RobotModelPanda, JacobianMatchesFiniteDifferencesOfThePose) {
-  RobotData d = model_->makeData(), dp = model_->makeData(), dm = model_->makeData();
+  RobotData d = model_->make_data(), dp = model_->make_data(), dm = model_->make_data();
   const double h = 1e-6;
   double max_err = 0;
   for (const auto& [q, dq] : states(*model_, 20)) {
@@ -162,7 +162,7 @@ TEST_F(RobotModelPanda, JacobianMatchesFiniteDifferencesOfThePose) {
 }
 
 TEST_F(RobotModelPanda, JdotDqMatchesFiniteDifferencesAlongTheMotion) {
-  RobotData d = model_->makeData(), dp = model_->makeData(), dm = model_->makeData();
+  RobotData d = model_->make_data(), dp = model_->make_data(), dm = model_->make_data();
   const double h = 1e-6;
   double max_err = 0;
   for (const auto& [q, dq] : states(*model_, 20)) {
@@ -179,7 +179,7 @@ TEST_F(RobotModelPanda, JdotDqMatchesFiniteDifferencesAlongTheMotion) {
 TEST_F(RobotModelPanda, DynamicsAndKinematicsMatchKdl) {
   Kdl kdl(kPanda, "panda_link0", "panda_link8", testTool());
   ASSERT_EQ(kdl.chain.getNrOfJoints(), 7u);
-  RobotData d = model_->makeData();
+  RobotData d = model_->make_data();
   double e_a = 0, e_b = 0, e_g = 0, e_j = 0, e_x = 0, e_r = 0, e_jd = 0;
   for (const auto& [q, dq] : states(*model_, 30)) {
     update(*model_, d, q, dq);
@@ -226,7 +226,7 @@ TEST_F(RobotModelPanda, DynamicsAndKinematicsMatchKdl) {
 }
 
 TEST_F(RobotModelPanda, OperationalSpaceQuantitiesSatisfyTheirDefinitions) {
-  RobotData d = model_->makeData();
+  RobotData d = model_->make_data();
   double e_lam = 0, e_jn = 0, e_dyn = 0, e_idem = 0, e_mu = 0, e_p = 0;
   for (const auto& [q, dq] : states(*model_, 30)) {
     update(*model_, d, q, dq);
@@ -258,7 +258,7 @@ TEST_F(RobotModelPanda, OperationalSpaceQuantitiesSatisfyTheirDefinitions) {
 }
 
 TEST_F(RobotModelPanda, SingularConfigurationUsesTheDampedInverse) {
-  RobotData d = model_->makeData();
+  RobotData d = model_->make_data();
   // Arm stretched straight up: joints 2, 4, 6 aligned -> J loses rank.
   Vector7d q = Vector7d::Zero();
   q[3] = -0.0698;  // joint 4 upper limit, nearly straight
@@ -279,7 +279,7 @@ TEST(RobotModelRefusals, SixJointsIsRefused) {
   ASSERT_NE(pos, std::string::npos);
   text.replace(pos, from.size(), "<joint name=\"panda_joint7\" type=\"fixed\">");
   try {
-    RobotModel::fromUrdfString(text);
+    RobotModel::from_urdf_string(text);
     FAIL() << "accepted a 6-joint URDF";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("has 6 revolute/continuous joints"), std::string::npos)
@@ -295,7 +295,7 @@ TEST(RobotModelRefusals, MissingInertialIsRefused) {
   const size_t b = text.find("</inertial>", a);
   text.erase(a, b + std::strlen("</inertial>") - a);
   try {
-    RobotModel::fromUrdfString(text);
+    RobotModel::from_urdf_string(text);
     FAIL() << "accepted a link without inertial";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("panda_link5"), std::string::npos) << e.what();
@@ -309,19 +309,19 @@ TEST(RobotModelRefusals, NonFiniteMassIsRefused) {
   const size_t pos = text.find(from);
   ASSERT_NE(pos, std::string::npos);
   text.replace(pos, from.size(), "<mass value=\"nan\" />");
-  EXPECT_THROW(RobotModel::fromUrdfString(text), std::invalid_argument);
+  EXPECT_THROW(RobotModel::from_urdf_string(text), std::invalid_argument);
 }
 
 TEST(RobotModelRefusals, GarbageIsRefused) {
-  EXPECT_THROW(RobotModel::fromUrdfString("this is not <xml at all"), std::invalid_argument);
-  EXPECT_THROW(RobotModel::fromUrdfString(""), std::invalid_argument);
-  EXPECT_THROW(RobotModel::fromUrdfFile("/nonexistent/robot.urdf"), std::invalid_argument);
+  EXPECT_THROW(RobotModel::from_urdf_string("this is not <xml at all"), std::invalid_argument);
+  EXPECT_THROW(RobotModel::from_urdf_string(""), std::invalid_argument);
+  EXPECT_THROW(RobotModel::from_urdf_file("/nonexistent/robot.urdf"), std::invalid_argument);
 }
 
 TEST(RobotModelRefusals, NonFiniteToolIsRefused) {
   Eigen::Isometry3d tool = Eigen::Isometry3d::Identity();
   tool.translation().x() = std::nan("");
-  EXPECT_THROW(RobotModel::fromUrdfFile(kPanda, tool), std::invalid_argument);
+  EXPECT_THROW(RobotModel::from_urdf_file(kPanda, tool), std::invalid_argument);
 }
 
 TEST(RobotModelStrip, RemovesVisualAndCollisionOnly) {
@@ -329,7 +329,7 @@ TEST(RobotModelStrip, RemovesVisualAndCollisionOnly) {
       "<robot name=\"r\"><!-- <visual> --><link name=\"a\"><visual><geometry><mesh "
       "filename=\"package://x/y.obj\"/></geometry></visual><collision/><inertial/></link>"
       "<visualization/></robot>";
-  const std::string out = RobotModel::stripGeometry(in);
+  const std::string out = RobotModel::strip_geometry(in);
   EXPECT_EQ(out, "<robot name=\"r\"><link name=\"a\"><inertial/></link><visualization/></robot>");
 }
 

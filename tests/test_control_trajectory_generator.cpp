@@ -100,12 +100,12 @@ TEST(OtgTrajectory, RestToRestMatchesAnalyticDuration) {
   };
   for (const Case& c : cases) {
     JerkLimitedFilter<1> f(kDt);
-    ASSERT_EQ(f.setLimits(Eigen::Matrix<double, 1, 1>(c.V), Eigen::Matrix<double, 1, 1>(c.A),
+    ASSERT_EQ(f.set_limits(Eigen::Matrix<double, 1, 1>(c.V), Eigen::Matrix<double, 1, 1>(c.A),
                           Eigen::Matrix<double, 1, 1>(c.J)),
               OtgResult::kWorking);
     f.reset(Eigen::Matrix<double, 1, 1>(0.0));
     const double t_analytic = analyticRestToRest(c.d, c.V, c.A, c.J);
-    const double t_lib = robus::control::profileDuration({c.V, c.A, c.J}, c.d, 0.0, {});
+    const double t_lib = robus::control::profile_duration({c.V, c.A, c.J}, c.d, 0.0, {});
     EXPECT_NEAR(t_lib, t_analytic, 1e-9 * (1.0 + t_analytic));
     int cycles = 0;
     OtgResult r = OtgResult::kWorking;
@@ -131,7 +131,7 @@ int runToTarget(const AxisLimits& lim, AxisState& s, double target, int max_cycl
   const double dir = (target >= s.p) ? 1.0 : -1.0;
   for (int k = 1; k <= max_cycles; ++k) {
     const AxisState prev = s;
-    const OtgResult r = robus::control::jerkLimitedStep(kDt, lim, target, 0.0, s, &plan);
+    const OtgResult r = robus::control::jerk_limited_step(kDt, lim, target, 0.0, s, &plan);
     mon.check(lim, prev, s, kDt);
     if (overshoot) *overshoot = std::max(*overshoot, dir * (s.p - target));
     if (r == OtgResult::kFinished) return k;
@@ -162,7 +162,7 @@ TEST(OtgTrajectory, RandomStationaryTargetsFromRestNoOvershoot) {
     EXPECT_EQ(s.a, 0.0);
     // Stays there.
     for (int k = 0; k < 5; ++k) {
-      EXPECT_EQ(robus::control::jerkLimitedStep(kDt, c.lim, target, 0.0, s), OtgResult::kFinished);
+      EXPECT_EQ(robus::control::jerk_limited_step(kDt, c.lim, target, 0.0, s), OtgResult::kFinished);
       EXPECT_EQ(s.p, target);
     }
   }
@@ -185,7 +185,7 @@ TEST(OtgTrajectory, RandomMovingStartStatesConverge) {
   for (int i = 0; i < 3000; ++i) {
     RandomCase c = randomCase(rng, false);
     const double target = -1.0 + 2.0 * u(rng);
-    const double t_plan = robus::control::profileDuration(c.lim, target, 0.0, c.start);
+    const double t_plan = robus::control::profile_duration(c.lim, target, 0.0, c.start);
     ASSERT_GE(t_plan, 0.0);
     AxisState s = c.start;
     const int cycles = runToTarget(c.lim, s, target, static_cast<int>(t_plan / kDt) + 1000, mon);
@@ -225,13 +225,13 @@ TEST(OtgTrajectory, TargetJumpsMidMotion) {
       const int hold = 1 + static_cast<int>(400.0 * u(rng));
       for (int k = 0; k < hold; ++k) {
         const AxisState prev = s;
-        const OtgResult r = robus::control::jerkLimitedStep(kDt, c.lim, target, 0.0, s, &plan);
-        ASSERT_FALSE(robus::control::isError(r));
+        const OtgResult r = robus::control::jerk_limited_step(kDt, c.lim, target, 0.0, s, &plan);
+        ASSERT_FALSE(robus::control::is_error(r));
         mon.check(c.lim, prev, s, kDt);
       }
       target = -1.0 + 2.0 * u(rng);
     }
-    const double t_plan = robus::control::profileDuration(c.lim, target, 0.0, s);
+    const double t_plan = robus::control::profile_duration(c.lim, target, 0.0, s);
     const int cycles = runToTarget(c.lim, s, target, static_cast<int>(t_plan / kDt) + 1000, mon);
     ASSERT_GT(cycles, 0) << "case " << i;
     if (std::fabs(cycles * kDt - t_plan) > kDt + 1e-9) ++inconsistent;
@@ -255,7 +255,7 @@ TEST(OtgTrajectory, SweepingNoisyTarget7Axes) {
   F::Vector vmax = F::Vector::Constant(0.25), amax = F::Vector::Constant(1.0),
             jmax = F::Vector::Constant(20.0);
   vmax[6] = 0.05;  // e.g. a slow axis
-  ASSERT_EQ(f.setLimits(vmax, amax, jmax), OtgResult::kWorking);
+  ASSERT_EQ(f.set_limits(vmax, amax, jmax), OtgResult::kWorking);
   F::Vector start = F::Vector::Zero();
   f.reset(start);
   F::Vector dir;
@@ -268,7 +268,7 @@ TEST(OtgTrajectory, SweepingNoisyTarget7Axes) {
     const double t = k * kDt;
     for (int i = 0; i < 7; ++i) target[i] = 0.01 * t * dir[i] + noise(rng);
     const OtgResult r = f.update(target);
-    ASSERT_FALSE(robus::control::isError(r));
+    ASSERT_FALSE(robus::control::is_error(r));
     for (int i = 0; i < 7; ++i) {
       worst = std::max(worst, std::fabs(f.velocity()[i]) / vmax[i] - 1.0);
       worst = std::max(worst, std::fabs(f.acceleration()[i]) / amax[i] - 1.0);
@@ -303,7 +303,7 @@ TEST(OtgTrajectory, SweepingNoisyTarget7Axes) {
 TEST(OtgTrajectory, NonZeroTargetVelocityRefused) {
   // Not supported yet: refused with an error code, state unchanged.
   AxisState s{0.1, 0.02, 0.0};
-  EXPECT_EQ(robus::control::jerkLimitedStep(kDt, {0.2, 1.0, 20.0}, 0.3, 0.05, s),
+  EXPECT_EQ(robus::control::jerk_limited_step(kDt, {0.2, 1.0, 20.0}, 0.3, 0.05, s),
             OtgResult::kErrorInvalidInput);
   EXPECT_EQ(s.p, 0.1);
   EXPECT_EQ(s.v, 0.02);
@@ -312,7 +312,7 @@ TEST(OtgTrajectory, NonZeroTargetVelocityRefused) {
 TEST(OtgTrajectory, ScalarForceInterpolation) {
   JerkLimitedFilter<1> f(kDt);
   using V1 = JerkLimitedFilter<1>::Vector;
-  ASSERT_EQ(f.setLimits(V1(20.0), V1(200.0), V1(5000.0)), OtgResult::kWorking);  // N, N/s, ...
+  ASSERT_EQ(f.set_limits(V1(20.0), V1(200.0), V1(5000.0)), OtgResult::kWorking);  // N, N/s, ...
   f.reset(V1(0.0));
   int k = 0;
   double max_rate = 0.0;
@@ -332,14 +332,14 @@ TEST(OtgTrajectory, InvalidInputsLeaveStateUnchanged) {
   EXPECT_EQ(f.update(one), OtgResult::kErrorInvalidInput);  // limits not set
   F::Vector bad = one;
   bad[1] = 0.0;
-  EXPECT_EQ(f.setLimits(bad, one, one), OtgResult::kErrorInvalidInput);
+  EXPECT_EQ(f.set_limits(bad, one, one), OtgResult::kErrorInvalidInput);
   bad[1] = -1.0;
-  EXPECT_EQ(f.setLimits(one, one, bad), OtgResult::kErrorInvalidInput);
+  EXPECT_EQ(f.set_limits(one, one, bad), OtgResult::kErrorInvalidInput);
   bad[1] = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_EQ(f.setLimits(one, bad, one), OtgResult::kErrorNonFinite);
+  EXPECT_EQ(f.set_limits(one, bad, one), OtgResult::kErrorNonFinite);
   bad[1] = std::numeric_limits<double>::infinity();
-  EXPECT_EQ(f.setLimits(bad, one, one), OtgResult::kErrorNonFinite);
-  ASSERT_EQ(f.setLimits(one, one, one), OtgResult::kWorking);
+  EXPECT_EQ(f.set_limits(bad, one, one), OtgResult::kErrorNonFinite);
+  ASSERT_EQ(f.set_limits(one, one, one), OtgResult::kWorking);
   f.reset(F::Vector::Zero());
   for (int k = 0; k < 100; ++k) f.update(one);
   const F::Vector p = f.position(), v = f.velocity(), a = f.acceleration();
@@ -356,27 +356,27 @@ TEST(OtgTrajectory, InvalidInputsLeaveStateUnchanged) {
   EXPECT_EQ(f.acceleration(), a);
   EXPECT_EQ(f.reset(nan_target), OtgResult::kErrorNonFinite);
   EXPECT_EQ(f.position(), p);
-  EXPECT_EQ(F(0.0).setCycleTime(-1.0), OtgResult::kErrorInvalidInput);
+  EXPECT_EQ(F(0.0).set_cycle_time(-1.0), OtgResult::kErrorInvalidInput);
   F g(0.0);  // invalid cycle time: refuses to run
-  g.setLimits(one, one, one);
+  g.set_limits(one, one, one);
   EXPECT_EQ(g.update(one), OtgResult::kErrorInvalidInput);
   // Single-axis API.
   AxisState s{0.1, 0.2, 0.3};
-  EXPECT_EQ(robus::control::jerkLimitedStep(kDt, {1, 1, 0}, 1.0, 0.0, s),
+  EXPECT_EQ(robus::control::jerk_limited_step(kDt, {1, 1, 0}, 1.0, 0.0, s),
             OtgResult::kErrorInvalidInput);
-  EXPECT_EQ(robus::control::jerkLimitedStep(std::nan(""), {1, 1, 1}, 1.0, 0.0, s),
+  EXPECT_EQ(robus::control::jerk_limited_step(std::nan(""), {1, 1, 1}, 1.0, 0.0, s),
             OtgResult::kErrorNonFinite);
   EXPECT_EQ(s.p, 0.1);
   EXPECT_EQ(s.v, 0.2);
   EXPECT_EQ(s.a, 0.3);
-  EXPECT_STREQ(robus::control::toString(OtgResult::kErrorNonFinite), "non-finite input");
+  EXPECT_STREQ(robus::control::to_string(OtgResult::kErrorNonFinite), "non-finite input");
 }
 
 TEST(OtgTrajectory, UpdateDoesNotAllocate) {
   using F = JerkLimitedFilter<7>;
   static_assert(std::is_trivially_destructible_v<F>, "filter must not own heap memory");
   F f(kDt);
-  f.setLimits(F::Vector::Constant(0.3), F::Vector::Constant(2.0), F::Vector::Constant(30.0));
+  f.set_limits(F::Vector::Constant(0.3), F::Vector::Constant(2.0), F::Vector::Constant(30.0));
   f.reset(F::Vector::Zero());
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(-1.0, 1.0);

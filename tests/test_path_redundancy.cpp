@@ -50,7 +50,7 @@ Targets sample_targets(const scan::ReferenceTrajectory& ref, const scan::ScanCon
 
 control::Vector7d middle_of_ranges(const control::RobotModel& model) {
   control::Vector7d m;
-  for (int i = 0; i < control::kDof; ++i) m[i] = 0.5 * (model.jointLimits()[i].lower + model.jointLimits()[i].upper);
+  for (int i = 0; i < control::kDof; ++i) m[i] = 0.5 * (model.joint_limits()[i].lower + model.joint_limits()[i].upper);
   return m;
 }
 }  // namespace
@@ -75,7 +75,7 @@ TEST(PathRedundancy, KeepsTheFlankSweepOnOneBranchAwayFromTheJointLimits) {
 
   // Along the self-motion (the Jacobian's null vector), no joint moves faster than the link
   // rate: the posture task can follow the chain.
-  control::RobotData data = model.makeData();
+  control::RobotData data = model.make_data();
   double fastest_self_motion = 0.0;
   for (std::size_t i = 1; i < r.q.size(); ++i) {
     control::update_kinematics(model, data, r.q[i - 1]);

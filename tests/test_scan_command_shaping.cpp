@@ -49,7 +49,7 @@ TEST(ScanCommandShaping, AForceAboveTheCapIsSaturatedAtExactlyTheCap) {
   const scan::SafetyLimits lim;  // cap 20 N, 10 N/s
   control::JerkLimitedFilter<1> filter(1e-3);
   using V = control::JerkLimitedFilter<1>::Vector;
-  filter.setLimits(V::Constant(lim.force_rate_N_per_s), V::Constant(lim.force_accel_N_per_s2),
+  filter.set_limits(V::Constant(lim.force_rate_N_per_s), V::Constant(lim.force_accel_N_per_s2),
                    V::Constant(lim.force_jerk_N_per_s3));
   filter.reset(V::Constant(19.0));
   auto f = scan::shape_force_command(30.0, filter, lim, 0.5);
@@ -73,7 +73,7 @@ TEST(ScanCommandShaping, ATorqueAboveItsFractionOfTheEffortIsClamped) {
   const auto model = scan::load_robot_model("", config);
   const scan::JointCaps caps = scan::joint_caps(model, config.safety);
   for (int i = 0; i < 7; ++i)
-    EXPECT_EQ(caps.torque[i], config.safety.torque_fraction * model.jointLimits()[i].effort) << i;
+    EXPECT_EQ(caps.torque[i], config.safety.torque_fraction * model.joint_limits()[i].effort) << i;
   Vector7d tau = Vector7d::Zero();
   tau[1] = 100.0;    // joint 2, effort 87 N m
   tau[5] = -20.0;    // joint 6, effort 12 N m
@@ -194,7 +194,7 @@ struct PhaseBench {
   scan::PhantomFrame frame{config.base_from_phantom};
   std::vector<scan::SafetyEvent> event_list;
   scan::SafetyEventLog events{event_list};
-  control::RobotData data = model.makeData();
+  control::RobotData data = model.make_data();
   arm::JointState js;
 
   explicit PhaseBench(const scan::RunnerOptions& runner) {

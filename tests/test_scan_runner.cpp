@@ -96,7 +96,7 @@ TEST(ScanConfig, DefaultsAreValidAndMistakesAreRefused) {
 TEST(InverseKinematics, ReachesAPoseInsideTheLimitsAndReportsAnUnreachableOne) {
   scan::ScanConfig c = bench::default_bench_scan_config();
   const auto model = scan::load_robot_model("", c);
-  auto data = model.makeData();
+  auto data = model.make_data();
   const control::Vector7d q0 = bench::SimulatedBenchConfig().initial_q;
   control::update(model, data, q0, control::Vector7d::Zero());
   Eigen::Isometry3d target = Eigen::Isometry3d::Identity();

@@ -25,7 +25,7 @@ Eigen::Isometry3d probe_tool() {
 }
 const control::RobotModel& panda() {
   static const control::RobotModel m =
-      control::RobotModel::fromUrdfFile(ROBUS_EXAMPLES_DIR "/robots/panda_arm.urdf", probe_tool());
+      control::RobotModel::from_urdf_file(ROBUS_EXAMPLES_DIR "/robots/panda_arm.urdf", probe_tool());
   return m;
 }
 }  // namespace

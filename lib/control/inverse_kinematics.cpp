@@ -11,7 +11,7 @@ namespace robus::control {
 
 Vector7d clamp_to_limits(const RobotModel& model, const Vector7d& q, double margin) {
   Vector7d out = q;
-  const auto& limits = model.jointLimits();
+  const auto& limits = model.joint_limits();
   for (int i = 0; i < kDof; ++i) {
     if (limits[i].continuous) continue;
     const double lo = limits[i].lower + margin, hi = limits[i].upper - margin;
@@ -54,7 +54,7 @@ InverseKinematicsResult solve_inverse_kinematics(const RobotModel& model, RobotD
         if (locked[i]) N.row(i).setZero();
       step = Jpinv * e + scale * N * (o.posture_gain * (posture - r.q));
       bool changed = false;
-      const auto& limits = model.jointLimits();
+      const auto& limits = model.joint_limits();
       for (int i = 0; i < kDof; ++i) {
         if (locked[i] || limits[i].continuous) continue;
         const bool at_low = r.q[i] <= limits[i].lower + o.joint_margin_rad + 1e-9 && step[i] < 0.0;

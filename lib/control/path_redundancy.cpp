@@ -13,7 +13,7 @@ namespace robus::control {
 double joint_limit_margin(const RobotModel& model, const Vector7d& q) {
   double m = std::numeric_limits<double>::infinity();
   for (int i = 0; i < kDof; ++i) {
-    const auto& l = model.jointLimits()[i];
+    const auto& l = model.joint_limits()[i];
     if (l.continuous) continue;
     m = std::min({m, q[i] - l.lower, l.upper - q[i]});
   }
@@ -33,7 +33,7 @@ struct Node {
 double limit_penalty(const RobotModel& model, const Vector7d& q, const PathRedundancyOptions& o) {
   double penalty = 0.0;
   for (int i = 0; i < kDof; ++i) {
-    const auto& l = model.jointLimits()[i];
+    const auto& l = model.joint_limits()[i];
     if (l.continuous) continue;
     const double m = std::min(q[i] - l.lower, l.upper - q[i]);
     if (m < o.comfortable_margin_rad) {
@@ -57,12 +57,12 @@ PathRedundancyResult resolve_path_redundancy(const RobotModel& model, const std:
     return r;
   }
   if (times.size() != targets.size()) throw std::invalid_argument("resolve_path_redundancy: one time per target");
-  RobotData data = model.makeData();
+  RobotData data = model.make_data();
   std::mt19937_64 rng(o.seed);
   auto random_configuration = [&]() {
     Vector7d q;
     for (int i = 0; i < kDof; ++i) {
-      const auto& l = model.jointLimits()[i];
+      const auto& l = model.joint_limits()[i];
       const double lo = l.continuous ? -M_PI : l.lower, hi = l.continuous ? M_PI : l.upper;
       q[i] = std::uniform_real_distribution<double>(lo, hi)(rng);
     }

@@ -10,8 +10,8 @@ using Eigen::Vector3d;
 PoseGenerator::PoseGenerator(double dt, double recenter_rad) : trans_(dt), rot_(dt), recenter_rad_(recenter_rad) {}
 
 void PoseGenerator::set_limits(double v, double a, double j, double w, double wa, double wj) {
-  trans_.setLimits(Vector3d::Constant(v), Vector3d::Constant(a), Vector3d::Constant(j));
-  rot_.setLimits(Vector3d::Constant(w), Vector3d::Constant(wa), Vector3d::Constant(wj));
+  trans_.set_limits(Vector3d::Constant(v), Vector3d::Constant(a), Vector3d::Constant(j));
+  rot_.set_limits(Vector3d::Constant(w), Vector3d::Constant(wa), Vector3d::Constant(wj));
 }
 
 void PoseGenerator::seed(const Vector3d& p, const Matrix3d& R, const Vector3d& v, const Vector3d& w) {

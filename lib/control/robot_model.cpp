@@ -35,22 +35,22 @@ RobotModel::RobotModel(RobotModel&&) noexcept = default;
 RobotModel& RobotModel::operator=(RobotModel&&) noexcept = default;
 RobotModel::~RobotModel() = default;
 
-std::string RobotModel::stripGeometry(const std::string& urdf_text) { return robot::strip_geometry(urdf_text); }
+std::string RobotModel::strip_geometry(const std::string& urdf_text) { return robot::strip_geometry(urdf_text); }
 
-RobotModel RobotModel::fromUrdfFile(const std::string& path, const Eigen::Isometry3d& tool,
+RobotModel RobotModel::from_urdf_file(const std::string& path, const Eigen::Isometry3d& tool,
                                     const RobotModelOptions& options) {
   std::ifstream in(path, std::ios::binary);
   if (!in) refuse(path + ": cannot open URDF file");
   std::ostringstream ss;
   ss << in.rdbuf();
   try {
-    return fromUrdfString(ss.str(), tool, options);
+    return from_urdf_string(ss.str(), tool, options);
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(path + ": " + e.what());
   }
 }
 
-RobotModel RobotModel::fromUrdfString(const std::string& urdf_text, const Eigen::Isometry3d& tool,
+RobotModel RobotModel::from_urdf_string(const std::string& urdf_text, const Eigen::Isometry3d& tool,
                                       const RobotModelOptions& options) {
   if (!tool.matrix().allFinite()) refuse("non-finite tool transform");
   if (!options.gravity.allFinite()) refuse("non-finite gravity");
@@ -83,7 +83,7 @@ RobotModel RobotModel::fromUrdfString(const std::string& urdf_text, const Eigen:
   return model;
 }
 
-RobotData RobotModel::makeData() const {
+RobotData RobotModel::make_data() const {
   RobotData d;
   d.mj_.reset(mj_makeData(mj_.get()));
   if (!d.mj_) throw std::runtime_error("robot model: mj_makeData failed");
@@ -157,10 +157,10 @@ void update(const RobotModel& model, RobotData& data, const Vector7d& q, const V
   data.Jdot_dq.head<3>() = lin;
   data.Jdot_dq.tail<3>() = ang;
 
-  updateOperationalSpace(model, data);
+  update_operational_space(model, data);
 }
 
-void updateOperationalSpace(const RobotModel& model, RobotData& data) {
+void update_operational_space(const RobotModel& model, RobotData& data) {
   data.A_llt.compute(data.A);
   data.Ainv_JT = data.A_llt.solve(data.J.transpose());
   data.Lambda_inv.noalias() = data.J * data.Ainv_JT;

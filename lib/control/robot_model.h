@@ -53,7 +53,7 @@ struct RobotModelOptions {
 
 class RobotModel;
 
-// Scratch and outputs of update(). Make it with RobotModel::makeData(); one per thread.
+// Scratch and outputs of update(). Make it with RobotModel::make_data(); one per thread.
 struct RobotData {
   RobotData() = default;
   RobotData(RobotData&&) noexcept;
@@ -95,7 +95,7 @@ struct RobotData {
  private:
   friend class RobotModel;
   friend void update(const RobotModel&, RobotData&, const Vector7d&, const Vector7d&);
-  friend void updateOperationalSpace(const RobotModel&, RobotData&);
+  friend void update_operational_space(const RobotModel&, RobotData&);
   friend void update_kinematics(const RobotModel&, RobotData&, const Vector7d&);
   struct MjDataDeleter {
     void operator()(mjData_* d) const;
@@ -110,10 +110,10 @@ class RobotModel {
   // tip link. tool = flange -> probe face centre. Throws std::invalid_argument on an unreadable
   // file, a malformed URDF, a chain without exactly 7 revolute/continuous joints (or with other
   // movable joints), a moving link without an <inertial>, or non-finite values.
-  static RobotModel fromUrdfFile(const std::string& path,
+  static RobotModel from_urdf_file(const std::string& path,
                                  const Eigen::Isometry3d& tool = Eigen::Isometry3d::Identity(),
                                  const RobotModelOptions& options = {});
-  static RobotModel fromUrdfString(const std::string& urdf_text,
+  static RobotModel from_urdf_string(const std::string& urdf_text,
                                    const Eigen::Isometry3d& tool = Eigen::Isometry3d::Identity(),
                                    const RobotModelOptions& options = {});
 
@@ -123,30 +123,30 @@ class RobotModel {
   RobotModel& operator=(const RobotModel&) = delete;
   ~RobotModel();
 
-  RobotData makeData() const;
+  RobotData make_data() const;
 
-  const std::string& robotName() const { return robot_name_; }
-  const std::string& baseLink() const { return base_link_; }
-  const std::string& tipLink() const { return tip_link_; }
+  const std::string& robot_name() const { return robot_name_; }
+  const std::string& base_link() const { return base_link_; }
+  const std::string& tip_link() const { return tip_link_; }
   // Child link of the 7th joint (the MuJoCo body the flange is fused into).
-  const std::string& lastMovingLink() const { return last_moving_link_; }
-  const std::array<JointLimits, kDof>& jointLimits() const { return limits_; }
+  const std::string& last_moving_link() const { return last_moving_link_; }
+  const std::array<JointLimits, kDof>& joint_limits() const { return limits_; }
   // Last moving link -> flange (the fixed joints MuJoCo fuses away).
-  const Eigen::Isometry3d& flangeOffset() const { return flange_offset_; }
+  const Eigen::Isometry3d& flange_offset() const { return flange_offset_; }
   // Flange -> task point (the probe tool transform given by the caller).
-  const Eigen::Isometry3d& toolTransform() const { return tool_; }
+  const Eigen::Isometry3d& tool_transform() const { return tool_; }
   const RobotModelOptions& options() const { return options_; }
   // Underlying MuJoCo model (read-only).
   const mjModel_* mujoco() const { return mj_.get(); }
 
   // The URDF text with <visual> and <collision> elements (and comments) removed: what is given
   // to mj_loadXML through a virtual file system. Exposed for tests and diagnostics.
-  static std::string stripGeometry(const std::string& urdf_text);
+  static std::string strip_geometry(const std::string& urdf_text);
 
  private:
   RobotModel() = default;
   friend void update(const RobotModel&, RobotData&, const Vector7d&, const Vector7d&);
-  friend void updateOperationalSpace(const RobotModel&, RobotData&);
+  friend void update_operational_space(const RobotModel&, RobotData&);
   friend void update_kinematics(const RobotModel&, RobotData&, const Vector7d&);
   struct MjModelDeleter {
     void operator()(mjModel_* m) const;
@@ -155,7 +155,7 @@ class RobotModel {
   std::string robot_name_, base_link_, tip_link_, last_moving_link_;
   std::array<JointLimits, kDof> limits_;
   std::array<int, kDof> mj_joint_{};  // MuJoCo joint id per chain joint
-  int mj_body_ = -1;                  // MuJoCo body of lastMovingLink()
+  int mj_body_ = -1;                  // MuJoCo body of last_moving_link()
   Eigen::Isometry3d flange_offset_ = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d tool_ = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d body_to_task_ = Eigen::Isometry3d::Identity();
@@ -173,6 +173,6 @@ void update_kinematics(const RobotModel& model, RobotData& data, const Vector7d&
 // Only the operational-space part: from data.A, b, g, J, Jdot_dq compute A_llt, Ainv_JT,
 // Lambda_inv, Lambda, Jbar, mu, p, N. update() calls it; exposed so that another dynamics
 // implementation (KDL in the tests/benchmark) can share exactly the same step.
-void updateOperationalSpace(const RobotModel& model, RobotData& data);
+void update_operational_space(const RobotModel& model, RobotData& data);
 
 }  // namespace robus::control

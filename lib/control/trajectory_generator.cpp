@@ -5,7 +5,7 @@
 
 namespace robus::control {
 
-const char* toString(OtgResult r) {
+const char* to_string(OtgResult r) {
   switch (r) {
     case OtgResult::kWorking: return "working";
     case OtgResult::kFinished: return "finished";
@@ -28,7 +28,7 @@ struct Profile {
 };
 
 // Time-optimal (v0, a0) -> (v1, 0) with |a| <= max(A, |a0|), |j| <= J: jerk s*J, hold, -s*J.
-inline void velocityPhase(double v0, double a0, double v1, double A, double J, Seg* out) {
+inline void velocity_phase(double v0, double a0, double v1, double A, double J, Seg* out) {
   const double v_nat = v0 + a0 * std::fabs(a0) / (2.0 * J);
   const double s = (v1 >= v_nat) ? 1.0 : -1.0;
   const double a0s = s * a0;
@@ -63,8 +63,8 @@ struct Planner {
   // Distance of phases A and B (no cruise) for peak velocity vp; fills the profile.
   double distance(double vp, Profile& pr) {
     ++evaluations;
-    velocityPhase(v0, a0, vp, A, J, pr.seg);
-    velocityPhase(vp, 0.0, vt, A, J, pr.seg + 4);
+    velocity_phase(v0, a0, vp, A, J, pr.seg);
+    velocity_phase(vp, 0.0, vt, A, J, pr.seg + 4);
     return displacement(pr.seg, 3, v0, a0) + displacement(pr.seg + 4, 3, vp, 0.0);
   }
 
@@ -115,12 +115,12 @@ struct Planner {
   double solve(double lo, double flo, double hi, double fhi, double dist, double tol,
                Profile& pr) {
     if (flo > 0.0) {  // orient so that f(lo) < 0 < f(hi) after a sign flip
-      return solveOriented(lo, -flo, hi, -fhi, dist, tol, -1.0, pr);
+      return solve_oriented(lo, -flo, hi, -fhi, dist, tol, -1.0, pr);
     }
-    return solveOriented(lo, flo, hi, fhi, dist, tol, 1.0, pr);
+    return solve_oriented(lo, flo, hi, fhi, dist, tol, 1.0, pr);
   }
 
-  double solveOriented(double lo, double flo, double hi, double fhi, double dist, double tol,
+  double solve_oriented(double lo, double flo, double hi, double fhi, double dist, double tol,
                        double sign, Profile& pr) {
     int side = 0;
     double best_x = lo, best_f = std::fabs(flo);
@@ -150,13 +150,13 @@ struct Planner {
   }
 };
 
-inline double totalTime(const Profile& pr) {
+inline double total_time(const Profile& pr) {
   double t = 0.0;
   for (const Seg& s : pr.seg) t += s.t;
   return t;
 }
 
-bool buildProfile(const AxisLimits& lim, double target_p, double target_v,
+bool build_profile(const AxisLimits& lim, double target_p, double target_v,
                   const AxisState& st, double hint, Profile& pr, double& vp) {
   Planner pl{st.v, st.a, target_v, lim.v_max, lim.a_max, lim.j_max};
   vp = pl.plan(target_p - st.p, hint, pr);
@@ -165,7 +165,7 @@ bool buildProfile(const AxisLimits& lim, double target_p, double target_v,
 
 }  // namespace
 
-OtgResult validateAxis(double dt, const AxisLimits& lim, double target_p, double target_v,
+OtgResult validate_axis(double dt, const AxisLimits& lim, double target_p, double target_v,
                        const AxisState& st) {
   if (!std::isfinite(dt) || !std::isfinite(lim.v_max) || !std::isfinite(lim.a_max) ||
       !std::isfinite(lim.j_max) || !std::isfinite(target_p) || !std::isfinite(target_v) ||
@@ -179,18 +179,18 @@ OtgResult validateAxis(double dt, const AxisLimits& lim, double target_p, double
   return OtgResult::kWorking;
 }
 
-double profileDuration(const AxisLimits& lim, double target_p, double target_v,
+double profile_duration(const AxisLimits& lim, double target_p, double target_v,
                        const AxisState& st) {
-  if (validateAxis(1.0, lim, target_p, target_v, st) != OtgResult::kWorking) return -1.0;
+  if (validate_axis(1.0, lim, target_p, target_v, st) != OtgResult::kWorking) return -1.0;
   Profile pr;
   double vp;
-  buildProfile(lim, target_p, target_v, st, std::numeric_limits<double>::quiet_NaN(), pr, vp);
-  return totalTime(pr);
+  build_profile(lim, target_p, target_v, st, std::numeric_limits<double>::quiet_NaN(), pr, vp);
+  return total_time(pr);
 }
 
-OtgResult jerkLimitedStep(double dt, const AxisLimits& lim, double target_p, double target_v,
+OtgResult jerk_limited_step(double dt, const AxisLimits& lim, double target_p, double target_v,
                           AxisState& st, AxisPlan* plan) {
-  const OtgResult valid = validateAxis(dt, lim, target_p, target_v, st);
+  const OtgResult valid = validate_axis(dt, lim, target_p, target_v, st);
   if (valid != OtgResult::kWorking) return valid;
   // Already exactly on target: stay there (moving on with target_v).
   if (st.p == target_p && st.v == target_v && st.a == 0.0 && target_v == 0.0) {
@@ -200,8 +200,8 @@ OtgResult jerkLimitedStep(double dt, const AxisLimits& lim, double target_p, dou
   Profile pr;
   double vp;
   const double hint = plan ? plan->peak_velocity : std::numeric_limits<double>::quiet_NaN();
-  buildProfile(lim, target_p, target_v, st, hint, pr, vp);
-  const double total = totalTime(pr);
+  build_profile(lim, target_p, target_v, st, hint, pr, vp);
+  const double total = total_time(pr);
   if (!(total > dt)) {
     st.p = target_p;
     st.v = target_v;

@@ -20,7 +20,7 @@
 // jerk-limited stop followed by the return.
 //
 // Synchronisation: none. Each axis is time-optimal independently (axes may arrive at
-// different times). The caller can read remainingTime().
+// different times). The caller can read remaining_time().
 //
 // Orientation: filter a rotation vector. Keep a fixed reference orientation R_ref (e.g. the
 // orientation when the current goal was commanded, re-anchored only when the filter is at
@@ -28,7 +28,7 @@
 // to a JerkLimitedFilter<3> whose state is r, and command R = R_ref * exp(r). Limits are then
 // on the rotation-vector rates, which equal the angular rates up to O(|r|^2) for moderate
 // |r| (< ~0.5 rad); for large reorientations re-anchor R_ref in steps.
-// For the force command use JerkLimitedFilter<1> (or jerkLimitedStep on one axis): the
+// For the force command use JerkLimitedFilter<1> (or jerk_limited_step on one axis): the
 // command is interpolated with bounded rate, rate change and jerk; saturation of the force
 // value itself is the caller's clamp of the target.
 //
@@ -44,9 +44,9 @@ namespace robus::control {
 
 enum class OtgResult { kWorking, kFinished, kErrorInvalidInput, kErrorNonFinite };
 
-const char* toString(OtgResult r);
+const char* to_string(OtgResult r);
 
-inline bool isError(OtgResult r) {
+inline bool is_error(OtgResult r) {
   return r == OtgResult::kErrorInvalidInput || r == OtgResult::kErrorNonFinite;
 }
 
@@ -62,14 +62,14 @@ struct AxisState {
   double a = 0.0;
 };
 
-// Optional per-axis planner memory/diagnostics for jerkLimitedStep.
+// Optional per-axis planner memory/diagnostics for jerk_limited_step.
 struct AxisPlan {
   double peak_velocity = std::numeric_limits<double>::quiet_NaN();  // warm start (in/out)
   double duration = 0.0;  // remaining profile time after this step (s), 0 when finished
 };
 
 // Validate without stepping (kWorking when valid).
-OtgResult validateAxis(double dt, const AxisLimits& limits, double target_p, double target_v,
+OtgResult validate_axis(double dt, const AxisLimits& limits, double target_p, double target_v,
                        const AxisState& state);
 
 // One cycle of one axis: advances `state` by dt toward (target_p, target_v, 0).
@@ -79,12 +79,12 @@ OtgResult validateAxis(double dt, const AxisLimits& limits, double target_p, dou
 // parameter is kept for the planned extension. Once supported, (p_t, v_t) is a fixed goal state; for a target that itself moves at v_t the caller
 // should extrapolate p_t (e.g. by v_t * remaining time), otherwise the generator keeps a
 // constant lag behind it.
-OtgResult jerkLimitedStep(double dt, const AxisLimits& limits, double target_p,
+OtgResult jerk_limited_step(double dt, const AxisLimits& limits, double target_p,
                           double target_v, AxisState& state, AxisPlan* plan = nullptr);
 
 // Duration (s) of the time-optimal profile from `state` to (target_p, target_v, 0) of the
-// same family jerkLimitedStep follows; negative on invalid input.
-double profileDuration(const AxisLimits& limits, double target_p, double target_v,
+// same family jerk_limited_step follows; negative on invalid input.
+double profile_duration(const AxisLimits& limits, double target_p, double target_v,
                        const AxisState& state);
 
 // N-axis filter (N fixed at compile time; use N = 1 for a scalar such as the force command).
@@ -95,16 +95,16 @@ class JerkLimitedFilter {
   using Vector = Eigen::Matrix<double, N, 1>;
 
   // dt: cycle time (s). An invalid dt leaves the filter unconfigured (update() refuses).
-  explicit JerkLimitedFilter(double dt = 1e-3) { setCycleTime(dt); }
+  explicit JerkLimitedFilter(double dt = 1e-3) { set_cycle_time(dt); }
 
-  OtgResult setCycleTime(double dt) {
+  OtgResult set_cycle_time(double dt) {
     if (!std::isfinite(dt)) return OtgResult::kErrorNonFinite;
     if (!(dt > 0.0)) return OtgResult::kErrorInvalidInput;
     dt_ = dt;
     return OtgResult::kWorking;
   }
 
-  OtgResult setLimits(const Vector& v_max, const Vector& a_max, const Vector& j_max) {
+  OtgResult set_limits(const Vector& v_max, const Vector& a_max, const Vector& j_max) {
     if (!v_max.allFinite() || !a_max.allFinite() || !j_max.allFinite())
       return OtgResult::kErrorNonFinite;
     for (int i = 0; i < N; ++i)
@@ -136,15 +136,15 @@ class JerkLimitedFilter {
     // Validate everything first so that an error leaves every axis untouched.
     for (int i = 0; i < N; ++i) {
       const OtgResult r =
-          validateAxis(dt_, limits_[i], target_p[i], target_v[i], AxisState{p_[i], v_[i], a_[i]});
-      if (isError(r)) return r;
+          validate_axis(dt_, limits_[i], target_p[i], target_v[i], AxisState{p_[i], v_[i], a_[i]});
+      if (is_error(r)) return r;
     }
     bool finished = true;
     remaining_ = 0.0;
     for (int i = 0; i < N; ++i) {
       AxisState s{p_[i], v_[i], a_[i]};
-      const OtgResult r = jerkLimitedStep(dt_, limits_[i], target_p[i], target_v[i], s, &plan_[i]);
-      if (isError(r)) return r;  // not reachable after validation
+      const OtgResult r = jerk_limited_step(dt_, limits_[i], target_p[i], target_v[i], s, &plan_[i]);
+      if (is_error(r)) return r;  // not reachable after validation
       p_[i] = s.p;
       v_[i] = s.v;
       a_[i] = s.a;
@@ -163,9 +163,9 @@ class JerkLimitedFilter {
   const Vector& position() const { return p_; }
   const Vector& velocity() const { return v_; }
   const Vector& acceleration() const { return a_; }
-  double cycleTime() const { return dt_; }
+  double cycle_time() const { return dt_; }
   // Longest remaining profile time over the axes after the last update (s).
-  double remainingTime() const { return remaining_; }
+  double remaining_time() const { return remaining_; }
   const AxisLimits& limits(int axis) const { return limits_[axis]; }
 
  private:

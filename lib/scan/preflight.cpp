@@ -83,7 +83,7 @@ PreflightResult preflight(const control::RobotModel& model, const ReferenceTraje
   // path the redundancy resolution keeps the chain on one branch and away from the limits.
   control::Vector7d middle = q_now;
   for (int i = 0; i < control::kDof; ++i) {
-    const auto& l = model.jointLimits()[i];
+    const auto& l = model.joint_limits()[i];
     if (!l.continuous) middle[i] = 0.5 * (l.lower + l.upper);
   }
   control::PathRedundancyOptions ro = o.redundancy;

@@ -39,7 +39,7 @@ void SafetyEventLog::note(const SafetyEvent& event) {
 JointCaps joint_caps(const control::RobotModel& model, const SafetyLimits& lim) {
   JointCaps c;
   for (int i = 0; i < 7; ++i) {
-    const auto& l = model.jointLimits()[i];
+    const auto& l = model.joint_limits()[i];
     c.torque[i] = l.effort > 0 ? lim.torque_fraction * l.effort : 1e9;
     c.velocity[i] = l.velocity > 0 ? lim.joint_velocity_fraction * l.velocity : 1e9;
     c.lower[i] = l.continuous ? -1e9 : l.lower + lim.joint_position_margin_rad;

@@ -30,10 +30,10 @@ const char* to_string(ScanPhase p) {
 MotionDrives::MotionDrives(double dt, const ScanConfig& c)
     : motion(dt, c.runner.pose_recenter_rad), joint_move(dt), force_cmd(dt), controller(c.gains, c.modulation) {
   const SafetyLimits& lim = c.safety;
-  joint_move.setLimits(Vector7d::Constant(lim.max_joint_speed_rad_per_s),
+  joint_move.set_limits(Vector7d::Constant(lim.max_joint_speed_rad_per_s),
                        Vector7d::Constant(lim.max_joint_accel_rad_per_s2),
                        Vector7d::Constant(lim.max_joint_jerk_rad_per_s3));
-  force_cmd.setLimits(ForceVector::Constant(lim.force_rate_N_per_s), ForceVector::Constant(lim.force_accel_N_per_s2),
+  force_cmd.set_limits(ForceVector::Constant(lim.force_rate_N_per_s), ForceVector::Constant(lim.force_accel_N_per_s2),
                       ForceVector::Constant(lim.force_jerk_N_per_s3));
   normal_limits(lim);
 }
@@ -76,7 +76,7 @@ PhaseMachine::PhaseMachine(const control::RobotModel& model, const ScanConfig& c
       posture_target_(preflight.start_q),
       n_b_(-(frame.R_bp * up_first_ph_)),
       now_ref_(first_),
-      move_data_(model.makeData()) {
+      move_data_(model.make_data()) {
   enter(ScanPhase::kBias, t0);
   for (int p = 1; p < 8; ++p) phase_start_s_[p] = -1.0;
 }
@@ -262,7 +262,7 @@ void PhaseMachine::enter_force_ramp(const PhaseSensing& s) {
 void PhaseMachine::step_force_ramp(const PhaseSensing& s) {
   track_reference(s, 0.0);
   phase_clock_ += dt_;
-  const bool settled = drives_.force_cmd.remainingTime() <= 0.0 &&
+  const bool settled = drives_.force_cmd.remaining_time() <= 0.0 &&
                        std::abs(s.f_s.dot(n_b_) - drives_.force_cmd.position()[0]) < co_.settle_force_tolerance_N;
   if (settled || phase_clock_ > ro_.force_ramp_timeout_s + now_ref_.force_N / lim_.force_rate_N_per_s)
     enter(ScanPhase::kFollow, s.t);

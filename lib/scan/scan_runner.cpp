@@ -83,7 +83,7 @@ ScanLoop::ScanLoop(const control::RobotModel& model, const ScanConfig& c, const 
       caps_(joint_caps(model, c.safety)),
       events_(events),
       record_every_(record_every_cycles(c.record_rate_hz, dt_)),
-      data_(model.makeData()),
+      data_(model.make_data()),
       drives_(dt_, c),
       phases_(model, c, ref, preflight, frame_, drives_, events_, dt_, arm.joint_state().t),
       posture_filter_(dt_) {
@@ -92,7 +92,7 @@ ScanLoop::ScanLoop(const control::RobotModel& model, const ScanConfig& c, const 
   stats_.reserve(static_cast<std::size_t>(ref.duration() / dt_) + 1024);
   events.reserve(64);
   goal_.posture = preflight.start_q;
-  posture_filter_.setLimits(Vector7d::Constant(lim_.posture_speed_rad_per_s),
+  posture_filter_.set_limits(Vector7d::Constant(lim_.posture_speed_rad_per_s),
                             Vector7d::Constant(c.runner.posture_accel_rad_per_s2),
                             Vector7d::Constant(c.runner.posture_jerk_rad_per_s3));
   posture_filter_.reset(arm.joint_state().q);
@@ -188,7 +188,7 @@ bool ScanLoop::step_motion(const PhaseCommand& command, double t) {
   if (command.direct_goal) {
     goal_.position = frame_.B * target.position_ph;
     goal_.rotation = command.target_R;
-    return drives_.joint_move.remainingTime() <= 0.0;
+    return drives_.joint_move.remaining_time() <= 0.0;
   }
   const bool done = drives_.motion.step(frame_.B * target.position_ph, command.target_R);
   goal_.position = drives_.motion.position();

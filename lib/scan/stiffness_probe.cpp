@@ -51,7 +51,7 @@ StiffnessMeasurement measure_stiffness(const control::RobotModel& model, arm::Ar
   // A touch starts from rest. After a stop (a force limit, say) the arm may still be moving:
   // brake it first, and refuse to move if it does not come to rest.
   {
-    control::RobotData data = model.makeData();
+    control::RobotData data = model.make_data();
     if (!brake_to_rest(model, data, arm)) {
       m.status = StiffnessStatus::kSafetyStop;
       m.detail = "the arm did not come to rest before the touch (joint speed " +
