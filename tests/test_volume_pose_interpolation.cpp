@@ -109,3 +109,58 @@ TEST(VolumePoseInterpolation, SyncSequenceWithZeroOffsetKeepsRecordedPoses) {
   late.time_offset_s = 100;
   EXPECT_EQ(sync_sequence(f, late).frames_valid, 0u);
 }
+
+// sync-frames and the reader of synchronised sessions build their tracked frames with one helper:
+// a session whose poses already sit at the image times gives the same frames either way.
+TEST(VolumePoseInterpolation, SessionConversionsAgreeOnSynchronisedSession) {
+  robus::io::UltrasoundStream us;
+  us.width = 3;
+  us.height = 2;
+  us.spacing_x_m = 0.0002;
+  us.spacing_y_m = 0.0003;
+  us.image_to_probe.col(3).head<3>() = Eigen::Vector3d(0.01, -0.02, 0.0);
+  robus::io::PoseStream pp;
+  for (int i = 0; i < 4; ++i) {
+    us.t.push_back(0.1 * i);
+    for (int k = 0; k < us.width * us.height; ++k) us.pixels.push_back(static_cast<std::uint8_t>(10 * i + k));
+    pp.t.push_back(0.1 * i);
+    pp.position.emplace_back(0.001 * i, 0.05, -0.002 * i);
+    pp.orientation.emplace_back(Eigen::AngleAxisd(0.2 * i, Eigen::Vector3d(0, 0.6, 0.8)));
+    pp.status.push_back(i == 2 ? 0 : 1);
+  }
+  robus::io::Session s;
+  s.ultrasound = us;
+  s.probe_pose = pp;
+
+  const TrackedFrames read = tracked_frames_from_session(s, "synced.h5");
+  const FrameSyncResult synced = sync_session(s, "synced.h5", {});
+  const TrackedFrames& f = synced.frames;
+  ASSERT_EQ(read.transforms.size(), 1u);
+  ASSERT_EQ(f.transforms.size(), 1u);
+  ASSERT_EQ(read.transforms.count("ProbeToPhantom"), 1u);
+  ASSERT_EQ(f.transforms.count("ProbeToPhantom"), 1u);
+  EXPECT_EQ(f.source, read.source);
+  EXPECT_EQ(f.width, 3);
+  EXPECT_EQ(f.height, 2);
+  EXPECT_EQ(f.pixels, us.pixels);
+  EXPECT_EQ(f.pixels, read.pixels);
+  EXPECT_EQ(f.t, read.t);
+  EXPECT_EQ(f.image_valid, std::vector<std::uint8_t>(4, 1));
+  EXPECT_EQ(f.static_transforms.at("ImageToProbe"), read.static_transforms.at("ImageToProbe"));
+  // Pixel (1, 0) is 0.2 mm along the image's x axis from the calibration's origin (10, -20, 0) mm.
+  const Eigen::Vector4d p = f.static_transforms.at("ImageToProbe") * Eigen::Vector4d(1, 0, 0, 1);
+  EXPECT_NEAR((p.head<3>() - Eigen::Vector3d(10.2, -20, 0)).norm(), 0, 1e-12);
+  const auto& a = read.transforms.at("ProbeToPhantom");
+  const auto& b = f.transforms.at("ProbeToPhantom");
+  ASSERT_EQ(a.matrix.size(), 4u);
+  ASSERT_EQ(b.matrix.size(), 4u);
+  EXPECT_EQ(a.valid, (std::vector<std::uint8_t>{1, 1, 0, 1}));
+  EXPECT_TRUE(b.valid[0]);
+  EXPECT_FALSE(b.valid[2]);
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_NEAR(a.matrix[i](0, 3), 1.0 * static_cast<double>(i), 1e-12);  // mm
+    // sync-frames may also refuse a pose next to an invalid one; where both have one, it agrees.
+    if (!a.valid[i] || !b.valid[i]) continue;
+    EXPECT_NEAR((a.matrix[i] - b.matrix[i]).norm(), 0, 1e-9) << i;
+  }
+}

@@ -40,25 +40,13 @@ FrameSyncResult sync_session(const io::Session& s, const std::string& path, cons
   if (pp.size() == 0) throw InputError(path, "/streams/probe_pose: no poses");
   PoseSamples samples{pp.t, pp.position, pp.orientation, pp.status};
   FrameSyncResult r;
-  TrackedFrames& f = r.frames;
-  f.source = path;
-  f.width = us.width;
-  f.height = us.height;
-  f.pixels = us.pixels;
-  f.t = us.t;
-  f.image_valid.assign(us.size(), 1);
-  f.static_transforms["ImageToProbe"] = image_to_probe_mm(us);
-  std::string body = pp.body, frame = pp.frame;
-  if (!body.empty()) body[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(body[0])));
-  if (!frame.empty()) frame[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(frame[0])));
-  auto& stream = f.transforms[body + "To" + frame];
+  TransformStream& stream = frames_from_session_images(us, pp, path, &r.frames);
   PoseInterpolationOptions po{options.max_gap_s};
   r.frames_total = us.size();
   for (std::size_t i = 0; i < us.size(); ++i) {
     const auto pose = interpolate_pose(samples, us.t[i] + options.time_offset_s, po);
-    Eigen::Matrix4d m = pose_matrix(pose.position * 1000.0, pose.orientation);
-    stream.matrix.push_back(m);
-    stream.valid.push_back(pose.status == PoseStatus::kOk);
+    stream.matrix[i] = pose_matrix(pose.position * 1000.0, pose.orientation);
+    stream.valid[i] = pose.status == PoseStatus::kOk;
     count(&r, pose.status);
     if (pose.status == PoseStatus::kOk) ++r.frames_valid;
   }

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <deque>
+#include <functional>
 #include <queue>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -28,6 +29,53 @@ Eigen::Vector3d point_of(const io::ImageFile& v, double i, double j, double k) {
 Eigen::Vector3d index_of(const io::ImageFile& v, const Eigen::Vector3d& p) {
   const Eigen::Vector3d a = v.direction.inverse() * (p - v.origin);
   return {a[0] / v.spacing[0], a[1] / v.spacing[1], a[2] / v.spacing[2]};
+}
+
+// Calls visit(X, Y, Z, k) for each face neighbour (X, Y, Z) of voxel (x, y, z) that lies inside
+// `box` (inclusive voxel ranges x0 x1 y0 y1 z0 z1); k is the neighbour's index in the grid.
+template <typename Visit>
+void for_each_neighbour(const Grid& g, const std::array<int, 6>& box, int x, int y, int z, Visit&& visit) {
+  static const int d6[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  for (const auto& d : d6) {
+    const int X = x + d[0], Y = y + d[1], Z = z + d[2];
+    if (X < box[0] || X > box[1] || Y < box[2] || Y > box[3] || Z < box[4] || Z > box[5]) continue;
+    visit(X, Y, Z, g.idx(X, Y, Z));
+  }
+}
+
+// A priority flood over the known voxels (sm >= 0) of `box`, 6-connected: Dijkstra's order with a
+// bottleneck path cost, which is what both the minimax and the maximin flood below are.
+//   level:    in, the levels of the `starts` voxels (-1 elsewhere); out, every voxel's final level.
+//   Order:    the priority_queue comparison of (level, index) pairs: std::greater takes the lowest
+//             level first (a minimax flood), std::less the highest (a maximin flood).
+//   through:  through(lv, k) is the level a path reaching neighbour k from a voxel at lv offers k.
+//   improves: improves(offer, current) when the offer replaces k's current level.
+// A voxel is final when it is taken from the queue: offers only worsen along the order, so a
+// voxel taken once is not improved again, and stale queue entries are skipped.
+template <typename Order, typename Through, typename Improves>
+void priority_flood(const Grid& g, const std::array<int, 6>& box, const std::vector<float>& sm,
+                    const std::vector<std::size_t>& starts, Through&& through, Improves&& improves,
+                    std::vector<float>* level) {
+  using Item = std::pair<float, std::size_t>;
+  std::priority_queue<Item, std::vector<Item>, Order> heap;
+  for (const std::size_t j : starts) heap.push({(*level)[j], j});
+  std::vector<std::uint8_t> done(level->size(), 0);
+  const std::size_t nxy = static_cast<std::size_t>(g.nx) * g.ny;
+  while (!heap.empty()) {
+    const auto [lv, j] = heap.top();
+    heap.pop();
+    if (done[j]) continue;
+    done[j] = 1;
+    const int x = static_cast<int>(j % g.nx), y = static_cast<int>((j / g.nx) % g.ny), z = static_cast<int>(j / nxy);
+    for_each_neighbour(g, box, x, y, z, [&, lv = lv](int, int, int, std::size_t k) {
+      if (sm[k] < 0 || done[k]) return;
+      const float offer = through(lv, k);
+      if (improves(offer, (*level)[k])) {
+        (*level)[k] = offer;
+        heap.push({offer, k});
+      }
+    });
+  }
 }
 
 // Separable Gaussian over known voxels only (normalised convolution), inside the box.
@@ -154,8 +202,7 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
   // and a bright ring with its interior (an echogenic rim) alike.
   std::vector<float> enclosure(v.voxel_count(), -1.f);
   {
-    using Item = std::pair<float, std::size_t>;
-    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
+    std::vector<std::size_t> faces;
     for (int z = box[4]; z <= box[5]; ++z)
       for (int y = box[2]; y <= box[3]; ++y)
         for (int x = box[0]; x <= box[1]; ++x) {
@@ -163,31 +210,13 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
           if (sm[j] < 0) continue;
           if (x == box[0] || x == box[1] || y == box[2] || y == box[3] || z == box[4] || z == box[5]) {
             enclosure[j] = level_of(j);
-            heap.push({enclosure[j], j});
+            faces.push_back(j);
           }
         }
-    std::vector<std::uint8_t> done(v.voxel_count(), 0);
-    const std::size_t nxy = static_cast<std::size_t>(g.nx) * g.ny;
-    while (!heap.empty()) {
-      const auto [lv, j] = heap.top();
-      heap.pop();
-      if (done[j]) continue;
-      done[j] = 1;
-      const int x = static_cast<int>(j % g.nx), y = static_cast<int>((j / g.nx) % g.ny), z = static_cast<int>(j / nxy);
-      static const int d6[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
-      for (const auto& d : d6) {
-        const int X = x + d[0], Y = y + d[1], Z = z + d[2];
-        if (X < box[0] || X > box[1] || Y < box[2] || Y > box[3] || Z < box[4] || Z > box[5]) continue;
-        const std::size_t k = g.idx(X, Y, Z);
-        if (sm[k] < 0 || done[k]) continue;
-        const float nl = std::max(lv, level_of(k));
-        if (enclosure[k] < 0 || nl < enclosure[k]) {
-          enclosure[k] = nl;
-          heap.push({nl, k});
-        }
-      }
-    }
     // Empty voxels (no ultrasound) inside the ROI neither wall in nor leak: they stay out.
+    priority_flood<std::greater<std::pair<float, std::size_t>>>(
+        g, box, sm, faces, [&](float lv, std::size_t k) { return std::max(lv, level_of(k)); },
+        [](float offer, float current) { return current < 0 || offer < current; }, &enclosure);
   }
   // Priority flood from the seed over the enclosure levels: level[j] = the best (maximin)
   // enclosure of any path from the seed to j, so the connected region of {enclosure >= T} that
@@ -212,32 +241,11 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
   std::vector<std::size_t> volume_at(kBins + 2, 0);  // voxels with level >= bin/4
   for (const std::size_t s0 : {g.idx(sx, sy, sz), best_enclosed}) {
   level.assign(v.voxel_count(), -1.f);
-  {
-    using Item = std::pair<float, std::size_t>;
-    std::priority_queue<Item> heap;
-    start_voxel = s0;
-    level[s0] = enclosure[s0];
-    heap.push({level[s0], s0});
-    const std::size_t nxy = static_cast<std::size_t>(g.nx) * g.ny;
-    while (!heap.empty()) {
-      const auto [lv, j] = heap.top();
-      heap.pop();
-      if (lv < level[j]) continue;
-      const int x = static_cast<int>(j % g.nx), y = static_cast<int>((j / g.nx) % g.ny), z = static_cast<int>(j / nxy);
-      static const int d6[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
-      for (const auto& d : d6) {
-        const int X = x + d[0], Y = y + d[1], Z = z + d[2];
-        if (X < box[0] || X > box[1] || Y < box[2] || Y > box[3] || Z < box[4] || Z > box[5]) continue;
-        const std::size_t k = g.idx(X, Y, Z);
-        if (sm[k] < 0) continue;
-        const float nl = std::min(lv, enclosure[k]);
-        if (nl > level[k]) {
-          level[k] = nl;
-          heap.push({nl, k});
-        }
-      }
-    }
-  }
+  start_voxel = s0;
+  level[s0] = enclosure[s0];
+  priority_flood<std::less<std::pair<float, std::size_t>>>(
+      g, box, sm, {s0}, [&](float lv, std::size_t k) { return std::min(lv, enclosure[k]); },
+      [](float offer, float current) { return offer > current; }, &level);
   // Region volume as a function of the threshold, and the highest threshold at which the
   // region reaches the ROI boundary (a region that does has leaked).
   boundary_level = -1.f;
@@ -313,15 +321,11 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
         if (val >= 0) { os += val; ++oc; }
       }
       if (l >= outer) continue;
-      static const int d6[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
-      for (const auto& d : d6) {
-        const int X = x + d[0], Y = y + d[1], Z = z + d[2];
-        if (X < box[0] || X > box[1] || Y < box[2] || Y > box[3] || Z < box[4] || Z > box[5]) continue;
-        const std::size_t j = g.idx(X, Y, Z);
-        if (layer[j] >= 0) continue;
+      for_each_neighbour(g, box, x, y, z, [&](int X, int Y, int Z, std::size_t j) {
+        if (layer[j] >= 0) return;
         layer[j] = l + 1;
         q.push_back({X, Y, Z});
-      }
+      });
     }
     s.surrounding_intensity = oc ? os / oc : 0;
   }
@@ -362,15 +366,11 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
     while (!q.empty()) {
       const auto [x, y, z] = q.front();
       q.pop_front();
-      static const int d6[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
-      for (const auto& d : d6) {
-        const int X = x + d[0], Y = y + d[1], Z = z + d[2];
-        if (X < box[0] || X > box[1] || Y < box[2] || Y > box[3] || Z < box[4] || Z > box[5]) continue;
-        const std::size_t j = g.idx(X, Y, Z);
-        if (outside[j] || mask[j]) continue;
+      for_each_neighbour(g, box, x, y, z, [&](int X, int Y, int Z, std::size_t j) {
+        if (outside[j] || mask[j]) return;
         outside[j] = 1;
         q.push_back({X, Y, Z});
-      }
+      });
     }
     for (int z = box[4]; z <= box[5]; ++z)
       for (int y = box[2]; y <= box[3]; ++y)

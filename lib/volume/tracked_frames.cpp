@@ -11,6 +11,7 @@
 #include "core/atomic_output.h"
 #include "core/errors.h"
 #include "io/image_file.h"
+#include "volume/pose_interpolation.h"
 
 namespace robus::volume {
 
@@ -216,26 +217,30 @@ TrackedFrames tracked_frames_from_session(const io::Session& s, const std::strin
                                  " is not at its image's time (run sync-frames first)");
   if (!(us.spacing_x_m > 0 && us.spacing_y_m > 0)) throw InputError(path, "/streams/ultrasound: pixel_spacing_m must be positive");
   TrackedFrames f;
+  TransformStream& stream = frames_from_session_images(us, pp, path, &f);
+  if (const auto p = transform_problem(f.static_transforms.at("ImageToProbe")); !p.empty())
+    throw InputError(path, "/streams/ultrasound: image_to_probe: " + p);
+  for (std::size_t i = 0; i < pp.size(); ++i) {
+    stream.matrix[i] = pose_matrix(pp.position[i] * 1000.0, pp.orientation[i].normalized());
+    stream.valid[i] = pp.status[i];
+  }
+  return f;
+}
+
+TransformStream& frames_from_session_images(const io::UltrasoundStream& us, const io::PoseStream& pose,
+                                            const std::string& path, TrackedFrames* frames) {
+  TrackedFrames& f = *frames;
   f.source = path;
   f.width = us.width;
   f.height = us.height;
   f.pixels = us.pixels;
   f.t = us.t;
   f.image_valid.assign(us.size(), 1);
-  const Eigen::Matrix4d itp = image_to_probe_mm(us);
-  if (const auto p = transform_problem(itp); !p.empty()) throw InputError(path, "/streams/ultrasound: image_to_probe: " + p);
-  f.static_transforms["ImageToProbe"] = itp;
-  auto& stream = f.transforms[capitalise(pp.body) + "To" + capitalise(pp.frame)];
-  stream.matrix.resize(pp.size());
-  stream.valid.resize(pp.size());
-  for (std::size_t i = 0; i < pp.size(); ++i) {
-    Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-    m.topLeftCorner<3, 3>() = pp.orientation[i].normalized().toRotationMatrix();
-    m.col(3).head<3>() = pp.position[i] * 1000.0;
-    stream.matrix[i] = m;
-    stream.valid[i] = pp.status[i];
-  }
-  return f;
+  f.static_transforms["ImageToProbe"] = image_to_probe_mm(us);
+  TransformStream& stream = f.transforms[capitalise(pose.body) + "To" + capitalise(pose.frame)];
+  stream.matrix.assign(us.size(), Eigen::Matrix4d::Identity());
+  stream.valid.assign(us.size(), 0);
+  return stream;
 }
 
 TrackedFrames read_tracked_frames(const std::string& path) {

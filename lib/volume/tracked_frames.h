@@ -57,6 +57,16 @@ void write_plus_sequence(const std::string& path, const TrackedFrames& frames, b
 // InputError when the session is not synchronised.
 TrackedFrames tracked_frames_from_session(const io::Session& session, const std::string& path);
 
+// The part of tracked frames that every conversion from a session shares (the reader above, and
+// sync-frames, which interpolates the poses to the image times first), so that both name and
+// scale the transforms alike. Fills `frames` with the ultrasound images (all marked valid), their
+// times, `path` as the source and the static ImageToProbe (pixel -> mm) from the ultrasound
+// calibration, unchecked; adds one per-frame stream named after `pose` ("<Body>To<Frame>",
+// capitalised: probe in phantom -> "ProbeToPhantom") with an identity, not-valid entry per image.
+// Returns that stream, for the caller to fill with the pose of each image in mm.
+TransformStream& frames_from_session_images(const io::UltrasoundStream& us, const io::PoseStream& pose,
+                                            const std::string& path, TrackedFrames* frames);
+
 // Pixel (column, row) -> probe mm matrix from a session calibration, and back.
 Eigen::Matrix4d image_to_probe_mm(const io::UltrasoundStream& us);
 void set_session_calibration(const Eigen::Matrix4d& image_pixel_to_probe_mm, io::UltrasoundStream* us);
