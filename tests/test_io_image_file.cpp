@@ -64,3 +64,21 @@ TEST(IoImageFile, RefusesMalformedFiles) {
   expect_bad("dims.mha", dims, "DimSize");
   expect_bad("empty.nrrd", "NRRD0004\ntype: uint8\n", "truncated");
 }
+
+TEST(IoImageFile, OutputFormatByExtension) {
+  EXPECT_EQ(robus::io::image_output_format("v.mha"), robus::io::ImageFormat::kMetaImage);
+  EXPECT_EQ(robus::io::image_output_format("dir/v.MHD"), robus::io::ImageFormat::kMetaImage);
+  EXPECT_EQ(robus::io::image_output_format("v.nrrd"), robus::io::ImageFormat::kNrrd);
+  for (const char* bad : {"v.png", "v", "v.mha.gz"}) {
+    try {
+      robus::io::image_output_format(bad);
+      ADD_FAILURE() << bad << " was accepted";
+    } catch (const robus::UsageError& e) {
+      EXPECT_EQ(std::string(e.what()), std::string(bad) + ": output must end in .mha or .nrrd");
+    }
+  }
+  // The writer refuses the same names with the same message, before it creates anything.
+  const std::string p = (robus::test::scratch_dir("image_file") / "v.png").string();
+  EXPECT_THROW(robus::io::write_image_file(p, sample(), true), robus::UsageError);
+  EXPECT_FALSE(std::filesystem::exists(p));
+}

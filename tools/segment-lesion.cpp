@@ -53,9 +53,7 @@ int main(int argc, char** argv) {
   cmd.cli().add_option("--mpr", mpr, "PNG of three orthogonal slices with the contour");
 
   return cmd.main(argc, argv, [&] {
-    robus::io::ImageFormat format;
-    if (!robus::io::image_format_from_path(cmd.output(), &format))
-      throw robus::UsageError(cmd.output() + ": output must end in .mha or .nrrd");
+    robus::io::image_output_format(cmd.output());  // refuse a wrong extension before the work
     robus::check_output_writable(cmd.output(), cmd.force());
     if (!report.empty()) robus::check_output_writable(report, cmd.force());
     if (!mpr.empty()) {

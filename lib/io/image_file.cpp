@@ -14,6 +14,7 @@
 
 #include "core/atomic_output.h"
 #include "core/errors.h"
+#include "core/whole_file.h"
 
 namespace robus::io {
 
@@ -87,17 +88,6 @@ std::string deflate_all(const std::vector<std::uint8_t>& data, bool gzip) {
   if (rc != Z_STREAM_END) throw RuntimeFailure("zlib compression failed");
   out.resize(n);
   return out;
-}
-
-std::string read_whole(const std::string& path) {
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) throw InputError(path, "cannot open (no such file)");
-  if (std::filesystem::is_directory(path, ec)) throw InputError(path, "is a directory, expected an image file");
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw InputError(path, "cannot open");
-  std::ostringstream os;
-  os << f.rdbuf();
-  return os.str();
 }
 
 std::string fmt(double v) {
@@ -215,7 +205,7 @@ ImageFile read_metaimage(const std::string& path, const std::string& bytes) {
     im.voxels = read_data(path, bytes, pos, compressed, expected);
   } else {
     const auto raw = (std::filesystem::path(path).parent_path() / data_file).string();
-    const std::string rb = read_whole(raw);
+    const std::string rb = read_whole_file(raw);
     im.voxels = read_data(raw, rb, 0, compressed, expected);
   }
   if (!im.direction.allFinite() || std::abs(im.direction.determinant()) < 1e-6)
@@ -356,8 +346,14 @@ bool image_format_from_path(const std::string& path, ImageFormat* format) {
   return false;
 }
 
+ImageFormat image_output_format(const std::string& path) {
+  ImageFormat format;
+  if (!image_format_from_path(path, &format)) throw UsageError(path + ": output must end in .mha or .nrrd");
+  return format;
+}
+
 ImageFile read_image_file(const std::string& path) {
-  const std::string bytes = read_whole(path);
+  const std::string bytes = read_whole_file(path);
   if (bytes.empty()) throw InputError(path, "empty file");
   if (bytes.compare(0, 4, "NRRD") == 0) return read_nrrd(path, bytes);
   const auto probe = bytes.substr(0, std::min<std::size_t>(bytes.size(), 4096));
@@ -417,9 +413,7 @@ void write_image_file_direct(const std::string& path, ImageFormat format, const 
 }
 
 void write_image_file(const std::string& path, const ImageFile& image, bool force, bool compress) {
-  ImageFormat format;
-  if (!image_format_from_path(path, &format))
-    throw UsageError(path + ": output must end in .mha or .nrrd");
+  const ImageFormat format = image_output_format(path);
   AtomicOutput out(path, force);
   write_image_file_direct(out.temp_path(), format, image, compress);
   out.commit();

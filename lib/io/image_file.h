@@ -40,6 +40,11 @@ enum class ImageFormat { kMetaImage, kNrrd };
 // are the caller's business (returns false).
 bool image_format_from_path(const std::string& path, ImageFormat* format);
 
+// The format of an image output at `path`, by its extension as above. Throws UsageError
+// ("<path>: output must end in .mha or .nrrd") for any other extension, so that tools can refuse
+// a wrong output name before their long work with the same message the writer gives.
+ImageFormat image_output_format(const std::string& path);
+
 // Read a MetaImage or NRRD file (by content: "NRRD" magic or MetaImage header). Throws
 // InputError(path, what is wrong) on anything malformed: unknown element type, truncated or
 // corrupt data, sizes that disagree, non-finite geometry.

@@ -1,6 +1,5 @@
 #include "io/json_schema.h"
 
-#include <fstream>
 #include <map>
 #include <sstream>
 
@@ -12,6 +11,7 @@
 
 #include "core/atomic_output.h"
 #include "core/errors.h"
+#include "core/whole_file.h"
 
 namespace robus::io {
 namespace detail {
@@ -69,11 +69,7 @@ void validate_input_json(const nlohmann::json& doc, const std::string& schema_na
 }
 
 nlohmann::json read_json_file(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw InputError(path, "cannot open file");
-  std::stringstream ss;
-  ss << f.rdbuf();
-  const std::string text = ss.str();
+  const std::string text = read_whole_file(path);
   if (text.find_first_not_of(" \t\r\n") == std::string::npos) throw InputError(path, "file is empty");
   try {
     return nlohmann::json::parse(text);

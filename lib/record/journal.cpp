@@ -9,9 +9,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
-#include <fstream>
 
 #include "core/errors.h"
+#include "core/whole_file.h"
 
 namespace robus::record {
 namespace {
@@ -222,34 +222,35 @@ void JournalWriter::close() {
 }
 
 JournalContents read_journal(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, "cannot open");
-  std::vector<std::uint8_t> data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string file = read_whole_file(path);
+  // The records are unsigned bytes to the CRC and the cursor.
+  const auto* const data = reinterpret_cast<const std::uint8_t*>(file.data());
+  const std::size_t size = file.size();
   JournalContents j;
-  j.bytes_total = data.size();
-  if (data.size() < 8 || std::memcmp(data.data(), kJournalMagic, 8) != 0)
+  j.bytes_total = size;
+  if (size < 8 || std::memcmp(data, kJournalMagic, 8) != 0)
     throw InputError(path, "not a robus recording journal (bad magic)");
   std::size_t pos = 8;
   bool have_header = false;
-  while (pos < data.size()) {
-    if (data.size() - pos < 12) {
+  while (pos < size) {
+    if (size - pos < 12) {
       j.tail_problem = "truncated record header at byte " + std::to_string(pos);
       break;
     }
     std::uint32_t type, len;
-    std::memcpy(&type, data.data() + pos, 4);
-    std::memcpy(&len, data.data() + pos + 4, 4);
-    if (data.size() - pos - 12 < len) {
+    std::memcpy(&type, data + pos, 4);
+    std::memcpy(&len, data + pos + 4, 4);
+    if (size - pos - 12 < len) {
       j.tail_problem = "truncated record at byte " + std::to_string(pos);
       break;
     }
     std::uint32_t crc;
-    std::memcpy(&crc, data.data() + pos + 8 + len, 4);
-    if (crc != static_cast<std::uint32_t>(crc32(0L, data.data() + pos, 8 + len))) {
+    std::memcpy(&crc, data + pos + 8 + len, 4);
+    if (crc != static_cast<std::uint32_t>(crc32(0L, data + pos, 8 + len))) {
       j.tail_problem = "corrupt record (CRC mismatch) at byte " + std::to_string(pos);
       break;
     }
-    Cursor c(data.data() + pos + 8, len);
+    Cursor c(data + pos + 8, len);
     try {
       switch (static_cast<RecordType>(type)) {
         case RecordType::kHeader:

@@ -2,10 +2,10 @@
 
 #include <array>
 #include <cmath>
-#include <fstream>
 #include <sstream>
 
 #include "core/errors.h"
+#include "core/whole_file.h"
 #include "volume/tracked_frames.h"
 
 namespace robus::volume {
@@ -175,11 +175,7 @@ std::unique_ptr<XmlElement> parse_xml(const std::string& text, const std::string
 }
 
 PlusConfig read_plus_config(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw InputError(path, "cannot open");
-  std::ostringstream os;
-  os << f.rdbuf();
-  const auto root = parse_xml(os.str(), path);
+  const auto root = parse_xml(read_whole_file(path), path);
   if (root->name != "PlusConfiguration")
     throw InputError(path, "root element is <" + root->name + ">, expected <PlusConfiguration>");
   PlusConfig cfg;
