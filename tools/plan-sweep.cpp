@@ -11,6 +11,7 @@
 #include "core/log.h"
 #include "core/provenance.h"
 #include "io/json_schema.h"
+#include "io/json_util.h"
 #include "mesh/geodesic.h"
 #include "mesh/surface_query.h"
 #include "plan/mesh_input.h"
@@ -21,14 +22,6 @@
 using namespace robus;
 
 namespace {
-
-nlohmann::json vec_json(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
-
-nlohmann::json points_json(const std::vector<Eigen::Vector3d>& pts) {
-  nlohmann::json a = nlohmann::json::array();
-  for (const auto& p : pts) a.push_back(vec_json(p));
-  return a;
-}
 
 void write_preview(const std::string& file, const cv::Mat& pic, bool force) {
   AtomicOutput out(file, force);
@@ -180,7 +173,7 @@ int main(int argc, char** argv) {
       axes.band_metric = bands == "surface" ? plan::SerpentineOptions::BandMetric::kSurface
                                             : plan::SerpentineOptions::BandMetric::kAmbient;
       inputs.update({{"axis", which}, {"width_m", width}, {"centre_slab_fraction", slab}, {"bands", bands},
-                     {"u_long", vec_json(axes.u_long)}, {"u_lat", vec_json(axes.u_lat)}});
+                     {"u_long", io::json_vector(axes.u_long)}, {"u_lat", io::json_vector(axes.u_lat)}});
       return axes;
     };
     auto finish = [&](nlohmann::json j, const std::vector<plan::Leg>& legs, const plan::TransducerPath& path,
@@ -209,14 +202,14 @@ int main(int argc, char** argv) {
         const auto g = mesh::geodesic(pm.surface, from, to);
         nlohmann::json j = {{"mesh", mesh_path}, {"from", from}, {"to", to}, {"length_m", g.length_m},
                             {"dijkstra_length_m", g.dijkstra_length_m}, {"flips", g.flips}, {"converged", g.converged},
-                            {"points", points_json(g.points)}, {"provenance", provenance().to_json()}};
+                            {"points", io::json_vectors(g.points)}, {"provenance", provenance().to_json()}};
         io::write_json_output(cmd.output(), j, "geodesic", cmd.force());
         return;
       }
       if (serp->parsed()) {
         const auto axes = serpentine_axes(axis);
         po.binormal_nominal = axes.u_lat;
-        inputs["binormal_nominal"] = vec_json(po.binormal_nominal);
+        inputs["binormal_nominal"] = io::json_vector(po.binormal_nominal);
         const auto legs = plan::plan_serpentine(pm.surface, axes);
         const auto path = plan::build_path(legs, surface, po);
         finish(plan::path_json(legs, path, inputs), legs, path,
@@ -232,13 +225,13 @@ int main(int argc, char** argv) {
         uo.path = po;
         const auto sweep = rib_input([&] { return plan::plan_under_rib(pm.surface, surface, *ribs, uo); });
         inputs.update({{"ribs", ribs_path}, {"tilt_deg", tilt_deg}, {"offset_m", offset},
-                       {"binormal_target_m", vec_json(sweep.binormal_target)}});
+                       {"binormal_target_m", io::json_vector(sweep.binormal_target)}});
         auto j = plan::path_json(sweep.legs, sweep.path, inputs);
         j["rib_sweep"] = {{"kind", "under-rib"},
-                          {"boundary_points_m", points_json(sweep.chain)},
+                          {"boundary_points_m", io::json_vectors(sweep.chain)},
                           {"boundary_vertices", sweep.vertices},
                           {"max_snap_distance_m", sweep.max_snap_distance_m},
-                          {"binormal_target_m", vec_json(sweep.binormal_target)},
+                          {"binormal_target_m", io::json_vector(sweep.binormal_target)},
                           {"tilt_measured_deg", {sweep.tilt_min_deg, sweep.tilt_max_deg}}};
         log::info("under-rib: ", sweep.chain.size(), " boundary points -> ", sweep.vertices.size(),
                   " vertices (snapped within ", 1e3 * sweep.max_snap_distance_m, " mm), tilt ", sweep.tilt_min_deg, "..",
@@ -260,7 +253,7 @@ int main(int argc, char** argv) {
       so.path.binormal_nominal = -Eigen::Vector3d::UnitZ();  // head to toe, projected
       const auto sweep = rib_input([&] { return plan::plan_soft_tissue(pm.surface, surface, *ribs, so); });
       inputs.update({{"ribs", ribs_path},
-                     {"binormal_nominal", vec_json(so.path.binormal_nominal)},
+                     {"binormal_nominal", io::json_vector(so.path.binormal_nominal)},
                      {"face_half_length_m", so.face_half_length_m},
                      {"clearance_m", so.clearance_m},
                      {"min_piece_m", so.min_piece_m}});
@@ -268,7 +261,7 @@ int main(int argc, char** argv) {
       const plan::RibRegion region(ribs->region_chain(), plan::lateral_reach(pm.surface));
       const auto& c = sweep.clearance;
       j["rib_sweep"] = {{"kind", "soft-tissue"},
-                        {"boundary_m", points_json(region.extended_chain())},
+                        {"boundary_m", io::json_vectors(region.extended_chain())},
                         {"full_lateral_legs", sweep.full_lateral_legs},
                         {"kept_pieces", sweep.kept_pieces},
                         {"removed_legs", sweep.removed_legs},
