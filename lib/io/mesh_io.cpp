@@ -1,41 +1,23 @@
 #include "io/mesh_io.h"
 
-#include <charconv>
 #include <cmath>
-#include <cstring>
-#include <fstream>
+#include <cstdint>
 
 #include "core/atomic_output.h"
 #include "core/errors.h"
+#include "core/whole_file.h"
 #include "io/point_cloud.h"
+#include "io/text_util.h"
 
 namespace robus::io {
 namespace {
 
-void put_float(std::string& out, float v) {
-  char b[4];
-  std::memcpy(b, &v, 4);
-  out.append(b, 4);
-}
-
-void put_text(std::string& out, double v) {
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof(buf), static_cast<float>(v));
-  out.append(buf, r.ptr);
-}
-
 std::vector<std::string> comment_lines(const std::vector<std::string>& comments) {
   std::vector<std::string> lines;
   for (const auto& c : comments) {
-    std::size_t b = 0;
-    for (;;) {
-      const std::size_t e = c.find('\n', b);
-      std::string l = c.substr(b, e == std::string::npos ? std::string::npos : e - b);
-      if (!l.empty() && l.back() == '\r') l.pop_back();
-      lines.push_back(l);
-      if (e == std::string::npos) break;
-      b = e + 1;
-    }
+    // An empty comment is kept as an empty comment line (split_lines would drop it).
+    if (c.empty()) lines.emplace_back();
+    for (auto& l : text::split_lines(c)) lines.push_back(std::move(l));
   }
   return lines;
 }
@@ -75,8 +57,8 @@ void validate_mesh(const std::string& path, const TriangleMesh& m) {
 void write_mesh_ply(const std::string& path, const TriangleMesh& m, bool binary, bool force,
                     const std::vector<std::string>& comments) {
   validate_mesh(path, m);
-  AtomicOutput out(path, force);
-  if (out.is_stdout()) throw UsageError(path + ": meshes cannot be written to stdout");
+  check_output_writable(path, force);
+  if (path == "-") throw UsageError(path + ": meshes cannot be written to stdout");
   const bool nrm = !m.normals.empty();
   std::string s = std::string("ply\nformat ") + (binary ? "binary_little_endian" : "ascii") + " 1.0\n";
   for (const auto& l : comment_lines(comments)) s += "comment " + l + "\n";
@@ -88,47 +70,35 @@ void write_mesh_ply(const std::string& path, const TriangleMesh& m, bool binary,
   if (binary) {
     s.reserve(s.size() + m.vertices.size() * (nrm ? 24 : 12) + m.triangles.size() * 13);
     for (std::size_t i = 0; i < m.vertices.size(); ++i) {
-      for (int k = 0; k < 3; ++k) put_float(s, static_cast<float>(m.vertices[i][k]));
+      for (int k = 0; k < 3; ++k) text::append_binary(s, static_cast<float>(m.vertices[i][k]));
       if (nrm)
-        for (int k = 0; k < 3; ++k) put_float(s, static_cast<float>(m.normals[i][k]));
+        for (int k = 0; k < 3; ++k) text::append_binary(s, static_cast<float>(m.normals[i][k]));
     }
     for (const auto& t : m.triangles) {
       s += char(3);
-      for (int k = 0; k < 3; ++k) {
-        const std::int32_t v = t[k];
-        char b[4];
-        std::memcpy(b, &v, 4);
-        s.append(b, 4);
-      }
+      for (int k = 0; k < 3; ++k) text::append_binary(s, static_cast<std::int32_t>(t[k]));
     }
   } else {
     for (std::size_t i = 0; i < m.vertices.size(); ++i) {
       for (int k = 0; k < 3; ++k) {
         if (k) s += ' ';
-        put_text(s, m.vertices[i][k]);
+        text::append_number(s, static_cast<float>(m.vertices[i][k]));
       }
       if (nrm)
         for (int k = 0; k < 3; ++k) {
           s += ' ';
-          put_text(s, m.normals[i][k]);
+          text::append_number(s, static_cast<float>(m.normals[i][k]));
         }
       s += '\n';
     }
     for (const auto& t : m.triangles)
       s += "3 " + std::to_string(t[0]) + " " + std::to_string(t[1]) + " " + std::to_string(t[2]) + "\n";
   }
-  {
-    std::ofstream f(out.temp_path(), std::ios::binary);
-    if (!f) throw RuntimeFailure(path + ": cannot open for writing");
-    f.write(s.data(), static_cast<std::streamsize>(s.size()));
-    f.flush();
-    if (!f) throw RuntimeFailure(path + ": write failed");
-  }
-  out.commit();
+  write_text_output(path, s, force);
 }
 
 TriangleMesh read_mesh_ply(const std::string& path, std::vector<std::string>* comments) {
-  const std::string bytes = read_file_bytes(path);
+  const std::string bytes = read_whole_file(path);
   if (bytes.empty()) throw InputError(path, "empty file (not a PLY mesh)");
   if (!ply::looks_like_ply(bytes)) throw InputError(path, "not a PLY file (the first line is not 'ply')");
   const ply::File f = ply::parse(path, bytes);

@@ -108,7 +108,8 @@ std::size_t type_size(Type t);
 
 }  // namespace ply
 
-// Reads a whole file into memory (InputError when it cannot be opened or is a directory).
+// Reads a whole file into memory (InputError when it cannot be opened or is a directory). The same
+// as read_whole_file (core/whole_file.h), which new code should call.
 std::string read_file_bytes(const std::string& path);
 
 }  // namespace robus::io
