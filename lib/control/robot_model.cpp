@@ -6,8 +6,6 @@
 #include <cctype>
 #include <cmath>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 #include <stdexcept>
 #include <vector>
 
@@ -38,13 +36,11 @@ RobotModel::~RobotModel() = default;
 std::string RobotModel::strip_geometry(const std::string& urdf_text) { return robot::strip_geometry(urdf_text); }
 
 RobotModel RobotModel::from_urdf_file(const std::string& path, const Eigen::Isometry3d& tool,
-                                    const RobotModelOptions& options) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) refuse(path + ": cannot open URDF file");
-  std::ostringstream ss;
-  ss << in.rdbuf();
+                                      const RobotModelOptions& options) {
+  if (path.empty()) refuse("no URDF file named");
+  const robot::UrdfText urdf = robot::read_urdf(path);
   try {
-    return from_urdf_string(ss.str(), tool, options);
+    return from_urdf_string(urdf.text, tool, options);
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(path + ": " + e.what());
   }

@@ -5,18 +5,17 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "io/json_util.h"
 #include "plan/path_preview.h"
 
 namespace robus::ribs {
 
 namespace {
 
-nlohmann::json vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
-
 nlohmann::json side_json(const RowSide& s) {
   nlohmann::json j = {{"status", to_string(s.status)}, {"probes", s.probes}};
   if (s.status == RowSide::Status::kBoundary) {
-    j["boundary_m"] = vec(s.boundary);
+    j["boundary_m"] = io::json_vector(s.boundary);
     j["boundary_offset_m"] = s.boundary_offset_m;
     j["bracket_m"] = {s.soft_offset_m, s.rib_offset_m};
   } else {
@@ -41,8 +40,8 @@ nlohmann::json ribs_json(const RibDelineation& r, const std::vector<LateralPath>
                         {"leg", m.leg},
                         {"side", to_string(m.side)},
                         {"offset_m", m.offset_m},
-                        {"position_m", vec(m.position)},
-                        {"normal", vec(m.normal)},
+                        {"position_m", io::json_vector(m.position)},
+                        {"normal", io::json_vector(m.normal)},
                         {"class", to_string(m.cls)},
                         {"status", to_string(m.measurement.status)},
                         {"duration_s", m.measurement.duration_s}};
@@ -59,15 +58,15 @@ nlohmann::json ribs_json(const RibDelineation& r, const std::vector<LateralPath>
   }
   nlohmann::json row_list = nlohmann::json::array();
   for (const auto& row : r.rows) {
-    nlohmann::json j = {{"row", row.row}, {"leg", row.leg}, {"centre_m", vec(row.centre)},
+    nlohmann::json j = {{"row", row.row}, {"leg", row.leg}, {"centre_m", io::json_vector(row.centre)},
                         {"centre_class", row.centre_class ? to_string(*row.centre_class) : "not_measured"},
                         {"left", side_json(row.left)}, {"right", side_json(row.right)}};
     row_list.push_back(j);
   }
   nlohmann::json left = nlohmann::json::array(), right = nlohmann::json::array(), centres = nlohmann::json::array();
-  for (const auto& p : r.left) left.push_back(vec(p));
-  for (const auto& p : r.right) right.push_back(vec(p));
-  for (const auto& row : rows) centres.push_back(vec(row.centre()));
+  for (const auto& p : r.left) left.push_back(io::json_vector(p));
+  for (const auto& p : r.right) right.push_back(io::json_vector(p));
+  for (const auto& row : rows) centres.push_back(io::json_vector(row.centre()));
   nlohmann::json notes = r.notes;
   return {{"format", "robus-ribs"},
           {"format_version", "1.0"},
@@ -82,7 +81,7 @@ nlohmann::json ribs_json(const RibDelineation& r, const std::vector<LateralPath>
           {"threshold_N_per_m", r.k_rib ? nlohmann::json(o.ratio * *r.k_rib) : nlohmann::json()},
           {"measurements", meas},
           {"rows", row_list},
-          {"boundary", {{"left", left}, {"right", right}, {"start_m", r.start ? vec(*r.start) : nlohmann::json()}}},
+          {"boundary", {{"left", left}, {"right", right}, {"start_m", r.start ? io::json_vector(*r.start) : nlohmann::json()}}},
           {"lateral_centres", centres},
           {"probe_count", r.probe_count},
           {"failed_count", r.failed_count},

@@ -4,11 +4,12 @@
 #include <urdf_model/model.h>
 #include <urdf_parser/urdf_parser.h>
 
+#include "core/errors.h"
+#include "core/whole_file.h"
+
 #include <cctype>
 #include <cmath>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 #include <stdexcept>
 #include <vector>
 
@@ -285,11 +286,11 @@ const char* default_robot_urdf() { return detail::default_robot_urdf(); }
 
 UrdfText read_urdf(const std::string& path) {
   if (path.empty()) return {default_robot_urdf(), "<built-in panda_arm.urdf>"};
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::invalid_argument(path + ": robot model: cannot open URDF file");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return {ss.str(), path};
+  try {
+    return {read_whole_file(path), path};
+  } catch (const InputError& e) {
+    throw std::invalid_argument(e.what());  // "PATH: cannot open: ..."
+  }
 }
 
 }  // namespace robot

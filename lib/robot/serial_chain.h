@@ -69,7 +69,8 @@ struct UrdfText {
 
 // The compiled-in default robot (examples/robots/panda_arm.urdf, a Franka Panda).
 const char* default_robot_urdf();
-// `path` empty: the default robot. Throws std::invalid_argument("PATH: cannot open URDF file").
+// `path` empty: the default robot. Throws std::invalid_argument("PATH: cannot open: REASON") when
+// the file cannot be read.
 UrdfText read_urdf(const std::string& path);
 
 }  // namespace robus::robot

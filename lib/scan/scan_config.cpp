@@ -5,6 +5,7 @@
 #include <sstream>
 #include <vector>
 
+#include "io/json_util.h"
 #include "core/errors.h"
 #include "io/json_schema.h"
 #include "scan/config_reader.h"
@@ -33,8 +34,6 @@ control::ControllerGains ScanConfig::default_gains() {
 namespace {
 
 using nlohmann::json;
-
-json vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
 // The runner's tuning numbers (section "runner").
 RunnerOptions read_runner_options(const json& doc, const ConfigReader& r) {
@@ -179,8 +178,8 @@ json scan_config_json(const ScanConfig& c) {
         {"joint_velocity_fraction", s.joint_velocity_fraction},
         {"soft_velocity_fraction", s.soft_velocity_fraction},
         {"soft_velocity_damping_Nms", s.soft_velocity_damping_Nms}, {"torque_fraction", s.torque_fraction},
-        {"stale_sensor_s", s.stale_sensor_s}, {"workspace_min_m", vec(s.workspace_min_m)},
-        {"workspace_max_m", vec(s.workspace_max_m)}}},
+        {"stale_sensor_s", s.stale_sensor_s}, {"workspace_min_m", io::json_vector(s.workspace_min_m)},
+        {"workspace_max_m", io::json_vector(s.workspace_max_m)}}},
       {"contact",
        {{"clearance_m", k.clearance_m}, {"standoff_m", k.standoff_m}, {"approach_speed_m_per_s", k.approach_speed_m_per_s},
         {"contact_threshold_N", k.contact_threshold_N}, {"max_approach_m", k.max_approach_m},

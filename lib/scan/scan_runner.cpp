@@ -5,6 +5,7 @@
 #include <cmath>
 #include <optional>
 
+#include "io/json_util.h"
 #include "control/unified_controller.h"
 #include "core/errors.h"
 #include "core/provenance.h"
@@ -271,7 +272,6 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
 }
 
 nlohmann::json scan_summary_json(const ScanResult& r, const ReferenceTrajectory& ref, const ScanConfig& c) {
-  auto v3 = [](const Vector3d& v) { return nlohmann::json{v.x(), v.y(), v.z()}; };
   nlohmann::json events = nlohmann::json::array();
   for (const auto& e : r.events) events.push_back(safety_event_json(e));
   nlohmann::json phases = nlohmann::json::object();
@@ -283,14 +283,14 @@ nlohmann::json scan_summary_json(const ScanResult& r, const ReferenceTrajectory&
           {"completed", r.completed},
           {"safety_stop", r.safety_stop},
           {"stop_reason", r.stop_reason},
-          {"position_error_mean_m", v3(r.position_error_m.mean)},
-          {"position_error_p95_m", v3(r.position_error_m.p95)},
-          {"orientation_error_mean_deg", v3(r.orientation_error_deg.mean)},
-          {"orientation_error_p95_deg", v3(r.orientation_error_deg.p95)},
-          {"force_error_mean_N", v3(r.force_error_N.mean)},
-          {"force_error_p95_N", v3(r.force_error_N.p95)},
-          {"force_error_nominal_mean_N", v3(r.force_error_nominal_N.mean)},
-          {"force_error_nominal_p95_N", v3(r.force_error_nominal_N.p95)},
+          {"position_error_mean_m", io::json_vector(r.position_error_m.mean)},
+          {"position_error_p95_m", io::json_vector(r.position_error_m.p95)},
+          {"orientation_error_mean_deg", io::json_vector(r.orientation_error_deg.mean)},
+          {"orientation_error_p95_deg", io::json_vector(r.orientation_error_deg.p95)},
+          {"force_error_mean_N", io::json_vector(r.force_error_N.mean)},
+          {"force_error_p95_N", io::json_vector(r.force_error_N.p95)},
+          {"force_error_nominal_mean_N", io::json_vector(r.force_error_nominal_N.mean)},
+          {"force_error_nominal_p95_N", io::json_vector(r.force_error_nominal_N.p95)},
           {"motion_samples", r.position_error_m.samples},
           {"force_samples", r.force_error_N.samples},
           {"peak_force_N", r.peak_force_N},

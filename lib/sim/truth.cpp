@@ -1,5 +1,7 @@
 #include "sim/truth.h"
 
+#include "io/json_util.h"
+
 namespace robus::sim {
 
 double polyline_length(const std::vector<Eigen::Vector3d>& pts) {
@@ -7,15 +9,6 @@ double polyline_length(const std::vector<Eigen::Vector3d>& pts) {
   for (std::size_t i = 1; i < pts.size(); ++i) len += (pts[i] - pts[i - 1]).norm();
   return len;
 }
-
-namespace {
-nlohmann::json vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
-nlohmann::json polyline(const std::vector<Eigen::Vector3d>& pts) {
-  nlohmann::json a = nlohmann::json::array();
-  for (const auto& p : pts) a.push_back(vec(p));
-  return a;
-}
-}  // namespace
 
 nlohmann::json phantom_truth(const Phantom& ph, const TruthOptions& o) {
   const auto& po = ph.options();
@@ -38,24 +31,24 @@ nlohmann::json phantom_truth(const Phantom& ph, const TruthOptions& o) {
                {"half_width_left_m", po.half_width_left}};
   const auto left = ph.rib_boundary(false, o.boundary_step_m);
   const auto right = ph.rib_boundary(true, o.boundary_step_m);
-  j["rib_boundary"] = {{"left", polyline(left)},
-                       {"right", polyline(right)},
+  j["rib_boundary"] = {{"left", io::json_vectors(left)},
+                       {"right", io::json_vectors(right)},
                        {"length_m", {{"left", polyline_length(left)}, {"right", polyline_length(right)},
                                      {"total", polyline_length(left) + polyline_length(right)}}},
-                       {"xiphoid_m", vec(ph.skin_point(0.0, ph.rib_margin_z(0.0)))},
+                       {"xiphoid_m", io::json_vector(ph.skin_point(0.0, ph.rib_margin_z(0.0)))},
                        {"definition", "costal margin z = b(x); the rib region is z > b(x)"}};
   j["ribs"] = {{"skin_to_bone_m", po.skin_to_bone}, {"radius_m", po.rib_radius}, {"pitch_m", po.rib_pitch}};
 
   nlohmann::json lesions = nlohmann::json::array();
   for (const auto& l : ph.lesions())
-    lesions.push_back({{"name", l.name}, {"kind", l.kind}, {"organ", l.organ}, {"center_m", vec(l.center)},
+    lesions.push_back({{"name", l.name}, {"kind", l.kind}, {"organ", l.organ}, {"center_m", io::json_vector(l.center)},
                        {"diameter_m", l.diameter}, {"volume_m3", l.volume()}, {"volume_cm3", l.volume() * 1e6},
                        {"depth_below_skin_m", ph.depth_below_skin(l.center)}});
   j["lesions"] = lesions;
   nlohmann::json organs = nlohmann::json::array();
   for (const auto& e : ph.organs())
-    organs.push_back({{"name", e.name}, {"tissue", tissue_name(e.tissue)}, {"center_m", vec(e.center)},
-                      {"semi_axes_m", vec(e.semi_axes)}, {"yaw_rad", e.yaw}, {"volume_m3", e.volume()}});
+    organs.push_back({{"name", e.name}, {"tissue", tissue_name(e.tissue)}, {"center_m", io::json_vector(e.center)},
+                      {"semi_axes_m", io::json_vector(e.semi_axes)}, {"yaw_rad", e.yaw}, {"volume_m3", e.volume()}});
   j["organs"] = organs;
   nlohmann::json vessels = nlohmann::json::array();
   for (const auto& v : ph.vessels())
