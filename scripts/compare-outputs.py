@@ -4,23 +4,41 @@ by file, leaving out what is meant to differ: provenance (tool, command line, ti
 times and real-time factors. JSON is compared value by value, HDF5 sessions dataset by dataset
 and attribute by attribute (h5py), anything else byte for byte (text files without their
 provenance/comment lines). Prints one line per file and a count; exit 1 if any file differs.
-    scripts/compare-outputs.py out/before out/after [--only '*.json']
+    scripts/compare-outputs.py out/before out/after [--only '*.json'] [--ignore KEY]...
+The two directories' own paths are read as the same place (a file naming out/before/x.h5 equals
+one naming out/after/x.h5). --ignore KEY leaves a JSON key out everywhere (also inside the
+JSON metadata of sessions), e.g. a configuration section that a change adds on purpose.
 """
 import argparse
 import fnmatch
 import json
 import math
 import os
+import re
 import sys
 
 VOLATILE_KEYS = {"provenance", "wall_s", "real_time_factor", "elapsed_s", "stage_seconds", "timing_s", "seconds"}
 
 
+TIMESTAMP = re.compile(rb"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d(\.\d+)?Z")
+PLACES = []  # (path, placeholder): each directory's own path
+IGNORED = set()
+
+
+def same_place(text):
+    for path, mark in PLACES:
+        text = text.replace(path, mark)
+    return text
+
+
 def strip(value):
     if isinstance(value, dict):
-        return {k: strip(v) for k, v in value.items() if k not in VOLATILE_KEYS and not k.endswith("_wall_s")}
+        return {k: strip(v) for k, v in value.items()
+                if k not in VOLATILE_KEYS and k not in IGNORED and not k.endswith(("_wall_s", "_seconds"))}
     if isinstance(value, list):
         return [strip(v) for v in value]
+    if isinstance(value, str):
+        return same_place(value)
     return value
 
 
@@ -70,6 +88,8 @@ def compare_h5(pa, pb):
                 if k not in oa.attrs or k not in ob.attrs:
                     return f"/{name} attribute {k}: only in one"
                 va, vb = oa.attrs[k], ob.attrs[k]
+                if isinstance(va, str) and isinstance(vb, str):
+                    va, vb = same_place(va), same_place(vb)
                 if not np.array_equal(np.asarray(va), np.asarray(vb)):
                     return f"/{name} attribute {k} differs"
             if isinstance(oa, h5py.Dataset):
@@ -92,6 +112,12 @@ def compare_bytes(pa, pb):
         a, b = fa.read(), fb.read()
     if a == b:
         return None
+    for path, mark in PLACES:
+        a, b = a.replace(path.encode(), mark.encode()), b.replace(path.encode(), mark.encode())
+    # creation times in headers (MetaImage RobusCreated, PLY provenance comments)
+    a, b = TIMESTAMP.sub(b"<TIME>", a), TIMESTAMP.sub(b"<TIME>", b)
+    if a == b:
+        return None
     try:
         keep = lambda t: [l for l in t.decode().splitlines() if "provenance" not in l.lower() and not l.startswith(("comment", "#"))]
         if keep(a) == keep(b):
@@ -106,7 +132,10 @@ def main():
     ap.add_argument("before")
     ap.add_argument("after")
     ap.add_argument("--only", default="*", help="glob of file names to compare")
+    ap.add_argument("--ignore", action="append", default=[], help="a JSON key to leave out (repeatable)")
     a = ap.parse_args()
+    IGNORED.update(a.ignore)
+    PLACES.extend([(os.path.abspath(a.before), "<DIR>"), (os.path.abspath(a.after), "<DIR>")])
     same = differ = missing = 0
     for name in sorted(os.listdir(a.before)):
         pa, pb = os.path.join(a.before, name), os.path.join(a.after, name)
