@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <stdexcept>
 
 #include "control/inverse_kinematics.h"
 #include "core/errors.h"
@@ -151,6 +152,61 @@ TEST(ScanRunner, AFrozenForceSensorStopsTheArmAndTheRecordingSurvives) {
   EXPECT_NEAR(r.events.back().t_s, 3.0 + config.safety.stale_sensor_s, 2e-3);
   ASSERT_TRUE(r.session.probe_pose);
   EXPECT_GE(r.session.probe_pose->t.back(), 3.0);
+  EXPECT_EQ(io::validate(r.session), "");
+}
+
+namespace {
+
+// A transport that fails: the simulated arm, whose link breaks after `fail_at_s` (every call
+// then throws what a lost Redis connection would, std::runtime_error, not a robus error).
+class BreakingArm : public arm::Arm {
+ public:
+  BreakingArm(arm::Arm& inner, double fail_at_s) : inner_(inner), fail_at_s_(fail_at_s) {}
+  double cycle_s() const override { return inner_.cycle_s(); }
+  arm::JointState joint_state() const override { check(); return inner_.joint_state(); }
+  arm::ForceTorque wrench() const override { check(); return inner_.wrench(); }
+  void command(const arm::Vector7d& tau) override { check(); inner_.command(tau); }
+  bool gravity_compensated() const override { return inner_.gravity_compensated(); }
+  void wait_cycle() override {
+    check();
+    inner_.wait_cycle();
+    if (inner_.joint_state().t >= fail_at_s_) broken_ = true;
+  }
+  bool broken() const { return broken_; }
+
+ private:
+  void check() const {
+    if (broken_) throw std::runtime_error("connection to the driver lost");
+  }
+  arm::Arm& inner_;
+  double fail_at_s_;
+  bool broken_ = false;
+};
+
+}  // namespace
+
+TEST(ScanRunner, ATransportFailureIsASafetyStopAndTheRecordingSurvives) {
+  scan::ScanConfig config = bench::default_bench_scan_config();
+  const auto ref = scan::read_path_reference(kExcerpt, config.safety.force_cap_N);
+  static const sim::Phantom phantom;
+  const control::RobotModel model = scan::load_robot_model("", config);
+  sim::SimulatedArm sim_arm(test::panda_urdf(), phantom,
+                            test::with_probe_of(sim_options(config, bench::SimulatedBenchConfig()), model));
+  BreakingArm arm(sim_arm, 4.0);
+  const auto pre = scan::preflight(model, ref, config, arm.joint_state().q);
+  scan::ScanRunner runner(model, config, ref, pre);
+  const scan::ScanResult r = runner.run(arm);
+  EXPECT_TRUE(arm.broken());
+  EXPECT_TRUE(r.safety_stop);
+  EXPECT_FALSE(r.completed);
+  EXPECT_NE(r.stop_reason.find("connection to the driver lost"), std::string::npos) << r.stop_reason;
+  ASSERT_FALSE(r.events.empty());
+  EXPECT_EQ(r.events.back().kind, scan::SafetyEventKind::kArmFailure);
+  EXPECT_TRUE(r.events.back().stop);
+  EXPECT_NEAR(r.events.back().t_s, 4.0, 2e-3);
+  // The session holds everything up to the failure.
+  ASSERT_TRUE(r.session.probe_pose);
+  EXPECT_NEAR(r.session.probe_pose->t.back(), 4.0, 2e-3);
   EXPECT_EQ(io::validate(r.session), "");
 }
 

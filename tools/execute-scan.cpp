@@ -21,7 +21,7 @@ int main(int argc, char** argv) {
   Command cmd("execute-scan",
               "Follow a planned sweep (PATH.json) or replay an expert session with Khatib's unified "
               "motion/force controller, and record the scan as a session file.");
-  std::string path_file, replay_file, arm_name = "sim", robot_file, config_file, summary_file;
+  std::string path_file, replay_file, arm_name = "sim", robot_file, tip_link, config_file, summary_file;
   double beta = -1.0, record_rate = -1.0;
   bool no_images = false, print_config = false;
   long seed = -1;
@@ -32,6 +32,8 @@ int main(int argc, char** argv) {
   cmd.add_output("Scan session (.h5)", false, "");
   cmd.cli().add_option("--arm", arm_name, "Arm: sim (the simulated arm on the digital phantom)")->capture_default_str();
   cmd.cli().add_option("--robot", robot_file, "URDF of the arm (default: the built-in Franka Panda)");
+  cmd.cli().add_option("--tip-link", tip_link,
+                 "The URDF link the probe is mounted on (overrides tip_link of --config; default: the tree's single leaf)");
   cmd.cli().add_option("--config", config_file, "Scan configuration JSON (schemas/scan-config.schema.json)");
   cmd.cli().add_option("--summary", summary_file, "Write the tracking summary JSON (- for stdout)");
   cmd.cli().add_option("--beta", beta, "Override force_modulation.beta_per_m (0 disables modulation)")
@@ -52,6 +54,7 @@ int main(int argc, char** argv) {
     scan::ScanConfig config = config_file.empty() ? scan::parse_scan_config(nlohmann::json::object(), "<defaults>")
                                                   : scan::read_scan_config(config_file);
     bench::apply_bench_calibration(config);
+    if (!tip_link.empty()) config.tip_link = tip_link;
     bench::SimulatedBenchConfig bench_config =
         bench::read_bench_config(config, config_file.empty() ? "<defaults>" : config_file);
     if (beta >= 0.0) config.modulation.beta = beta;

@@ -26,7 +26,7 @@ int main(int argc, char** argv) {
   Command cmd("probe-ribs",
               "Delineate the rib cage by touch along the lateral paths of a sagittal sweep (the paper's "
               "Algorithm 2, or a bisecting search) -> RIBS.json.");
-  std::string mesh_path, path_file, arm_name = "sim", robot_file, config_file, map_file, strategy = "paper";
+  std::string mesh_path, path_file, arm_name = "sim", robot_file, tip_link, config_file, map_file, strategy = "paper";
   ribs::RibDelineationOptions ro;
   scan::StiffnessProbeOptions po;
   double tip_m = 0.010, clearance_m = 0.08;
@@ -55,6 +55,8 @@ int main(int argc, char** argv) {
   cli.add_option("--map", map_file, "PNG picture of the stiffness values and the boundary on the mesh");
   cli.add_option("--arm", arm_name, "Arm: sim (the simulated arm on the digital phantom)")->capture_default_str();
   cli.add_option("--robot", robot_file, "URDF of the arm (default: the built-in Franka Panda)");
+  cli.add_option("--tip-link", tip_link,
+                 "The URDF link the probe is mounted on (overrides tip_link of --config; default: the tree's single leaf)");
   cli.add_option("--config", config_file, "Scan configuration JSON (schemas/scan-config.schema.json)");
   cli.add_option("--tip", tip_m,
                  "Side of the touch probe's flat square tip on the simulated arm (m); 0 touches with the "
@@ -81,6 +83,7 @@ int main(int argc, char** argv) {
     scan::ScanConfig config = config_file.empty() ? scan::parse_scan_config(nlohmann::json::object(), "<defaults>")
                                                   : scan::read_scan_config(config_file);
     bench::apply_bench_calibration(config);
+    if (!tip_link.empty()) config.tip_link = tip_link;
     bench::SimulatedBenchConfig bench_config =
         bench::read_bench_config(config, config_file.empty() ? "<defaults>" : config_file);
     if (seed >= 0) bench_config.seed = static_cast<std::uint64_t>(seed);

@@ -3,6 +3,12 @@
 // out, on a cycle clock. The scan runner and the stiffness probe (lib/scan) drive an arm only
 // through this; the simulated arm (lib/sim/simulated_arm) implements it, and so will the
 // real-driver transports. lib/control knows no arm: it computes torques from states.
+//
+// Failures: an implementation throws SafetyStop (core/errors.h) when it refuses to go on (a
+// non-finite command, a tripped limit) and may throw any other std::exception when its transport
+// fails (a lost connection, a protocol error). The scan runner turns every one of them into a
+// safety stop (exit 3): it brakes the arm where it still can and writes the session up to the
+// failure (tests/test_scan_runner.cpp, ATransportFailureIsASafetyStopAndTheRecordingSurvives).
 #include <Eigen/Core>
 #include <cstdint>
 

@@ -75,6 +75,7 @@ nlohmann::json effective_config_json(const scan::ScanConfig& config, const Simul
 sim::SimulatedArmOptions simulated_arm_options(const scan::ScanConfig& config, const SimulatedBenchConfig& bench) {
   sim::SimulatedArmOptions so;
   so.tool = config.tool;
+  so.tip_link = config.tip_link;
   so.base_from_phantom = config.base_from_phantom;
   so.initial_q = bench.initial_q;
   so.joint_damping = bench.joint_damping;

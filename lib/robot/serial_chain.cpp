@@ -129,7 +129,7 @@ urdf::LinkConstSharedPtr find_tip(const urdf::ModelInterface& urdf, const std::s
     if (!l->child_links.empty()) continue;
     if (tip) {
       refuse("the URDF tree has several leaf links ('" + tip->name + "', '" + l->name +
-             "'): name the flange link (tip_link)");
+             "'): name the flange link (tip_link in the scan configuration, or --tip-link)");
     }
     tip = l;
   }

@@ -27,7 +27,9 @@ robot::UrdfText read_robot_urdf(const std::string& urdf_path) {
 
 control::RobotModel load_robot_model(const robot::UrdfText& urdf, const ScanConfig& config) {
   try {
-    return control::RobotModel::from_urdf_string(urdf.text, config.tool);
+    control::RobotModelOptions options;
+    options.tip_link = config.tip_link;
+    return control::RobotModel::from_urdf_string(urdf.text, config.tool, options);
   } catch (const std::invalid_argument& e) {
     throw as_input_error(urdf.source, e);
   }

@@ -15,6 +15,7 @@ const char* to_string(SafetyEventKind k) {
     case SafetyEventKind::kCommandRefused: return "command_refused";
     case SafetyEventKind::kNoContact: return "no_contact";
     case SafetyEventKind::kPhaseTimeout: return "phase_timeout";
+    case SafetyEventKind::kArmFailure: return "arm_failure";
   }
   return "?";
 }

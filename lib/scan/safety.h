@@ -25,6 +25,7 @@ enum class SafetyEventKind : int {
   kCommandRefused,         // the arm refused a command
   kNoContact,              // the approach found no contact
   kPhaseTimeout,           // a phase did not complete in its time budget (the arm could not settle)
+  kArmFailure,             // the arm (its transport) failed: an exception other than a safety stop
 };
 const char* to_string(SafetyEventKind kind);
 

@@ -124,6 +124,7 @@ ScanConfig parse_scan_config(const json& doc, const std::string& path) {
              {"max_normal_deviation_rad", &c.replay.max_normal_deviation_rad}});
   c.replay.pod_window = static_cast<int>(window);
   c.runner = read_runner_options(doc, r);
+  if (doc.contains("tip_link")) c.tip_link = doc.at("tip_link").get<std::string>();
   if (doc.contains("record_rate_hz")) c.record_rate_hz = doc.at("record_rate_hz").get<double>();
 
   // Relations between fields.
@@ -199,6 +200,7 @@ json scan_config_json(const ScanConfig& c) {
         {"force_ramp_timeout_s", o.force_ramp_timeout_s}, {"posture_accel_rad_per_s2", o.posture_accel_rad_per_s2},
         {"posture_jerk_rad_per_s3", o.posture_jerk_rad_per_s3}, {"pose_recenter_rad", o.pose_recenter_rad},
         {"brake_min_cycles", o.brake_min_cycles}, {"progress_every_cycles", o.progress_every_cycles}}},
+      {"tip_link", c.tip_link},
       {"record_rate_hz", c.record_rate_hz}};
 }
 

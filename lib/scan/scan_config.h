@@ -94,6 +94,8 @@ struct RunnerOptions {
 };
 
 struct ScanConfig {
+  // The URDF link that is the flange (empty: the tree's single leaf link).
+  std::string tip_link;
   Eigen::Isometry3d tool = default_tool();              // flange -> probe face centre
   // Calibration: the phantom (patient) frame in the robot base frame. A configuration without
   // "phantom_in_base" leaves it to the arm's bench: the simulated bench puts the digital

@@ -8,6 +8,7 @@
 #include "io/json_util.h"
 #include "control/unified_controller.h"
 #include "core/errors.h"
+#include "core/log.h"
 #include "core/provenance.h"
 #include "scan/brake.h"
 #include "scan/command_shaping.h"
@@ -36,6 +37,7 @@ class ScanLoop {
   // The result's figures (everything but the stop, wall time and session).
   void finish(ScanResult& result);
   const Recorder& recorder() const { return rec_; }
+  double last_time_s() const { return last_t_; }  // the arm clock of the last joint state read
 
  private:
   std::optional<ScanStop> stop_on(const SensorCheck& check);
@@ -70,6 +72,7 @@ class ScanLoop {
   bool joint_state_trusted_ = true;
   double peak_force_N_ = 0.0;
   std::size_t cycle_ = 0;
+  double last_t_ = 0.0;
 };
 
 ScanLoop::ScanLoop(const control::RobotModel& model, const ScanConfig& c, const ReferenceTrajectory& ref,
@@ -103,6 +106,7 @@ std::optional<ScanStop> ScanLoop::cycle(const std::function<void(const ScanProgr
   const arm::JointState js = arm_.joint_state();
   const arm::ForceTorque ft = arm_.wrench();
   const double t = js.t;
+  last_t_ = t;
   // --- sensors, the run's budget ---------------------------------------------------------------
   if (auto stop = stop_on(check_sensors(js, ft, last_state_t_, caps_, lim_))) return stop;
   last_state_t_ = t;
@@ -228,7 +232,12 @@ void ScanLoop::brake_if_trusted() {
   BrakeOptions bo;
   bo.min_cycles = config_.runner.brake_min_cycles;
   bo.torque_cap_Nm = caps_.torque.minCoeff();
-  brake_to_rest(model_, data_, arm_, bo);
+  // The arm may fail again while braking (a transport that is gone); the recording must survive.
+  try {
+    brake_to_rest(model_, data_, arm_, bo);
+  } catch (const std::exception& e) {
+    log::warn("braking after the stop failed: ", e.what());
+  }
 }
 
 void ScanLoop::finish(ScanResult& res) {
@@ -258,6 +267,11 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
     stop = ScanStop{true, e.what()};
   } catch (const RuntimeFailure& e) {
     stop = ScanStop{false, e.what()};
+  } catch (const std::exception& e) {
+    // Anything else a transport throws (a lost connection, a protocol error): a safety stop, so
+    // that the arm is braked where it can be and the session up to here is written.
+    res.events.push_back({loop.last_time_s(), SafetyEventKind::kArmFailure, -1, 0.0, 0.0, true, 1});
+    stop = ScanStop{true, std::string("the arm failed: ") + e.what()};
   }
   res.completed = !stop;
   if (stop) {

@@ -104,6 +104,35 @@ expect_exit 2 "$O" "force_stop_N" -- "$E" "$PATH_JSON" -o "$O" --config "$WORK/c
 /usr/bin/python3 -c "import json; c=json.load(open('$WORK/eff.json')); assert c['force_modulation']['beta_per_m']==0 and c['safety']['force_cap_N']==20" \
   && pass || fail "printed config"
 "$E" "$PATH_JSON" -o "$WORK/eff.h5" --config "$WORK/eff.json" --no-images -q && pass || fail "printed config runs"
+# A description whose tree has two leaves (a camera bracket on link 4 besides the flange): the
+# flange must be named, and once it is (--tip-link, or tip_link in the configuration) the arm
+# runs the stretch as the plain Panda does.
+/usr/bin/python3 - "$URDF" "$WORK/two-leaves.urdf" <<'PY'
+import sys
+text = open(sys.argv[1]).read()
+bracket = """  <link name="camera_bracket"/>
+  <joint name="camera_bracket_joint" type="fixed">
+    <parent link="panda_link4"/>
+    <child link="camera_bracket"/>
+    <origin xyz="0 0.05 0" rpy="0 0 0"/>
+  </joint>
+</robot>"""
+open(sys.argv[2], "w").write(text.replace("</robot>", bracket))
+PY
+expect_exit 2 "$O" "name the flange link (tip_link in the scan configuration, or --tip-link)" -- \
+  "$E" "$PATH_JSON" -o "$O" --robot "$WORK/two-leaves.urdf"
+"$E" "$PATH_JSON" -o "$WORK/tip.h5" --robot "$WORK/two-leaves.urdf" --tip-link panda_link8 --summary "$WORK/tip.json" \
+  --no-images --record-rate 100 -q && pass || fail "two leaves with --tip-link"
+echo '{"tip_link": "panda_link8"}' > "$WORK/tip-config.json"
+"$E" "$PATH_JSON" -o "$WORK/tip2.h5" --robot "$WORK/two-leaves.urdf" --config "$WORK/tip-config.json" \
+  --summary "$WORK/tip2.json" --no-images --record-rate 100 -q && pass || fail "two leaves with tip_link in the config"
+/usr/bin/python3 -c "
+import json; a=json.load(open('$WORK/tip.json')); b=json.load(open('$WORK/tip2.json'))
+assert a['completed'] and max(a['position_error_mean_m']) < 2e-3 and a['peak_force_N'] < 20.0, a
+assert a['position_error_mean_m'] == b['position_error_mean_m'] and a['peak_force_N'] == b['peak_force_N']" \
+  && pass || fail "the named flange runs the stretch"
+expect_exit 2 "$O" "tip link 'no_such_link' is not in the URDF" -- \
+  "$E" "$PATH_JSON" -o "$O" --robot "$WORK/two-leaves.urdf" --tip-link no_such_link
 # Usage.
 expect_exit 2 "$O" "either" -- "$E" -o "$O"
 expect_exit 2 "$O" "simulated arm" -- "$E" "$PATH_JSON" -o "$O" --arm franka
