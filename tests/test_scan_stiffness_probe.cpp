@@ -1,4 +1,4 @@
-// measureStiffness on the simulated arm: soft tissue and rib read near the phantom's true
+// measure_stiffness on the simulated arm: soft tissue and rib read near the phantom's true
 // stiffness, and a touch that finds nothing is reported as such without ending the session.
 #include <gtest/gtest.h>
 
