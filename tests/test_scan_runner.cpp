@@ -210,6 +210,35 @@ TEST(ScanRunner, ATransportFailureIsASafetyStopAndTheRecordingSurvives) {
   EXPECT_EQ(io::validate(r.session), "");
 }
 
+// The frames come from the image source, not from the arm: the simulated arm is both, and a run
+// given no source records no frame even though the probe renders them.
+TEST(ScanRunner, RecordsTheFramesOfItsImageSourceAndNoneWithout) {
+  scan::ScanConfig config = bench::default_bench_scan_config();
+  const auto ref = scan::read_path_reference(kExcerpt, config.safety.force_cap_N);
+  static const sim::Phantom phantom;
+  const control::RobotModel model = scan::load_robot_model("", config);
+  sim::SimulatedArmOptions o = sim_options(config, bench::SimulatedBenchConfig());
+  o.images = true;
+  o.probe.width_px = o.probe.height_px = 64;
+  for (const bool with_source : {true, false}) {
+    sim::SimulatedArm arm(test::panda_urdf(), phantom, test::with_probe_of(o, model));
+    const auto pre = scan::preflight(model, ref, config, arm.joint_state().q);
+    scan::ScanRunner runner(model, config, ref, pre);
+    const scan::ScanResult r = with_source ? runner.run(arm, &arm) : runner.run(arm);
+    ASSERT_TRUE(r.completed) << r.stop_reason;
+    if (with_source) {
+      ASSERT_TRUE(r.session.ultrasound);
+      // 7 Hz over the whole run (the frames in contact and the empty ones off the skin).
+      EXPECT_NEAR(static_cast<double>(r.images), 7.0 * r.duration_s, 2.0);
+      EXPECT_EQ(r.session.ultrasound->width, 64);
+      EXPECT_EQ(io::validate(r.session), "");
+    } else {
+      EXPECT_EQ(r.images, 0u);
+      EXPECT_FALSE(r.session.ultrasound);
+    }
+  }
+}
+
 TEST(Preflight, RefusesPosesTheArmCannotReach) {
   scan::ScanConfig config = bench::default_bench_scan_config();
   auto ref = scan::read_path_reference(kExcerpt, config.safety.force_cap_N);

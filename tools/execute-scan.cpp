@@ -100,7 +100,8 @@ int main(int argc, char** argv) {
 
     ProgressBar bar("scan", 1000);
     scan::ScanRunner runner(model, config, reference, pre);
-    scan::ScanResult result = runner.run(arm, [&](const scan::ScanProgress& p) {
+    // The simulated arm is also the image source of its probe.
+    scan::ScanResult result = runner.run(arm, &arm, [&](const scan::ScanProgress& p) {
       bar.set(static_cast<std::size_t>(1000.0 * p.fraction));
       char status[160];
       std::snprintf(status, sizeof status, "%s leg %d/%d  F %.1f/%.1f N  e %.1f mm  t %.0f s",

@@ -9,8 +9,10 @@
 // fails (a lost connection, a protocol error). The scan runner turns every one of them into a
 // safety stop (exit 3): it brakes the arm where it still can and writes the session up to the
 // failure (tests/test_scan_runner.cpp, ATransportFailureIsASafetyStopAndTheRecordingSurvives).
+//
+// The ultrasound images are not the arm's: they come from an image source of their own
+// (arm/image_source.h), the simulated probe or a scanner behind PLUS.
 #include <Eigen/Core>
-#include <cstdint>
 
 namespace robus::arm {
 
@@ -32,27 +34,6 @@ struct ForceTorque {
   bool valid = false;
 };
 
-// The newest ultrasound frame of an arm that carries an imaging probe. Non-owning: the pixels
-// stay valid until the next wait_cycle().
-struct UltrasoundFrame {
-  double t = -1.0;                 // s, acquisition time on the arm's clock
-  std::uint64_t index = 0;         // increases by one per new frame
-  int width = 0, height = 0;
-  const std::uint8_t* pixels = nullptr;  // height x width, row-major, 8-bit
-  double spacing_x_m = 0.0, spacing_y_m = 0.0;
-  // (col * spacing_x, row * spacing_y, 0, 1) -> probe frame (m).
-  Eigen::Matrix4d image_to_probe = Eigen::Matrix4d::Identity();
-};
-
-// What an arm's imaging probe announces before the scan, so that the recording reserves its
-// buffers up front and the cycle allocates nothing: no stream, or frames of this size at about
-// this rate.
-struct UltrasoundStreamInfo {
-  bool present = false;
-  double rate_hz = 0.0;
-  int width = 0, height = 0;
-};
-
 class Arm {
  public:
   virtual ~Arm() = default;
@@ -66,12 +47,6 @@ class Arm {
   // Advance one cycle: a simulation steps its physics; a real transport waits for the next
   // state from its driver.
   virtual void wait_cycle() = 0;
-  virtual UltrasoundStreamInfo ultrasound_stream() const { return {}; }
-  // The newest ultrasound frame, if the arm has an imaging probe attached (false: none yet).
-  virtual bool latest_ultrasound(UltrasoundFrame& frame) const {
-    (void)frame;
-    return false;
-  }
 };
 
 }  // namespace robus::arm

@@ -28,8 +28,10 @@ Eigen::MatrixXd as_matrix(const std::vector<double>& v, int cols) {
 
 }  // namespace
 
-ExpectedImages expected_images(const arm::UltrasoundStreamInfo& stream) {
+ExpectedImages expected_images(const arm::ImageSource* source) {
   ExpectedImages e;
+  if (!source) return e;
+  const arm::UltrasoundStreamInfo stream = source->stream_info();
   e.images = stream.present;
   e.rate_hz = stream.rate_hz;
   e.frame_bytes = stream.present ? static_cast<std::size_t>(stream.width) * stream.height : 0;

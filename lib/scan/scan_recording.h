@@ -10,6 +10,7 @@
 #include <Eigen/Geometry>
 
 #include "arm/arm_interface.h"
+#include "arm/image_source.h"
 #include "control/robot_model.h"
 #include "control/unified_controller.h"
 #include "io/session.h"
@@ -26,8 +27,8 @@ struct ExpectedImages {
   double rate_hz = 0.0;         // frames per second
   std::size_t frame_bytes = 0;  // width * height (8-bit)
 };
-// From what the arm's probe announces (arm::Arm::ultrasound_stream()).
-ExpectedImages expected_images(const arm::UltrasoundStreamInfo& stream);
+// From what the image source announces (arm::ImageSource::stream_info(); none: no images).
+ExpectedImages expected_images(const arm::ImageSource* source);
 
 struct RecordingCapacity {
   std::size_t rows = 0;         // robot-stream samples

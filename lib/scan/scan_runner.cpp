@@ -27,7 +27,8 @@ using Eigen::Vector3d;
 class ScanLoop {
  public:
   ScanLoop(const control::RobotModel& model, const ScanConfig& config, const ReferenceTrajectory& reference,
-           const PreflightResult& preflight, arm::Arm& arm, std::vector<SafetyEvent>& events);
+           const PreflightResult& preflight, arm::Arm& arm, const arm::ImageSource* images,
+           std::vector<SafetyEvent>& events);
 
   ScanPhase phase() const { return phases_.phase(); }
   // One control cycle (sensors -> ... -> command, scan_runner.h); a stop ends the run.
@@ -53,6 +54,7 @@ class ScanLoop {
   const SafetyLimits& lim_;
   const ReferenceTrajectory& ref_;
   arm::Arm& arm_;
+  const arm::ImageSource* images_;  // null: no images recorded
   const double dt_;
   const PhantomFrame frame_;
   const JointCaps caps_;
@@ -76,12 +78,14 @@ class ScanLoop {
 };
 
 ScanLoop::ScanLoop(const control::RobotModel& model, const ScanConfig& c, const ReferenceTrajectory& ref,
-                   const PreflightResult& preflight, arm::Arm& arm, std::vector<SafetyEvent>& events)
+                   const PreflightResult& preflight, arm::Arm& arm, const arm::ImageSource* images,
+                   std::vector<SafetyEvent>& events)
     : model_(model),
       config_(c),
       lim_(c.safety),
       ref_(ref),
       arm_(arm),
+      images_(images),
       dt_(arm.cycle_s()),
       frame_(c.base_from_phantom),
       caps_(joint_caps(model, c.safety)),
@@ -92,7 +96,7 @@ ScanLoop::ScanLoop(const control::RobotModel& model, const ScanConfig& c, const 
       phases_(model, c, ref, preflight, frame_, drives_, events_, dt_, arm.joint_state().t),
       posture_filter_(dt_) {
   const double expected_s = ref.duration() + c.runner.reserve_margin_s;
-  rec_.reserve(recording_capacity(expected_s, dt_, record_every_, expected_images(arm.ultrasound_stream())));
+  rec_.reserve(recording_capacity(expected_s, dt_, record_every_, expected_images(images)));
   stats_.reserve(static_cast<std::size_t>(ref.duration() / dt_) + 1024);
   events.reserve(64);
   goal_.posture = preflight.start_q;
@@ -141,7 +145,7 @@ std::optional<ScanStop> ScanLoop::cycle(const std::function<void(const ScanProgr
   if (cycle_ % record_every_ == 0)
     rec_.add_cycle(t, data_, f_s, t_s, js, tau.torque, goal_, phases_.reference(), out.desired_force,
                    phases_.normal_b(), static_cast<double>(phases_.phase()), out.alpha, frame_);
-  if (arm_.latest_ultrasound(frame_buffer_)) rec_.add_image(frame_buffer_);
+  if (images_ && images_->latest(frame_buffer_)) rec_.add_image(frame_buffer_);
   // --- command, advance -----------------------------------------------------------------------------
   try {
     arm_.command(tau.torque);
@@ -257,9 +261,14 @@ ScanRunner::ScanRunner(const control::RobotModel& model, const ScanConfig& confi
     : model_(model), config_(config), ref_(reference), preflight_(preflight) {}
 
 ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanProgress&)>& progress) {
+  return run(arm, nullptr, progress);
+}
+
+ScanResult ScanRunner::run(arm::Arm& arm, const arm::ImageSource* images,
+                           const std::function<void(const ScanProgress&)>& progress) {
   const auto wall0 = std::chrono::steady_clock::now();
   ScanResult res;
-  ScanLoop loop(model_, config_, ref_, preflight_, arm, res.events);
+  ScanLoop loop(model_, config_, ref_, preflight_, arm, images, res.events);
   std::optional<ScanStop> stop;
   try {
     while (!stop && loop.phase() != ScanPhase::kDone) stop = loop.cycle(progress);

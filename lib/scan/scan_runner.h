@@ -19,7 +19,7 @@
 //   law          the unified controller (control/unified_controller.h);
 //   completion   the phase completions that depend on this cycle's motion, the phase budgets;
 //   statistics   scan/tracking_statistics.h, in the follow phase;
-//   recording    scan/scan_recording.h, at the record rate, and every new ultrasound frame;
+//   recording    scan/scan_recording.h, at the record rate, and every new frame of the image source;
 //   command      the torque to the arm, progress, the next cycle.
 //
 // Safety: motion commands through jerk-limited generators (velocity, acceleration, jerk) and
@@ -36,6 +36,7 @@
 #include <nlohmann/json.hpp>
 
 #include "arm/arm_interface.h"
+#include "arm/image_source.h"
 #include "control/robot_model.h"
 #include "io/session.h"
 #include "scan/preflight.h"
@@ -81,6 +82,9 @@ class ScanRunner {
   // which), so the recording always survives. `progress` is called every
   // runner.progress_every_cycles cycles (by default 100: 10 times per arm second at 1 kHz).
   ScanResult run(arm::Arm& arm, const std::function<void(const ScanProgress&)>& progress = {});
+  // The same, recording the frames of `images` as they come (null: no images).
+  ScanResult run(arm::Arm& arm, const arm::ImageSource* images,
+                 const std::function<void(const ScanProgress&)>& progress = {});
 
  private:
   const control::RobotModel& model_;

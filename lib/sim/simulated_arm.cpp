@@ -116,7 +116,7 @@ void SimulatedArm::sense() {
     wrench_.force.x() = std::numeric_limits<double>::quiet_NaN();
 }
 
-bool SimulatedArm::latest_ultrasound(arm::UltrasoundFrame& f) const {
+bool SimulatedArm::latest(arm::UltrasoundFrame& f) const {
   if (!image_ || !bmode_) return false;
   f.t = image_->t;
   f.index = image_->index;

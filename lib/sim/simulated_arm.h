@@ -16,6 +16,7 @@
 #include <opencv2/core.hpp>
 
 #include "arm/arm_interface.h"
+#include "arm/image_source.h"
 #include "robot/serial_chain.h"
 #include "sim/bmode.h"
 #include "sim/phantom.h"
@@ -64,7 +65,8 @@ struct SimulatedImage {
   Eigen::Isometry3d probe_in_phantom = Eigen::Isometry3d::Identity();
 };
 
-class SimulatedArm : public arm::Arm {
+// It is also the image source of its probe (B-mode frames at the probe pose).
+class SimulatedArm : public arm::Arm, public arm::ImageSource {
  public:
   // `urdf_text`: the arm's URDF (robot::read_urdf). Throws std::invalid_argument for a URDF that
   // is not a serial 7-DOF arm, RuntimeFailure when MuJoCo cannot build the plant.
@@ -80,10 +82,10 @@ class SimulatedArm : public arm::Arm {
   void command(const arm::Vector7d& tau) override;
   bool gravity_compensated() const override { return true; }
   void wait_cycle() override;
-  arm::UltrasoundStreamInfo ultrasound_stream() const override {
+  arm::UltrasoundStreamInfo stream_info() const override {
     return {o_.images, o_.image_rate_hz, o_.probe.width_px, o_.probe.height_px};
   }
-  bool latest_ultrasound(arm::UltrasoundFrame& frame) const override;
+  bool latest(arm::UltrasoundFrame& frame) const override;
 
   // Ground truth for tests and figures.
   double time() const { return state_.t; }
