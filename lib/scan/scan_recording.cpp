@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "scan/config_reader.h"
+
 namespace robus::scan {
 
 using control::Vector7d;
@@ -157,18 +159,10 @@ void add_metadata(const ScanConfig& config, const ReferenceTrajectory& ref, cons
   for (const auto& e : events) ev.push_back(safety_event_json(e));
   s.metadata["safety_events"] = ev;
   s.metadata["configuration"] = scan_config_json(config);
-  const Eigen::Quaterniond qb(config.base_from_phantom.linear());
-  s.metadata["calibration"] = {
-      {"phantom_in_base",
-       {{"translation_m",
-         {config.base_from_phantom.translation().x(), config.base_from_phantom.translation().y(),
-          config.base_from_phantom.translation().z()}},
-        {"rotation_wxyz", {qb.w(), qb.x(), qb.y(), qb.z()}}}}};
-  nlohmann::json phases = nlohmann::json::object();
-  for (int p = 0; p < 8; ++p) phases[to_string(static_cast<ScanPhase>(p))] = result.phase_start_s[p];
+  s.metadata["calibration"] = {{"phantom_in_base", pose_json(config.base_from_phantom)}};
   s.metadata["scan"] = {{"source", ref.source},       {"input", ref.input},
                         {"completed", result.completed}, {"safety_stop", result.safety_stop},
-                        {"stop_reason", result.stop_reason}, {"phase_start_s", phases}};
+                        {"stop_reason", result.stop_reason}, {"phase_start_s", phase_start_json(result)}};
 }
 
 }  // namespace

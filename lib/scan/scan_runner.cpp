@@ -294,11 +294,15 @@ ScanResult ScanRunner::run(arm::Arm& arm, const arm::ImageSource* images,
   return res;
 }
 
+nlohmann::json phase_start_json(const ScanResult& result) {
+  nlohmann::json phases = nlohmann::json::object();
+  for (int p = 0; p < 8; ++p) phases[to_string(static_cast<ScanPhase>(p))] = result.phase_start_s[p];
+  return phases;
+}
+
 nlohmann::json scan_summary_json(const ScanResult& r, const ReferenceTrajectory& ref, const ScanConfig& c) {
   nlohmann::json events = nlohmann::json::array();
   for (const auto& e : r.events) events.push_back(safety_event_json(e));
-  nlohmann::json phases = nlohmann::json::object();
-  for (int p = 0; p < 8; ++p) phases[to_string(static_cast<ScanPhase>(p))] = r.phase_start_s[p];
   return {{"format", "robus-scan-summary"},
           {"source", ref.source},
           {"input", ref.input},
@@ -325,7 +329,7 @@ nlohmann::json scan_summary_json(const ScanResult& r, const ReferenceTrajectory&
           {"images", r.images},
           {"wall_s", r.wall_s},
           {"real_time_factor", r.wall_s > 0 ? r.duration_s / r.wall_s : 0.0},
-          {"phase_start_s", phases},
+          {"phase_start_s", phase_start_json(r)},
           {"force_modulation", {{"beta_per_m", c.modulation.beta}, {"min_force_N", c.modulation.min_force_N}}},
           {"safety_events", events},
           {"provenance", provenance().to_json()}};

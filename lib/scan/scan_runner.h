@@ -93,6 +93,9 @@ class ScanRunner {
   const PreflightResult& preflight_;
 };
 
+// {"bias": t, "move": t, ...}: when each phase started (arm clock, s; -1 = never).
+nlohmann::json phase_start_json(const ScanResult& result);
+
 // The summary JSON (schema: schemas/scan-summary.schema.json).
 nlohmann::json scan_summary_json(const ScanResult& result, const ReferenceTrajectory& reference,
                                  const ScanConfig& config);
