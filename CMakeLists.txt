@@ -112,13 +112,14 @@ robus_layer(robot SOURCES ${ROBUS_ROBOT_CPP} PUBLIC Eigen3::Eigen PRIVATE core $
 robus_layer(plan PUBLIC io mesh robus_opencv PRIVATE core)
 robus_layer(control PUBLIC robot PRIVATE core ${MUJOCO_LIBRARY})
 robus_layer(arm PUBLIC Eigen3::Eigen)
+robus_layer(sai PUBLIC arm nlohmann_json::nlohmann_json PRIVATE core ${HIREDIS_LIBRARY})
 robus_layer(ribs PUBLIC mesh robus_opencv PRIVATE core io plan)
 robus_layer(volume PUBLIC io PRIVATE core image robus_opencv)
 robus_layer(record PUBLIC io PRIVATE core image arm robus_opencv ZLIB::ZLIB Threads::Threads
             ${OPENIGTLINK_LIBRARY} ${HIREDIS_LIBRARY})
 robus_layer(scan PUBLIC arm control image io ribs robot PRIVATE core force mesh plan volume)
 robus_layer(sim PUBLIC arm io robot robus_opencv PRIVATE core image mesh ${MUJOCO_LIBRARY})
-robus_layer(bench PUBLIC arm record robot scan sim PRIVATE core robus_opencv)
+robus_layer(bench PUBLIC arm record robot sai scan sim PRIVATE core robus_opencv Threads::Threads)
 
 # Every layer, for the tests and benchmarks.
 add_library(robus INTERFACE)

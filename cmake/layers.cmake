@@ -2,7 +2,7 @@
 # (docs/architecture.md shows it as a picture). cmake/check_layers.cmake enforces it on every
 # `#include "LAYER/..."` in lib/, at configure time and as the ctest test layers.check.
 # A layer's build target links only layers listed here.
-set(ROBUS_LAYERS core io image force mesh robot plan control arm ribs volume record scan sim bench)
+set(ROBUS_LAYERS core io image force mesh robot plan control arm sai ribs volume record scan sim bench)
 
 set(ROBUS_LAYER_ALLOWED_core    "")
 set(ROBUS_LAYER_ALLOWED_io      core)
@@ -13,10 +13,13 @@ set(ROBUS_LAYER_ALLOWED_robot   core)
 set(ROBUS_LAYER_ALLOWED_plan    core io mesh)
 set(ROBUS_LAYER_ALLOWED_control core force robot)
 set(ROBUS_LAYER_ALLOWED_arm     core)
+# The SAI/OpenSai Redis protocol: the controller's arm over Redis and the driver's side of it.
+set(ROBUS_LAYER_ALLOWED_sai     core arm)
 set(ROBUS_LAYER_ALLOWED_ribs    core io mesh plan)
 set(ROBUS_LAYER_ALLOWED_volume  core io image)
 set(ROBUS_LAYER_ALLOWED_record  core io image arm)
 set(ROBUS_LAYER_ALLOWED_scan    core io image force mesh robot plan control arm ribs volume)
 set(ROBUS_LAYER_ALLOWED_sim     core io image mesh robot arm)
-# The simulated bench composes the simulator with the scan and record layers for the tools.
-set(ROBUS_LAYER_ALLOWED_bench   core io image force mesh robot plan control arm ribs volume record scan sim)
+# The simulated bench composes the simulator with the scan and record layers for the tools, and
+# opens the arm a tool names (the bench or a SAI driver over Redis).
+set(ROBUS_LAYER_ALLOWED_bench   core io image force mesh robot plan control arm sai ribs volume record scan sim)

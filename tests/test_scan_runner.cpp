@@ -162,6 +162,7 @@ namespace {
 class BreakingArm : public arm::Arm {
  public:
   BreakingArm(arm::Arm& inner, double fail_at_s) : inner_(inner), fail_at_s_(fail_at_s) {}
+  arm::ArmInfo info() const override { return inner_.info(); }
   double cycle_s() const override { return inner_.cycle_s(); }
   arm::JointState joint_state() const override { check(); return inner_.joint_state(); }
   arm::ForceTorque wrench() const override { check(); return inner_.wrench(); }

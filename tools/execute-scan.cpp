@@ -3,6 +3,7 @@
 // record the scan as a session file.
 #include <cstdio>
 
+#include "bench/open_arm.h"
 #include "bench/simulated_bench.h"
 #include "core/atomic_output.h"
 #include "core/command.h"
@@ -21,7 +22,7 @@ int main(int argc, char** argv) {
   Command cmd("execute-scan",
               "Follow a planned sweep (PATH.json) or replay an expert session with Khatib's unified "
               "motion/force controller, and record the scan as a session file.");
-  std::string path_file, replay_file, arm_name = "sim", robot_file, tip_link, config_file, summary_file;
+  std::string path_file, replay_file, robot_file, tip_link, config_file, summary_file;
   double beta = -1.0, record_rate = -1.0;
   bool no_images = false, print_config = false;
   long seed = -1;
@@ -30,7 +31,8 @@ int main(int argc, char** argv) {
                        "Replay an expert session instead: pose from its probe_pose, contact direction by POD of "
                        "its wrench, F_d = the expert's force");
   cmd.add_output("Scan session (.h5)", false, "");
-  cmd.cli().add_option("--arm", arm_name, "Arm: sim (the simulated arm on the digital phantom)")->capture_default_str();
+  bench::ArmSpec arm_spec;
+  bench::add_arm_options(cmd, arm_spec);
   cmd.cli().add_option("--robot", robot_file, "URDF of the arm (default: the built-in Franka Panda)");
   cmd.cli().add_option("--tip-link", tip_link,
                  "The URDF link the probe is mounted on (overrides tip_link of --config; default: the tree's single leaf)");
@@ -48,8 +50,7 @@ int main(int argc, char** argv) {
   return cmd.main(argc, argv, [&] {
     if (!print_config && path_file.empty() == replay_file.empty())
       throw UsageError("give either PATH.json or --replay SESSION.h5");
-    if (arm_name != "sim")
-      throw UsageError("--arm " + arm_name + ": this build drives only the simulated arm (--arm sim)");
+    bench::check_arm_spec(arm_spec);
     // Everything is validated before the arm moves.
     scan::ScanConfig config = config_file.empty() ? scan::parse_scan_config(nlohmann::json::object(), "<defaults>")
                                                   : scan::read_scan_config(config_file);
@@ -86,8 +87,8 @@ int main(int argc, char** argv) {
     log::info("reference: ", reference.samples.size(), " poses, ", reference.duration(), " s, ", reference.legs,
               reference.source == "path" ? " legs" : " contact episodes");
 
-    bench::SimulatedBench simulated_bench(urdf, bench::simulated_arm_options(config, bench_config));
-    sim::SimulatedArm& arm = simulated_bench.arm();
+    const auto opened = bench::open_arm(arm_spec, urdf, config, bench::simulated_arm_options(config, bench_config));
+    arm::Arm& arm = opened->arm();
 
     const scan::PreflightResult pre = scan::preflight(model, reference, config, arm.joint_state().q);
     log::info("preflight: ", pre.poses_checked, " poses reachable (worst ", 1e3 * pre.worst_position_error_m,
@@ -100,8 +101,8 @@ int main(int argc, char** argv) {
 
     ProgressBar bar("scan", 1000);
     scan::ScanRunner runner(model, config, reference, pre);
-    // The simulated arm is also the image source of its probe.
-    scan::ScanResult result = runner.run(arm, &arm, [&](const scan::ScanProgress& p) {
+    const arm::ArmSession arm_session(arm);  // released however the scan ends
+    scan::ScanResult result = runner.run(arm, no_images ? nullptr : opened->images(), [&](const scan::ScanProgress& p) {
       bar.set(static_cast<std::size_t>(1000.0 * p.fraction));
       char status[160];
       std::snprintf(status, sizeof status, "%s leg %d/%d  F %.1f/%.1f N  e %.1f mm  t %.0f s",
@@ -113,10 +114,17 @@ int main(int argc, char** argv) {
 
     io::Session session = std::move(result.session);
     session.metadata["configuration"] = bench::effective_config_json(config, bench_config);
+    const arm::ArmInfo info = arm.info();
+    session.metadata["arm"] = {{"transport", info.transport}, {"robot", info.robot}, {"driver", info.driver},
+                               {"deterministic", info.deterministic}};
     io::write_session(cmd.output(), session, cmd.force());
-    if (!summary_file.empty())
-      io::write_json_output(summary_file, scan::scan_summary_json(result, reference, config), "scan-summary",
-                            cmd.force());
+    if (!summary_file.empty()) {
+      nlohmann::json summary = scan::scan_summary_json(result, reference, config);
+      summary["arm"] = session.metadata["arm"];
+      if (const nlohmann::json transport = opened->summary_json(); !transport.is_null())
+        summary["arm"]["link"] = transport;
+      io::write_json_output(summary_file, summary, "scan-summary", cmd.force());
+    }
     const auto& pe = result.position_error_m.mean;
     const auto& fe = result.force_error_N.mean;
     log::info("scan: ", result.cycles, " cycles, ", result.duration_s, " s in ", result.wall_s, " s wall (",

@@ -5,6 +5,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "bench/open_arm.h"
 #include "bench/simulated_bench.h"
 #include "core/atomic_output.h"
 #include "core/command.h"
@@ -26,7 +27,7 @@ int main(int argc, char** argv) {
   Command cmd("probe-ribs",
               "Delineate the rib cage by touch along the lateral paths of a sagittal sweep (the paper's "
               "Algorithm 2, or a bisecting search) -> RIBS.json.");
-  std::string mesh_path, path_file, arm_name = "sim", robot_file, tip_link, config_file, map_file, strategy = "paper";
+  std::string mesh_path, path_file, robot_file, tip_link, config_file, map_file, strategy = "paper";
   ribs::RibDelineationOptions ro;
   scan::StiffnessProbeOptions po;
   double tip_m = 0.010, clearance_m = 0.08;
@@ -53,12 +54,13 @@ int main(int argc, char** argv) {
                  "Lateral border: stop where the skin turns more than this from anterior (degrees)")
       ->capture_default_str()->check(CLI::Range(1.0, 90.0));
   cli.add_option("--map", map_file, "PNG picture of the stiffness values and the boundary on the mesh");
-  cli.add_option("--arm", arm_name, "Arm: sim (the simulated arm on the digital phantom)")->capture_default_str();
+  bench::ArmSpec arm_spec;
+  bench::add_arm_options(cmd, arm_spec);
   cli.add_option("--robot", robot_file, "URDF of the arm (default: the built-in Franka Panda)");
   cli.add_option("--tip-link", tip_link,
                  "The URDF link the probe is mounted on (overrides tip_link of --config; default: the tree's single leaf)");
   cli.add_option("--config", config_file, "Scan configuration JSON (schemas/scan-config.schema.json)");
-  cli.add_option("--tip", tip_m,
+  CLI::Option* tip_option = cli.add_option("--tip", tip_m,
                  "Side of the touch probe's flat square tip on the simulated arm (m); 0 touches with the "
                  "ultrasound transducer's face instead")
       ->capture_default_str()->check(CLI::Range(0.0, 0.05));
@@ -70,8 +72,10 @@ int main(int argc, char** argv) {
   cli.add_option("--seed", seed, "Override sim.seed")->check(CLI::Range(0L, 1L << 40));
 
   return cmd.main(argc, argv, [&] {
-    if (arm_name != "sim")
-      throw UsageError("--arm " + arm_name + ": this build drives only the simulated arm (--arm sim)");
+    bench::check_arm_spec(arm_spec);
+    if (!arm_spec.simulated() && tip_option->count() > 0)
+      throw UsageError("--tip shapes the simulated arm's touch probe; with --arm " + arm_spec.arm +
+                       " the probe is what is mounted on the arm (its tool transform is in --config)");
     if (!(po.force_end_N > po.force_start_N)) throw UsageError("--force-end must be above --force-start");
     check_output_writable(cmd.output(), cmd.force());
     if (!map_file.empty()) {
@@ -98,13 +102,14 @@ int main(int argc, char** argv) {
 
     sim::SimulatedArmOptions so = bench::simulated_arm_options(config, bench_config);
     so.images = false;
-    if (tip_m > 0.0) {  // the touch probe: a small flat tip at the tool centre point
+    if (tip_m > 0.0 && arm_spec.simulated()) {  // the touch probe: a small flat tip at the tool centre point
       so.contact.face_length_m = tip_m;
       so.contact.face_width_m = tip_m;
       so.contact.face_radius_m = 0.0;
     }
-    bench::SimulatedBench simulated_bench(urdf, so);
-    sim::SimulatedArm& arm = simulated_bench.arm();
+    const auto opened = bench::open_arm(arm_spec, urdf, config, so);
+    arm::Arm& arm = opened->arm();
+    const arm::ArmSession arm_session(arm);  // released however the probing ends
 
     // The skin normal under a touch: the mesh normal averaged over the tip's neighbourhood.
     const ribs::NormalAt normal_at = [&](const Eigen::Vector3d& p) {
@@ -138,10 +143,10 @@ int main(int argc, char** argv) {
 
     nlohmann::json inputs = {{"mesh", mesh_path},
                              {"sagittal_path", path_file},
-                             {"arm", arm_name},
+                             {"arm", arm_spec.arm},
                              {"robot", robot_file.empty() ? "built-in Franka Panda" : robot_file},
                              {"config", config_file.empty() ? nlohmann::json() : nlohmann::json(config_file)},
-                             {"tip_m", tip_m},
+                             {"tip_m", arm_spec.simulated() ? nlohmann::json(tip_m) : nlohmann::json()},
                              {"clearance_m", clearance_m},
                              {"force_ramp_N", {po.force_start_N, po.force_end_N}},
                              {"ramp_s", po.ramp_s},

@@ -275,6 +275,7 @@ bool IgtlServerPeer::serve(int client, steady::time_point t0, bool& dropped_once
       }
     } else {
       const std::uint64_t k = k_image++;
+      if (o_.image_gate && !o_.image_gate(t_image)) continue;
       image_(t_image, k, pixels.data());
       auto im = igtl::ImageMessage::New();
       im->SetDimensions(o_.image_width, o_.image_height, 1);

@@ -75,6 +75,9 @@ struct IgtlPeerOptions {
   double drop_connection_at_s = -1.0;  // close the connection at this time (the client must reconnect)
   bool corrupt_crc_every_100 = false;  // flip a body byte in every 100th TRANSFORM (CRC mismatch)
   std::chrono::steady_clock::time_point epoch{};  // time zero; default: the first connection
+  // When set and false for a frame's time, that frame is not sent (a scanner that stops
+  // streaming, arm-sim's image-loss fault).
+  std::function<bool(double t)> image_gate;
 };
 
 // Marker pose in the tracker frame (m) at time t; nullopt = not visible (nothing is sent).

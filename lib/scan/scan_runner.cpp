@@ -268,8 +268,14 @@ ScanResult ScanRunner::run(arm::Arm& arm, const arm::ImageSource* images,
                            const std::function<void(const ScanProgress&)>& progress) {
   const auto wall0 = std::chrono::steady_clock::now();
   ScanResult res;
-  ScanLoop loop(model_, config_, ref_, preflight_, arm, images, res.events);
   std::optional<ScanStop> stop;
+  try {
+    arm.start();
+  } catch (const std::exception& e) {
+    res.events.push_back({0.0, SafetyEventKind::kArmFailure, -1, 0.0, 0.0, true, 1});
+    stop = ScanStop{true, std::string("the arm could not be started: ") + e.what()};
+  }
+  ScanLoop loop(model_, config_, ref_, preflight_, arm, images, res.events);
   try {
     while (!stop && loop.phase() != ScanPhase::kDone) stop = loop.cycle(progress);
   } catch (const SafetyStop& e) {  // from the arm
@@ -288,6 +294,9 @@ ScanResult ScanRunner::run(arm::Arm& arm, const arm::ImageSource* images,
     res.stop_reason = stop->reason;
     loop.brake_if_trusted();
   }
+  // Released at once, before the session is built: a driver whose watchdog expects a command
+  // every few ms holds the arm on its own from here on.
+  arm.stop();
   loop.finish(res);
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   res.session = build_session(loop.recorder(), config_, ref_, res.events, res);

@@ -75,6 +75,7 @@ class SimulatedArm : public arm::Arm, public arm::ImageSource {
   SimulatedArm(const SimulatedArm&) = delete;
   SimulatedArm& operator=(const SimulatedArm&) = delete;
 
+  arm::ArmInfo info() const override { return {"sim", chain_.robot_name, "robus simulated bench", 7, true}; }
   double cycle_s() const override { return o_.timestep_s; }
   arm::JointState joint_state() const override { return state_; }
   arm::ForceTorque wrench() const override { return wrench_; }
