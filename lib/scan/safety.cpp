@@ -16,6 +16,7 @@ const char* to_string(SafetyEventKind k) {
     case SafetyEventKind::kNoContact: return "no_contact";
     case SafetyEventKind::kPhaseTimeout: return "phase_timeout";
     case SafetyEventKind::kArmFailure: return "arm_failure";
+    case SafetyEventKind::kArmStop: return "arm_stop";
   }
   return "?";
 }

@@ -26,6 +26,8 @@ enum class SafetyEventKind : int {
   kNoContact,              // the approach found no contact
   kPhaseTimeout,           // a phase did not complete in its time budget (the arm could not settle)
   kArmFailure,             // the arm (its transport) failed: an exception other than a safety stop
+  kArmStop,                // the arm refused to go on (SafetyStop): its driver holds it, commands
+                           // applied too late, deadlines missed beyond the budget
 };
 const char* to_string(SafetyEventKind kind);
 

@@ -279,6 +279,7 @@ ScanResult ScanRunner::run(arm::Arm& arm, const arm::ImageSource* images,
   try {
     while (!stop && loop.phase() != ScanPhase::kDone) stop = loop.cycle(progress);
   } catch (const SafetyStop& e) {  // from the arm
+    res.events.push_back({loop.last_time_s(), SafetyEventKind::kArmStop, -1, 0.0, 0.0, true, 1});
     stop = ScanStop{true, e.what()};
   } catch (const RuntimeFailure& e) {
     stop = ScanStop{false, e.what()};

@@ -30,3 +30,48 @@ finish() {
   echo "$PASSES passed, $FAILS failed"
   [ "$FAILS" = 0 ]
 }
+
+# A free TCP port on loopback (the kernel's choice; a test binds it right after).
+free_port() {
+  /usr/bin/python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'
+}
+
+# start_redis [extra redis-server options...]: a private redis-server on a free loopback port,
+# no persistence; sets REDIS_PORT and REDIS_URL, stopped when the test exits.
+start_redis() {
+  REDIS_PORT=$(free_port)
+  redis-server --port "$REDIS_PORT" --bind 127.0.0.1 --save '' --appendonly no --daemonize no \
+    --loglevel warning --dir "$WORK" "$@" >"$WORK/redis.log" 2>&1 &
+  REDIS_PID=$!
+  trap 'kill $REDIS_PID 2>/dev/null; wait $REDIS_PID 2>/dev/null; kill $ARM_SIM_PID 2>/dev/null; rm -rf "$WORK"' EXIT
+  for _ in $(seq 100); do
+    redis-cli -p "$REDIS_PORT" ${REDISCLI_AUTH:+--no-auth-warning} ping >/dev/null 2>&1 && break
+    sleep 0.05
+  done
+  REDIS_URL="redis://127.0.0.1:$REDIS_PORT"
+}
+ARM_SIM_PID=
+
+# start_arm_sim NAME [arm-sim options...]: arm-sim on REDIS_URL in the background, its ready line
+# in $WORK/NAME.ready, its log in $WORK/NAME.log; waits until it serves.
+start_arm_sim() {
+  local name=$1
+  shift
+  rm -f "$WORK/$name.ready"
+  "$BIN/arm-sim" --redis "$REDIS_URL" -o "$WORK/$name.ready" "$@" 2>"$WORK/$name.log" &
+  ARM_SIM_PID=$!
+  for _ in $(seq 200); do
+    [ -s "$WORK/$name.ready" ] && return 0
+    kill -0 $ARM_SIM_PID 2>/dev/null || break
+    sleep 0.05
+  done
+  echo "arm-sim did not start: $(cat "$WORK/$name.log")"
+  return 1
+}
+
+# stop_arm_sim: SIGTERM, then wait for its summary to be written.
+stop_arm_sim() {
+  kill -TERM $ARM_SIM_PID 2>/dev/null
+  wait $ARM_SIM_PID 2>/dev/null
+  ARM_SIM_PID=
+}

@@ -1,0 +1,103 @@
+# execute-scan and probe-ribs over the SAI Redis keys against arm-sim, in lock step (the same
+# run every time, faster than real time; real-time figures are a benchmark:
+# scripts/bench-redis.sh). A private redis-server on a free loopback port, stopped at the end.
+source "$(dirname "$0")/lib.sh"
+E="$BIN/execute-scan"
+EX="$SRC/examples"
+PATH_JSON="$EX/paths/transverse-excerpt.json"
+PY=/usr/bin/python3
+start_redis
+
+# The same path in process and over Redis: the tracking figures agree (issue 15: within 1.5x).
+"$E" "$PATH_JSON" --no-images --record-rate 100 -o "$WORK/in.h5" --summary "$WORK/in.json" -q \
+  && pass || fail "in-process run"
+start_arm_sim lockstep --lockstep --no-images --summary "$WORK/sim.json" && pass || fail "arm-sim starts"
+"$E" "$PATH_JSON" --arm "$REDIS_URL" --lockstep --no-images --record-rate 100 -o "$WORK/redis.h5" \
+  --summary "$WORK/redis.json" -q && pass || fail "run over Redis"
+sleep 0.7  # arm-sim sees the controller's release at its next step request timeout
+stop_arm_sim
+$PY - "$WORK/in.json" "$WORK/redis.json" "$WORK/sim.json" <<'PY' && pass || fail "Redis figures against in-process"
+import json, sys
+a, b, sim = (json.load(open(p)) for p in sys.argv[1:4])
+assert b["completed"] and not b["safety_stop"], b["stop_reason"]
+for k in ("position_error_mean_m", "force_error_mean_N", "orientation_error_mean_deg"):
+    for x, y in zip(a[k], b[k]):
+        assert y <= 1.5 * x + 1e-5, (k, a[k], b[k])
+assert b["peak_force_N"] < b["force_cap_N"], b["peak_force_N"]
+link = b["arm"]["link"]
+assert b["arm"]["driver"].startswith("robus arm-sim") and link["driver_counters"] and link["lockstep"], b["arm"]
+assert link["commands"] == b["cycles"] + 1 or abs(link["commands"] - b["cycles"]) < 500, (link["commands"], b["cycles"])
+assert sim["controller_sessions"] == 1 and sim["watchdog_trips"] == 0 and sim["final_status"] == "waiting", sim
+assert sim["peak_force_N"] < 20.0 and sim["cycles"] >= b["cycles"], sim
+print("in process", a["position_error_mean_m"], "over Redis", b["position_error_mean_m"])
+PY
+h5dump -a /metadata/arm "$WORK/redis.h5" >/dev/null 2>&1 || h5ls -r "$WORK/redis.h5" | grep -q metadata/arm \
+  && pass || fail "the session names its arm"
+
+# Every injected fault ends in a safety stop (exit 3) at a force below the cap, with the session
+# written up to the stop; arm-sim sees the arm released.
+for fault in ft-dropout ft-nan ft-freeze state-nan latency:40 drop-commands disconnect; do
+  name=${fault%%:*}
+  start_arm_sim "$name" --lockstep --no-images --inject "$fault@9.8" --summary "$WORK/sim-$name.json" \
+    || { fail "arm-sim for $fault"; continue; }
+  "$E" "$PATH_JSON" --arm "$REDIS_URL" --lockstep --no-images --record-rate 100 -o "$WORK/f-$name.h5" \
+    --summary "$WORK/f-$name.json" -q 2>"$WORK/f-$name.err"
+  rc=$?
+  sleep 0.7
+  stop_arm_sim
+  [ "$rc" = 3 ] && pass || fail "$fault: exit $rc, expected 3: $(cat "$WORK/f-$name.err")"
+  h5dump -H "$WORK/f-$name.h5" >/dev/null && pass || fail "$fault: the session does not read back"
+  $PY - "$WORK/f-$name.json" "$WORK/sim-$name.json" "$fault" <<'PY' && pass || fail "$fault: stop figures"
+import json, sys
+s, sim, fault = json.load(open(sys.argv[1])), json.load(open(sys.argv[2])), sys.argv[3]
+assert s["safety_stop"] and not s["completed"], s["stop_reason"]
+f = sim["faults"][0]
+assert f["injected"] and f["peak_force_after_fault_N"] < 20.0 and sim["peak_force_N"] < 20.0, sim
+assert f["fault_to_release_ms"] is not None and f["fault_to_release_ms"] < 3000, f
+stop = [e for e in s["safety_events"] if e["stop"]][-1]
+expect = {"ft-dropout": "stale_sensor", "ft-freeze": "stale_sensor", "ft-nan": "non_finite_sensor",
+          "state-nan": "non_finite_sensor", "latency": "arm_stop", "drop-commands": "arm_stop",
+          "disconnect": "arm_failure"}[fault.split(":")[0]]
+assert stop["kind"] == expect, (fault, stop, s["stop_reason"])
+# Detected within a few cycles of the fault (the first command came at the controller's t = 0).
+assert 9.8 <= stop["t_s"] <= 9.8 + {"latency": 0.05}.get(fault.split(":")[0], 0.02), (fault, stop)
+if fault == "drop-commands":
+    assert sim["watchdog_trips"] == 1 and 10.0 <= sim["hold_latency_ms"] <= 12.0, sim
+print(fault, "stop", stop["kind"], "at", stop["t_s"], "release after", f["fault_to_release_ms"], "ms")
+PY
+done
+
+# The controller killed mid-scan: the driver's watchdog holds the arm, which comes to rest.
+start_arm_sim kill --lockstep --no-images --summary "$WORK/sim-kill.json" && pass || fail "arm-sim for SIGKILL"
+"$E" "$PATH_JSON" --arm "$REDIS_URL" --lockstep --no-images --record-rate 100 -o "$WORK/kill.h5" -q &
+CPID=$!
+sleep 6
+kill -KILL $CPID
+wait $CPID 2>/dev/null
+sleep 2
+stop_arm_sim
+$PY -c "
+import json; s = json.load(open('$WORK/sim-kill.json'))
+assert s['watchdog_trips'] == 1 and s['final_status'].startswith('hold:'), s
+h = s['holds'][0]
+assert 'watchdog' in h['reason'] and h['to_rest_ms'] is not None and h['to_rest_ms'] < 1000, h
+assert s['peak_force_N'] < 20.0, s" && pass || fail "SIGKILL: the arm is held: $(cat "$WORK/sim-kill.json")"
+
+# Refusals: exit 2 before anything moves.
+O="$WORK/never.h5"
+expect_exit 2 "$O" "a password on the command line" -- "$E" "$PATH_JSON" --arm "redis://:secret@127.0.0.1:$REDIS_PORT" -o "$O"
+expect_exit 2 "$O" "expected sim or redis://" -- "$E" "$PATH_JSON" --arm "tcp://127.0.0.1" -o "$O"
+expect_exit 2 "$O" "--lockstep is for a Redis arm" -- "$E" "$PATH_JSON" --lockstep -o "$O"
+expect_exit 2 "$O" "unknown fault" -- "$BIN/arm-sim" --redis "$REDIS_URL" --inject "meteor@3"
+expect_exit 2 "$O" "latency:MS@T" -- "$BIN/arm-sim" --redis "$REDIS_URL" --inject "latency@3"
+# No driver on the keys: a runtime failure naming the key, nothing written.
+expect_exit 1 "$O" "no joint state at sai::sensors::NoSuchRobot::joint_positions" -- \
+  "$E" "$PATH_JSON" --arm "$REDIS_URL" --robot-name NoSuchRobot -o "$O"
+# A driver that drives another robot than the controller's model.
+sed 's/<robot name="[^"]*"/<robot name="other_arm"/' "$EX/robots/panda_arm.urdf" > "$WORK/other.urdf"
+start_arm_sim other --lockstep --no-images --robot "$WORK/other.urdf"
+expect_exit 2 "$O" "drives robot 'other_arm', but the controller's model is" -- \
+  "$E" "$PATH_JSON" --arm "$REDIS_URL" --lockstep -o "$O"
+stop_arm_sim
+
+finish
