@@ -1,81 +1,18 @@
 #include "record/igtl_client.h"
 
-#include <arpa/inet.h>
-#include <netdb.h>
-#include <netinet/in.h>
-#include <netinet/tcp.h>
-#include <poll.h>
-#include <sys/socket.h>
 #include <unistd.h>
 
-#include <cerrno>
 #include <cmath>
-#include <cstring>
 #include <regex>
 #include <thread>
-#include <vector>
-
-#include <openigtlink/igtlImageMessage.h>
-#include <openigtlink/igtlMessageHeader.h>
-#include <openigtlink/igtlTrackingDataMessage.h>
-#include <openigtlink/igtlTransformMessage.h>
 
 #include <Eigen/Geometry>
 
 #include "core/errors.h"
+#include "record/igtl_reader.h"
 
 namespace robus::record {
 namespace {
-
-constexpr std::uint64_t kMaxBody = 64ull << 20;  // no tracker or 2D frame message is bigger
-
-enum class Read { kOk, kClosed, kStopped };
-
-// Reads exactly n bytes, polling so a stop request is seen within 100 ms.
-Read read_exact(int fd, void* data, std::size_t n, const std::atomic<bool>& stop) {
-  auto* p = static_cast<std::uint8_t*>(data);
-  std::size_t got = 0;
-  while (got < n) {
-    if (stop.load()) return Read::kStopped;
-    pollfd pfd{fd, POLLIN, 0};
-    const int r = ::poll(&pfd, 1, 100);
-    if (r < 0 && errno != EINTR) return Read::kClosed;
-    if (r <= 0) continue;
-    const ssize_t k = ::recv(fd, p + got, n - got, 0);
-    if (k == 0) return Read::kClosed;
-    if (k < 0) {
-      if (errno == EINTR || errno == EAGAIN) continue;
-      return Read::kClosed;
-    }
-    got += static_cast<std::size_t>(k);
-  }
-  return Read::kOk;
-}
-
-int connect_to(const std::string& host, int port) {
-  addrinfo hints{};
-  hints.ai_family = AF_INET;
-  hints.ai_socktype = SOCK_STREAM;
-  addrinfo* res = nullptr;
-  if (getaddrinfo(host.c_str(), std::to_string(port).c_str(), &hints, &res) != 0 || !res) return -1;
-  const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  if (fd < 0 || ::connect(fd, res->ai_addr, res->ai_addrlen) != 0) {
-    if (fd >= 0) ::close(fd);
-    freeaddrinfo(res);
-    return -1;
-  }
-  freeaddrinfo(res);
-  int one = 1;
-  setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-  return fd;
-}
-
-double device_time(igtl::MessageBase* m) {
-  unsigned int sec = 0, frac = 0;
-  m->GetTimeStamp(&sec, &frac);
-  if (sec == 0 && frac == 0) return std::nan("");
-  return static_cast<double>(sec) + static_cast<double>(frac) / 4294967296.0;
-}
 
 RawPose pose_from_matrix(const igtl::Matrix4x4& m, double t_host, double t_device) {
   RawPose p;
@@ -97,21 +34,21 @@ RawPose pose_from_matrix(const igtl::Matrix4x4& m, double t_host, double t_devic
 
 }  // namespace
 
-IgtlOptions parse_igtl_url(const std::string& url) {
-  static const std::regex re(R"(^igtl://([^:/]+)(?::(\d+))?/?$)");
+IgtlOptions parse_igtl_url(const std::string& url, const std::string& option) {
+  static const std::regex re(R"(^igtl://([^:/]+)(?::(\d{1,9}))?/?$)");
   std::smatch m;
-  if (!std::regex_match(url, m, re)) throw UsageError("--tracker " + url + ": expected igtl://HOST[:PORT]");
+  if (!std::regex_match(url, m, re)) throw UsageError(option + " " + url + ": expected igtl://HOST[:PORT]");
   IgtlOptions o;
   o.host = m[1];
   if (m[2].matched) o.port = std::stoi(m[2]);
-  if (o.port <= 0 || o.port > 65535) throw UsageError("--tracker " + url + ": port out of range");
+  if (o.port <= 0 || o.port > 65535) throw UsageError(option + " " + url + ": port out of range");
   return o;
 }
 
 void IgtlClient::run(const RecordingContext& ctx, StreamCounters& pc, StreamCounters& ic) {
   bool ever = false, reported_down = false;
   while (!ctx.stop.load()) {
-    const int fd = connect_to(o_.host, o_.port);
+    const int fd = igtl_connect(o_.host, o_.port);
     if (fd < 0) {
       if (!reported_down) {
         ctx.event("igtl", "disconnected", "cannot connect to " + o_.host + ":" + std::to_string(o_.port) +
@@ -138,55 +75,34 @@ void IgtlClient::run(const RecordingContext& ctx, StreamCounters& pc, StreamCoun
 }
 
 void IgtlClient::session(int fd, const RecordingContext& ctx, StreamCounters& pc, StreamCounters& ic) {
-  igtl::MessageHeader::Pointer header = igtl::MessageHeader::New();
+  IgtlStreamReader reader(fd, ctx.stop, [&ctx] { return ctx.clock.now(); });
+  const IgtlStreamReader::Want want = [this](const std::string& type, const std::string& name) {
+    if (type == "IMAGE") return o_.record_images && (o_.image_name.empty() || name == o_.image_name);
+    return o_.record_pose;  // TRANSFORM names are checked after unpacking, TDATA names are per element
+  };
   while (!ctx.stop.load()) {
-    header->InitPack();
-    if (read_exact(fd, header->GetPackPointer(), static_cast<std::size_t>(header->GetPackSize()), ctx.stop) != Read::kOk)
-      return;
-    const double t = ctx.clock.now();
-    // Version and body size straight from the wire (big-endian), before trusting anything.
-    const auto* raw = static_cast<const std::uint8_t*>(header->GetPackPointer());
-    const std::uint16_t version = static_cast<std::uint16_t>((raw[0] << 8) | raw[1]);
-    std::uint64_t body = 0;
-    for (int i = 0; i < 8; ++i) body = (body << 8) | raw[42 + i];
-    header->Unpack();
-    const std::string type = header->GetDeviceType();
-    const std::string name = header->GetDeviceName();
-    if ((version != 1 && version != 2) || body > kMaxBody) {
+    const IgtlRead r = reader.next(want);
+    if (r == IgtlRead::kClosed || r == IgtlRead::kStopped) return;
+    StreamCounters& c = reader.type() == "IMAGE" ? ic : pc;
+    if (r == IgtlRead::kBadHeader) {
       // Nothing after a broken header can be trusted: resynchronise by reconnecting.
       ++pc.garbage;
-      ctx.event("igtl", "garbage", "invalid OpenIGTLink header (version " + std::to_string(version) + ", body " +
-                                       std::to_string(body) + " bytes); reconnecting");
+      ctx.event("igtl", "garbage", "invalid OpenIGTLink header (version " + std::to_string(reader.version()) +
+                                       ", body " + std::to_string(reader.body_bytes()) + " bytes); reconnecting");
       return;
     }
-    const bool is_pose = o_.record_pose && (type == "TRANSFORM" || type == "TDATA");
-    const bool is_image = o_.record_images && type == "IMAGE" && (o_.image_name.empty() || name == o_.image_name);
-    if (!is_pose && !is_image) {
-      std::vector<std::uint8_t> skip(static_cast<std::size_t>(body));
-      if (read_exact(fd, skip.data(), skip.size(), ctx.stop) != Read::kOk) return;
-      ++(type == "IMAGE" ? ic : pc).unexpected;
+    if (r == IgtlRead::kSkipped) {
+      ++c.unexpected;
       continue;
     }
-    igtl::MessageBase::Pointer msg;
-    igtl::TransformMessage::Pointer tm;
-    igtl::TrackingDataMessage::Pointer td;
-    igtl::ImageMessage::Pointer im;
-    if (type == "TRANSFORM") msg = tm = igtl::TransformMessage::New();
-    else if (type == "TDATA") msg = td = igtl::TrackingDataMessage::New();
-    else msg = im = igtl::ImageMessage::New();
-    msg->SetMessageHeader(header);
-    msg->AllocatePack();
-    if (static_cast<std::uint64_t>(msg->GetPackBodySize()) != body) return;
-    if (read_exact(fd, msg->GetPackBodyPointer(), body, ctx.stop) != Read::kOk) return;
-    const int unpacked = msg->Unpack(1);
-    StreamCounters& c = is_image ? ic : pc;
-    if (!(unpacked & igtl::MessageHeader::UNPACK_BODY)) {
+    if (r == IgtlRead::kBadBody) {
       ++c.garbage;  // CRC mismatch or a body that does not parse: skip this message only
       continue;
     }
-    const double td_time = device_time(msg);
-    if (tm) {
-      if (name != o_.probe_name) {
+    const double t = reader.arrival_t();
+    const double td_time = igtl_device_time(reader.message());
+    if (igtl::TransformMessage* tm = reader.transform()) {
+      if (reader.name() != o_.probe_name) {
         ++c.unexpected;
         continue;
       }
@@ -194,7 +110,7 @@ void IgtlClient::session(int fd, const RecordingContext& ctx, StreamCounters& pc
       tm->GetMatrix(m);
       ctx.journal.add(pose_from_matrix(m, t, td_time));
       ++c.samples;
-    } else if (td) {
+    } else if (igtl::TrackingDataMessage* td = reader.tracking_data()) {
       bool found = false;
       for (int i = 0; i < td->GetNumberOfTrackingDataElements(); ++i) {
         igtl::TrackingDataElement::Pointer e;
@@ -208,6 +124,7 @@ void IgtlClient::session(int fd, const RecordingContext& ctx, StreamCounters& pc
       }
       if (!found) ++c.unexpected;
     } else {
+      igtl::ImageMessage* im = reader.image();
       int dims[3];
       im->GetDimensions(dims);
       if (im->GetScalarType() != igtl::ImageMessage::TYPE_UINT8 || im->GetNumComponents() != 1 || dims[2] != 1 ||

@@ -1,8 +1,8 @@
 #pragma once
 // OpenIGTLink client for a PLUS server or 3D Slicer (default port 18944): TRANSFORM and TDATA
 // messages give the tracked marker pose (translation in the tracker's units, mm for PLUS), IMAGE
-// messages give ultrasound frames. Messages are unpacked by Debian's libopenigtlink (CRC-64
-// checked); the socket is our own so timeouts, reconnection and garbage handling stay under
+// messages give ultrasound frames. Messages are read by record/igtl_reader.h and unpacked by
+// Debian's libopenigtlink (CRC-64 checked); the socket is our own so timeouts, reconnection and garbage handling stay under
 // control. Messages of other types or names are skipped and counted; a corrupt stream (bad
 // CRC, impossible header) is counted and the connection is re-established.
 #include <string>
@@ -22,8 +22,8 @@ struct IgtlOptions {
   std::string image_name;                     // "" = any IMAGE device name
 };
 
-// Parses "igtl://HOST[:PORT]". UsageError when malformed.
-IgtlOptions parse_igtl_url(const std::string& url);
+// Parses "igtl://HOST[:PORT]" given to `option` (named in the message). UsageError when malformed.
+IgtlOptions parse_igtl_url(const std::string& url, const std::string& option = "--tracker");
 
 class IgtlClient {
  public:

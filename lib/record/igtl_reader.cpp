@@ -1,0 +1,129 @@
+#include "record/igtl_reader.h"
+
+#include <netdb.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+
+namespace robus::record {
+namespace {
+
+constexpr std::uint64_t kMaxBody = 64ull << 20;  // no tracker or 2D frame message is bigger
+constexpr std::size_t kSkipChunk = 64 << 10;
+
+enum class Io { kOk, kClosed, kStopped };
+
+// Reads exactly n bytes, polling so a stop request is seen within 100 ms.
+Io read_exact(int fd, void* data, std::size_t n, const std::atomic<bool>& stop) {
+  auto* p = static_cast<std::uint8_t*>(data);
+  std::size_t got = 0;
+  while (got < n) {
+    if (stop.load()) return Io::kStopped;
+    pollfd pfd{fd, POLLIN, 0};
+    const int r = ::poll(&pfd, 1, 100);
+    if (r < 0 && errno != EINTR) return Io::kClosed;
+    if (r <= 0) continue;
+    const ssize_t k = ::recv(fd, p + got, n - got, 0);
+    if (k == 0) return Io::kClosed;
+    if (k < 0) {
+      if (errno == EINTR || errno == EAGAIN) continue;
+      return Io::kClosed;
+    }
+    got += static_cast<std::size_t>(k);
+  }
+  return Io::kOk;
+}
+
+IgtlRead as_read(Io io) { return io == Io::kStopped ? IgtlRead::kStopped : IgtlRead::kClosed; }
+
+}  // namespace
+
+int igtl_connect(const std::string& host, int port) {
+  addrinfo hints{};
+  hints.ai_family = AF_INET;
+  hints.ai_socktype = SOCK_STREAM;
+  addrinfo* res = nullptr;
+  if (getaddrinfo(host.c_str(), std::to_string(port).c_str(), &hints, &res) != 0 || !res) return -1;
+  const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (fd < 0 || ::connect(fd, res->ai_addr, res->ai_addrlen) != 0) {
+    if (fd >= 0) ::close(fd);
+    freeaddrinfo(res);
+    return -1;
+  }
+  freeaddrinfo(res);
+  int one = 1;
+  setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+  return fd;
+}
+
+double igtl_device_time(igtl::MessageBase* m) {
+  unsigned int sec = 0, frac = 0;
+  m->GetTimeStamp(&sec, &frac);
+  if (sec == 0 && frac == 0) return std::nan("");
+  return static_cast<double>(sec) + static_cast<double>(frac) / 4294967296.0;
+}
+
+IgtlStreamReader::IgtlStreamReader(int fd, const std::atomic<bool>& stop, std::function<double()> clock)
+    : fd_(fd), stop_(stop), clock_(std::move(clock)), header_(igtl::MessageHeader::New()) {}
+
+bool IgtlStreamReader::skip_body() {
+  scratch_.resize(static_cast<std::size_t>(std::min<std::uint64_t>(body_, kSkipChunk)));
+  for (std::uint64_t left = body_; left > 0;) {
+    const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(left, scratch_.size()));
+    if (read_exact(fd_, scratch_.data(), n, stop_) != Io::kOk) return false;
+    left -= n;
+  }
+  return true;
+}
+
+void IgtlStreamReader::drop_message() {
+  message_ = nullptr;
+  transform_ = nullptr;
+  tdata_ = nullptr;
+  image_ = nullptr;
+}
+
+IgtlRead IgtlStreamReader::next(const Want& want) {
+  drop_message();
+  header_->InitPack();
+  const Io io = read_exact(fd_, header_->GetPackPointer(), static_cast<std::size_t>(header_->GetPackSize()), stop_);
+  if (io != Io::kOk) return as_read(io);
+  arrival_t_ = clock_ ? clock_() : 0.0;
+  // Version and body size straight from the wire (big-endian), before trusting anything.
+  const auto* raw = static_cast<const std::uint8_t*>(header_->GetPackPointer());
+  version_ = static_cast<std::uint16_t>((raw[0] << 8) | raw[1]);
+  body_ = 0;
+  for (int i = 0; i < 8; ++i) body_ = (body_ << 8) | raw[42 + i];
+  header_->Unpack();
+  type_ = header_->GetDeviceType();
+  name_ = header_->GetDeviceName();
+  if ((version_ != 1 && version_ != 2) || body_ > kMaxBody) return IgtlRead::kBadHeader;
+  const bool known = type_ == "TRANSFORM" || type_ == "TDATA" || type_ == "IMAGE";
+  if (!known || !want(type_, name_)) return skip_body() ? IgtlRead::kSkipped : IgtlRead::kClosed;
+  if (type_ == "TRANSFORM") message_ = transform_ = igtl::TransformMessage::New();
+  else if (type_ == "TDATA") message_ = tdata_ = igtl::TrackingDataMessage::New();
+  else message_ = image_ = igtl::ImageMessage::New();
+  message_->SetMessageHeader(header_);
+  message_->AllocatePack();
+  if (static_cast<std::uint64_t>(message_->GetPackBodySize()) != body_) {
+    // A body the library would not lay out like this: read past it, the stream stays in step.
+    drop_message();
+    return skip_body() ? IgtlRead::kBadBody : IgtlRead::kClosed;
+  }
+  const Io body_io = read_exact(fd_, message_->GetPackBodyPointer(), static_cast<std::size_t>(body_), stop_);
+  if (body_io != Io::kOk) return as_read(body_io);
+  // Unpack(1) checks the CRC-64 of the body against the header's.
+  if (!(message_->Unpack(1) & igtl::MessageHeader::UNPACK_BODY)) {
+    drop_message();
+    return IgtlRead::kBadBody;
+  }
+  return IgtlRead::kMessage;
+}
+
+}  // namespace robus::record
