@@ -13,6 +13,7 @@
 #include "scan/reference_trajectory.h"
 #include "scan/robot_loader.h"
 #include "scan/scan_config.h"
+#include "scan/scan_observer.h"
 #include "scan/scan_runner.h"
 #include "sim/phantom.h"
 #include "sim/simulated_arm.h"
@@ -237,6 +238,58 @@ TEST(ScanRunner, RecordsTheFramesOfItsImageSourceAndNoneWithout) {
       EXPECT_FALSE(r.session.ultrasound);
     }
   }
+}
+
+// An observer (e.g. the live OpenIGTLink view) sees every recorded sample with the probe pose
+// that was recorded, and every new frame exactly once.
+TEST(ScanRunner, ShowsItsObserverEveryRecordedSampleAndEveryNewFrameOnce) {
+  struct Watcher : scan::ScanObserver {
+    std::vector<double> t;
+    std::vector<Eigen::Vector3d> p;
+    std::vector<std::uint64_t> frames;
+    std::vector<double> frame_t;
+    void on_sample(double time, const Eigen::Isometry3d& probe_in_base) override {
+      t.push_back(time);
+      p.push_back(probe_in_base.translation());
+    }
+    void on_frame(const arm::UltrasoundFrame& f, const Eigen::Isometry3d&) override {
+      frames.push_back(f.index);
+      frame_t.push_back(f.t);
+    }
+  };
+  scan::ScanConfig config = bench::default_bench_scan_config();
+  config.record_rate_hz = 100.0;
+  const auto ref = scan::read_path_reference(kExcerpt, config.safety.force_cap_N);
+  static const sim::Phantom phantom;
+  const control::RobotModel model = scan::load_robot_model("", config);
+  sim::SimulatedArmOptions o = sim_options(config, bench::SimulatedBenchConfig());
+  o.images = true;
+  o.probe.width_px = o.probe.height_px = 32;
+  sim::SimulatedArm arm(test::panda_urdf(), phantom, test::with_probe_of(o, model));
+  const auto pre = scan::preflight(model, ref, config, arm.joint_state().q);
+  scan::ScanRunner runner(model, config, ref, pre);
+  Watcher w;
+  w.t.reserve(100000);
+  w.p.reserve(100000);
+  w.frames.reserve(10000);
+  w.frame_t.reserve(10000);
+  scan::ScanRunOptions options;
+  options.images = &arm;
+  options.observer = &w;
+  const scan::ScanResult r = runner.run(arm, options);
+  ASSERT_TRUE(r.completed) << r.stop_reason;
+  ASSERT_TRUE(r.session.probe_pose && r.session.ultrasound);
+  const io::PoseStream& pose = *r.session.probe_pose;
+  ASSERT_EQ(w.t.size(), pose.t.size());
+  // The session is in the phantom frame, the observer is given the base frame.
+  const Eigen::Isometry3d phantom_from_base = config.base_from_phantom.inverse();
+  for (std::size_t i = 0; i < w.t.size(); i += 97) {
+    EXPECT_EQ(w.t[i], pose.t[i]);
+    EXPECT_LT((phantom_from_base * w.p[i] - pose.position[i]).norm(), 1e-9) << i;
+  }
+  ASSERT_EQ(w.frames.size(), r.images);
+  EXPECT_EQ(w.frame_t, r.session.ultrasound->t);
+  for (std::size_t i = 1; i < w.frames.size(); ++i) EXPECT_GT(w.frames[i], w.frames[i - 1]);
 }
 
 TEST(Preflight, RefusesPosesTheArmCannotReach) {

@@ -2,6 +2,7 @@
 // motion/force controller on an arm (the simulated arm on the digital phantom by default), and
 // record the scan as a session file.
 #include <cstdio>
+#include <memory>
 
 #include "bench/simulated_bench.h"
 #include "core/atomic_output.h"
@@ -11,10 +12,31 @@
 #include "core/progress.h"
 #include "io/json_schema.h"
 #include "io/session.h"
+#include "record/clock.h"
+#include "record/igtl_live_server.h"
 #include "scan/preflight.h"
 #include "scan/reference_trajectory.h"
 #include "scan/robot_loader.h"
+#include "scan/scan_observer.h"
 #include "scan/scan_runner.h"
+
+namespace {
+
+// --serve-igtl: the runner's recorded samples and new frames go to the live OpenIGTLink server,
+// the probe pose in the robot base frame (the server's Reference frame). Both calls only queue.
+class LiveIgtlView : public robus::scan::ScanObserver {
+ public:
+  explicit LiveIgtlView(robus::record::IgtlLiveServer& server) : server_(server) {}
+  void on_sample(double t, const Eigen::Isometry3d& probe_in_base) override { server_.publish_pose(t, probe_in_base); }
+  void on_frame(const robus::arm::UltrasoundFrame& frame, const Eigen::Isometry3d& probe_in_base) override {
+    server_.publish_frame(frame, probe_in_base);
+  }
+
+ private:
+  robus::record::IgtlLiveServer& server_;
+};
+
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace robus;
@@ -25,6 +47,8 @@ int main(int argc, char** argv) {
   double beta = -1.0, record_rate = -1.0;
   bool no_images = false, print_config = false;
   long seed = -1;
+  int serve_igtl = -1;
+  std::string serve_igtl_host = "127.0.0.1";
   cmd.cli().add_option("PATH", path_file, "Planned sweep from plan-sweep serpentine (PATH.json)");
   cmd.cli().add_option("--replay", replay_file,
                        "Replay an expert session instead: pose from its probe_pose, contact direction by POD of "
@@ -42,6 +66,13 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1.0, 1000.0));
   cmd.cli().add_flag("--no-images", no_images, "Do not simulate or record B-mode images");
   cmd.cli().add_option("--seed", seed, "Override sim.seed")->check(CLI::Range(0L, 1L << 40));
+  cmd.cli().add_option("--serve-igtl", serve_igtl,
+                       "Serve the scan live over OpenIGTLink on this port (18944: 3D Slicer's default; 0: any free "
+                       "port): TRANSFORM ProbeToReference and IMAGE Image_Reference, Reference = the robot base "
+                       "frame, mm (docs/slicer.md)")
+      ->check(CLI::Range(0, 65535));
+  cmd.cli().add_option("--serve-igtl-host", serve_igtl_host, "Address the --serve-igtl server listens on")
+      ->capture_default_str();
   cmd.cli().add_flag("--print-config", print_config,
                      "Print the effective configuration (defaults, --config and overrides) as JSON to stdout and exit");
 
@@ -98,31 +129,59 @@ int main(int argc, char** argv) {
                 pre.branch_changes, " time(s), first at ", pre.first_branch_change, " (t = ", pre.first_branch_change_t,
                 " s), and may stop at a joint limit there");
 
+    // The live view: its queues hold frames of the size the image source announces.
+    std::unique_ptr<record::IgtlLiveServer> live;
+    std::unique_ptr<LiveIgtlView> live_view;
+    if (serve_igtl >= 0) {
+      record::IgtlLiveOptions lo;
+      lo.host = serve_igtl_host;
+      lo.port = serve_igtl;
+      const arm::UltrasoundStreamInfo stream = arm.stream_info();
+      lo.frame_width = stream.present ? stream.width : 0;
+      lo.frame_height = stream.present ? stream.height : 0;
+      // Message timestamps in UNIX time, as PLUS sends them: the arm clock's zero mapped to now.
+      lo.timestamp_offset_s = record::realtime_now() - arm.joint_state().t;
+      live = std::make_unique<record::IgtlLiveServer>(lo);
+      live_view = std::make_unique<LiveIgtlView>(*live);
+      log::info("serving the scan over OpenIGTLink on ", live->host(), ":", live->port());
+    }
+
     ProgressBar bar("scan", 1000);
     scan::ScanRunner runner(model, config, reference, pre);
-    // The simulated arm is also the image source of its probe.
-    scan::ScanResult result = runner.run(arm, &arm, [&](const scan::ScanProgress& p) {
+    scan::ScanRunOptions run_options;
+    run_options.images = &arm;  // the simulated arm is also the image source of its probe
+    run_options.observer = live_view.get();
+    run_options.progress = [&](const scan::ScanProgress& p) {
       bar.set(static_cast<std::size_t>(1000.0 * p.fraction));
       char status[160];
       std::snprintf(status, sizeof status, "%s leg %d/%d  F %.1f/%.1f N  e %.1f mm  t %.0f s",
                     scan::to_string(p.phase), p.leg + 1, p.legs, p.force_N, p.desired_force_N,
                     1e3 * p.position_error_m, p.t_s);
       bar.set_status(status);
-    });
+    };
+    scan::ScanResult result = runner.run(arm, run_options);
     bar.finish();
+    if (live) live->stop();  // what is queued goes out, then the clients are closed
 
     io::Session session = std::move(result.session);
     session.metadata["configuration"] = bench::effective_config_json(config, bench_config);
     io::write_session(cmd.output(), session, cmd.force());
-    if (!summary_file.empty())
-      io::write_json_output(summary_file, scan::scan_summary_json(result, reference, config), "scan-summary",
-                            cmd.force());
+    if (!summary_file.empty()) {
+      nlohmann::json summary = scan::scan_summary_json(result, reference, config);
+      if (live) summary["igtl_live"] = live->counters().to_json();
+      io::write_json_output(summary_file, summary, "scan-summary", cmd.force());
+    }
     const auto& pe = result.position_error_m.mean;
     const auto& fe = result.force_error_N.mean;
     log::info("scan: ", result.cycles, " cycles, ", result.duration_s, " s in ", result.wall_s, " s wall (",
               result.wall_s > 0 ? result.duration_s / result.wall_s : 0.0, "x real time), ", result.images,
               " images; mean position error [", 1e3 * pe.x(), ", ", 1e3 * pe.y(), ", ", 1e3 * pe.z(),
               "] mm, force error [", fe.x(), ", ", fe.y(), ", ", fe.z(), "] N, peak force ", result.peak_force_N, " N");
+    if (live)
+      log::info("OpenIGTLink: ", live->counters().transforms_sent.load(), " TRANSFORMs and ",
+                live->counters().images_sent.load(), " IMAGEs sent to ", live->counters().clients_accepted.load(),
+                " client(s); ", live->counters().transforms_dropped.load() + live->counters().images_dropped.load(),
+                " dropped at a full queue");
     if (result.safety_stop) throw SafetyStop(result.stop_reason + " (session saved to " + cmd.output() + ")");
     if (!result.completed) throw RuntimeFailure(result.stop_reason + " (session saved to " + cmd.output() + ")");
   });

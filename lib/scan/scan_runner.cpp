@@ -27,7 +27,7 @@ using Eigen::Vector3d;
 class ScanLoop {
  public:
   ScanLoop(const control::RobotModel& model, const ScanConfig& config, const ReferenceTrajectory& reference,
-           const PreflightResult& preflight, arm::Arm& arm, const arm::ImageSource* images,
+           const PreflightResult& preflight, arm::Arm& arm, const ScanRunOptions& options,
            std::vector<SafetyEvent>& events);
 
   ScanPhase phase() const { return phases_.phase(); }
@@ -47,6 +47,9 @@ class ScanLoop {
   void step_contact_specification(bool want_contact);
   bool step_motion(const PhaseCommand& command, double t);
   void step_force(double force_N, double t);
+  void step_recording(double t, const Vector3d& f_s, const Vector3d& t_s, const arm::JointState& js,
+                      const ShapedTorque& tau, const control::ControlOutput& out);
+  Eigen::Isometry3d probe_in_base() const;
   void report_progress(const std::function<void(const ScanProgress&)>& progress, double t, const Vector3d& f_s);
 
   const control::RobotModel& model_;
@@ -55,6 +58,7 @@ class ScanLoop {
   const ReferenceTrajectory& ref_;
   arm::Arm& arm_;
   const arm::ImageSource* images_;  // null: no images recorded
+  ScanObserver* observer_;          // null: nobody watching
   const double dt_;
   const PhantomFrame frame_;
   const JointCaps caps_;
@@ -70,6 +74,7 @@ class ScanLoop {
   // preflight's postures change branch, the arm reconfigures gently instead of whipping round.
   control::JerkLimitedFilter<7> posture_filter_;
   arm::UltrasoundFrame frame_buffer_;
+  std::uint64_t observed_frame_ = ~std::uint64_t(0);  // the last frame the observer was given
   double last_state_t_ = -1.0;
   bool joint_state_trusted_ = true;
   double peak_force_N_ = 0.0;
@@ -78,14 +83,15 @@ class ScanLoop {
 };
 
 ScanLoop::ScanLoop(const control::RobotModel& model, const ScanConfig& c, const ReferenceTrajectory& ref,
-                   const PreflightResult& preflight, arm::Arm& arm, const arm::ImageSource* images,
+                   const PreflightResult& preflight, arm::Arm& arm, const ScanRunOptions& options,
                    std::vector<SafetyEvent>& events)
     : model_(model),
       config_(c),
       lim_(c.safety),
       ref_(ref),
       arm_(arm),
-      images_(images),
+      images_(options.images),
+      observer_(options.observer),
       dt_(arm.cycle_s()),
       frame_(c.base_from_phantom),
       caps_(joint_caps(model, c.safety)),
@@ -96,7 +102,7 @@ ScanLoop::ScanLoop(const control::RobotModel& model, const ScanConfig& c, const 
       phases_(model, c, ref, preflight, frame_, drives_, events_, dt_, arm.joint_state().t),
       posture_filter_(dt_) {
   const double expected_s = ref.duration() + c.runner.reserve_margin_s;
-  rec_.reserve(recording_capacity(expected_s, dt_, record_every_, expected_images(images)));
+  rec_.reserve(recording_capacity(expected_s, dt_, record_every_, expected_images(images_)));
   stats_.reserve(static_cast<std::size_t>(ref.duration() / dt_) + 1024);
   events.reserve(64);
   goal_.posture = preflight.start_q;
@@ -142,10 +148,7 @@ std::optional<ScanStop> ScanLoop::cycle(const std::function<void(const ScanProgr
   if (phases_.phase() == ScanPhase::kFollow)
     stats_.add(data_, drives_.spec, phases_.reference(), f_s, out.desired_force, phases_.normal_b(), frame_,
                lim_.force_cap_N);
-  if (cycle_ % record_every_ == 0)
-    rec_.add_cycle(t, data_, f_s, t_s, js, tau.torque, goal_, phases_.reference(), out.desired_force,
-                   phases_.normal_b(), static_cast<double>(phases_.phase()), out.alpha, frame_);
-  if (images_ && images_->latest(frame_buffer_)) rec_.add_image(frame_buffer_);
+  step_recording(t, f_s, t_s, js, tau, out);
   // --- command, advance -----------------------------------------------------------------------------
   try {
     arm_.command(tau.torque);
@@ -215,6 +218,29 @@ void ScanLoop::step_force(double force_N, double t) {
   goal_.force_N = force.goal_N;
 }
 
+void ScanLoop::step_recording(double t, const Vector3d& f_s, const Vector3d& t_s, const arm::JointState& js,
+                              const ShapedTorque& tau, const control::ControlOutput& out) {
+  if (cycle_ % record_every_ == 0) {
+    rec_.add_cycle(t, data_, f_s, t_s, js, tau.torque, goal_, phases_.reference(), out.desired_force,
+                   phases_.normal_b(), static_cast<double>(phases_.phase()), out.alpha, frame_);
+    if (observer_) observer_->on_sample(t, probe_in_base());
+  }
+  if (!images_ || !images_->latest(frame_buffer_)) return;
+  rec_.add_image(frame_buffer_);
+  // latest() gives the newest frame every cycle; the observer sees each frame once.
+  if (observer_ && frame_buffer_.pixels && frame_buffer_.index != observed_frame_) {
+    observed_frame_ = frame_buffer_.index;
+    observer_->on_frame(frame_buffer_, probe_in_base());
+  }
+}
+
+Eigen::Isometry3d ScanLoop::probe_in_base() const {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = data_.rotation;
+  T.translation() = data_.position;
+  return T;
+}
+
 void ScanLoop::report_progress(const std::function<void(const ScanProgress&)>& progress, double t,
                                const Vector3d& f_s) {
   if (!progress || cycle_ % static_cast<std::size_t>(config_.runner.progress_every_cycles) != 0) return;
@@ -266,9 +292,17 @@ ScanResult ScanRunner::run(arm::Arm& arm, const std::function<void(const ScanPro
 
 ScanResult ScanRunner::run(arm::Arm& arm, const arm::ImageSource* images,
                            const std::function<void(const ScanProgress&)>& progress) {
+  ScanRunOptions options;
+  options.images = images;
+  options.progress = progress;
+  return run(arm, options);
+}
+
+ScanResult ScanRunner::run(arm::Arm& arm, const ScanRunOptions& options) {
+  const std::function<void(const ScanProgress&)>& progress = options.progress;
   const auto wall0 = std::chrono::steady_clock::now();
   ScanResult res;
-  ScanLoop loop(model_, config_, ref_, preflight_, arm, images, res.events);
+  ScanLoop loop(model_, config_, ref_, preflight_, arm, options, res.events);
   std::optional<ScanStop> stop;
   try {
     while (!stop && loop.phase() != ScanPhase::kDone) stop = loop.cycle(progress);

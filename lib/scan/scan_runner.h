@@ -20,6 +20,7 @@
 //   completion   the phase completions that depend on this cycle's motion, the phase budgets;
 //   statistics   scan/tracking_statistics.h, in the follow phase;
 //   recording    scan/scan_recording.h, at the record rate, and every new frame of the image source;
+//                both also to the observer (scan/scan_observer.h), if there is one;
 //   command      the torque to the arm, progress, the next cycle.
 //
 // Safety: motion commands through jerk-limited generators (velocity, acceleration, jerk) and
@@ -40,6 +41,7 @@
 #include "control/robot_model.h"
 #include "io/session.h"
 #include "scan/preflight.h"
+#include "scan/scan_observer.h"
 #include "scan/reference_trajectory.h"
 #include "scan/safety.h"
 #include "scan/scan_config.h"
@@ -74,6 +76,13 @@ struct ScanResult {
   std::size_t images = 0;
 };
 
+// What a run takes besides the arm.
+struct ScanRunOptions {
+  const arm::ImageSource* images = nullptr;  // frames to record (null: none)
+  ScanObserver* observer = nullptr;          // sees the recorded samples and frames (null: none)
+  std::function<void(const ScanProgress&)> progress;
+};
+
 class ScanRunner {
  public:
   ScanRunner(const control::RobotModel& model, const ScanConfig& config, const ReferenceTrajectory& reference,
@@ -85,6 +94,8 @@ class ScanRunner {
   // The same, recording the frames of `images` as they come (null: no images).
   ScanResult run(arm::Arm& arm, const arm::ImageSource* images,
                  const std::function<void(const ScanProgress&)>& progress = {});
+  // The same with everything a run can take: images, an observer watching it live, progress.
+  ScanResult run(arm::Arm& arm, const ScanRunOptions& options);
 
  private:
   const control::RobotModel& model_;
