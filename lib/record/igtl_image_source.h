@@ -10,9 +10,12 @@
 // arrives), numbered from 1, their spacing taken from the IMAGE (mm -> m).
 //
 // The IMAGE's own orientation/origin matrix is not used: the frame is placed on the probe by
-// options.image_to_probe, the image-to-probe calibration (PLUS's ImageToProbe, given in the
-// scan configuration or on the command line; default identity). Configure PLUS to send the
-// image in its own frame (e.g. device Image_Image) so that it carries no tracker pose.
+// options.image_to_probe, the image-to-probe calibration (default identity), which the tool
+// building the source takes from the scan configuration or its options (the scan
+// configuration has no such field yet). PLUS's ImageToProbe maps pixels to mm with the
+// spacing folded in: here the spacing comes from the IMAGE, so give its rotation (columns
+// normalised) and its translation in m. Configure PLUS to send the image in its own frame
+// (e.g. device Image_Image) so that it carries no tracker pose.
 //
 // The recording reserves its buffers from stream_info(), which announces options.rate_hz and
 // options.width x height before anything arrives: frames of another size, or not 8-bit grey
