@@ -108,8 +108,7 @@ int main(int argc, char** argv) {
       so.contact.face_radius_m = 0.0;
     }
     const auto opened = bench::open_arm(arm_spec, urdf, config, so);
-    arm::Arm& arm = opened->arm();
-    const arm::ArmSession arm_session(arm);  // released however the probing ends
+    arm::Arm& arm = opened->arm();  // each touch's run starts and releases it
 
     // The skin normal under a touch: the mesh normal averaged over the tip's neighbourhood.
     const ribs::NormalAt normal_at = [&](const Eigen::Vector3d& p) {

@@ -2,17 +2,19 @@
 
 #include "core/errors.h"
 #include "core/log.h"
+#include "record/igtl_image_source.h"
 #include "sai/redis_link.h"
+#include "sim/bmode.h"
 
 namespace robus::bench {
 namespace {
 
 class SimArm : public OpenedArm {
  public:
-  SimArm(const robot::UrdfText& urdf, const sim::SimulatedArmOptions& o) : bench_(urdf, o) {}
+  SimArm(const robot::UrdfText& urdf, const sim::SimulatedArmOptions& o) : bench_(urdf, o) {
+    images_ = &bench_.arm();  // the simulated arm is also the image source of its probe
+  }
   arm::Arm& arm() override { return bench_.arm(); }
-  // The simulated arm is also the image source of its probe.
-  const arm::ImageSource* images() const override { return &const_cast<SimulatedBench&>(bench_).arm(); }
   sim::SimulatedArm* simulated_arm() override { return &bench_.arm(); }
 
  private:
@@ -23,12 +25,20 @@ class RedisOpenedArm : public OpenedArm {
  public:
   explicit RedisOpenedArm(const sai::RedisArmOptions& o) : arm_(o) {}
   arm::Arm& arm() override { return arm_; }
-  const arm::ImageSource* images() const override { return nullptr; }
-  nlohmann::json summary_json() const override { return arm_.summary_json(); }
+  sai::RedisArm& redis_arm() { return arm_; }
+  nlohmann::json summary_json() const override {
+    nlohmann::json j = arm_.summary_json();
+    if (const auto* igtl = dynamic_cast<const record::IgtlImageSource*>(owned_images_.get()))
+      j["images"] = igtl->counters().to_json();
+    return j;
+  }
 
  private:
   sai::RedisArm arm_;
 };
+
+std::unique_ptr<RedisOpenedArm> open_redis_arm(const ArmSpec& spec, const robot::UrdfText& urdf,
+                                               const scan::ScanConfig& config);
 
 }  // namespace
 
@@ -51,12 +61,21 @@ void add_arm_options(Command& cmd, ArmSpec& spec) {
       ->capture_default_str()->check(CLI::Range(0.1, 100.0));
   cli.add_option("--max-missed", spec.max_missed_in_row, "Redis: stop after this many missed deadlines in a row")
       ->capture_default_str()->check(CLI::Range(1, 100000));
+  cli.add_option("--images", spec.images,
+                 "Ultrasound frames: igtl://HOST[:PORT] (a PLUS server, arm-sim --igtl-port), or none (default: the "
+                 "simulated probe with --arm sim, none with a Redis arm)");
+  cli.add_option("--image-name", spec.image_name, "--images: the IMAGE device name to take (default: any)");
+  cli.add_option("--image-rate", spec.image_rate_hz, "--images: the frame rate announced for the recording (Hz)")
+      ->check(CLI::Range(0.1, 1000.0));
+  cli.add_option("--image-size", spec.image_size, "--images: the frame size WxH (other sizes are skipped)");
   cli.add_option("--rt-priority", spec.rt_priority,
                  "Redis, real time: SCHED_FIFO priority of the control loop (0: the normal scheduler)")
       ->capture_default_str()->check(CLI::Range(0, 99));
 }
 
 void check_arm_spec(const ArmSpec& spec) {
+  if (!spec.images.empty() && spec.images != "none") record::parse_igtl_image_url(spec.images, "--images");
+  if (!spec.image_size.empty()) record::parse_image_size(spec.image_size, "--image-size");
   if (spec.simulated()) {
     if (spec.lockstep) throw UsageError("--lockstep is for a Redis arm (arm-sim --lockstep), not --arm sim");
     return;
@@ -71,7 +90,41 @@ void check_arm_spec(const ArmSpec& spec) {
 std::unique_ptr<OpenedArm> open_arm(const ArmSpec& spec, const robot::UrdfText& urdf, const scan::ScanConfig& config,
                                     const sim::SimulatedArmOptions& sim_options) {
   check_arm_spec(spec);
-  if (spec.simulated()) return std::make_unique<SimArm>(urdf, sim_options);
+  std::unique_ptr<OpenedArm> opened;
+  std::function<double()> clock;
+  if (spec.simulated()) {
+    auto sim_arm = std::make_unique<SimArm>(urdf, sim_options);
+    sim::SimulatedArm* a = sim_arm->simulated_arm();
+    clock = [a] { return a->time(); };  // read between cycles only: the simulated arm has one thread
+    opened = std::move(sim_arm);
+  } else {
+    auto redis = open_redis_arm(spec, urdf, config);
+    sai::RedisArm* a = &redis->redis_arm();
+    clock = [a] { return a->clock_now(); };
+    opened = std::move(redis);
+  }
+  if (spec.images == "none") {
+    opened->images_ = nullptr;
+  } else if (!spec.images.empty()) {
+    record::IgtlImageOptions io = record::parse_igtl_image_url(spec.images, "--images");
+    io.image_name = spec.image_name;
+    io.rate_hz = spec.image_rate_hz > 0 ? spec.image_rate_hz : sim_options.image_rate_hz;
+    io.width = sim_options.probe.width_px;
+    io.height = sim_options.probe.height_px;
+    if (!spec.image_size.empty()) std::tie(io.width, io.height) = record::parse_image_size(spec.image_size, "--image-size");
+    io.image_to_probe = sim::probe_image_calibration(sim_options.probe).image_to_probe;
+    io.now = clock;
+    opened->owned_images_ = std::make_unique<record::IgtlImageSource>(io);
+    opened->images_ = opened->owned_images_.get();
+    log::info("ultrasound frames from ", spec.images, " (", io.width, "x", io.height, " at about ", io.rate_hz, " Hz)");
+  }
+  return opened;
+}
+
+namespace {
+
+std::unique_ptr<RedisOpenedArm> open_redis_arm(const ArmSpec& spec, const robot::UrdfText& urdf,
+                                               const scan::ScanConfig& config) {
   sai::RedisArmOptions o;
   o.endpoint = sai::parse_redis_url(spec.arm, "--arm");
   o.endpoint.password = sai::redis_password(spec.password_file);
@@ -98,4 +151,5 @@ std::unique_ptr<OpenedArm> open_arm(const ArmSpec& spec, const robot::UrdfText& 
   }
 }
 
+}  // namespace
 }  // namespace robus::bench

@@ -5,7 +5,9 @@
 //                                         robus's arm-sim), sai/redis_arm.h.
 // and where the ultrasound frames come from (--images): the simulated probe for `sim`, none
 // for a Redis arm unless --images igtl://HOST[:PORT] names a PLUS server or any OpenIGTLink
-// sender.
+// sender (arm-sim --igtl-port serves its probe's). Frames over OpenIGTLink are stamped on the
+// arm's clock when they arrive and placed on the probe with the simulated probe's calibration
+// (sim::probe_image_calibration: right for arm-sim; a scanner's own calibration is not read yet).
 #include <memory>
 #include <string>
 
@@ -33,6 +35,8 @@ struct ArmSpec {
   int rt_priority = 20;                     // real time: SCHED_FIFO of the control thread (0: none)
   std::string images;                       // "" default, "none", igtl://HOST[:PORT]
   std::string image_name;                   // IMAGE device name ("" any)
+  double image_rate_hz = 0.0;               // announced rate (0: the simulated probe's)
+  std::string image_size;                   // announced "WxH" ("": the simulated probe's)
   bool simulated() const { return arm == "sim"; }
 };
 
@@ -46,11 +50,18 @@ class OpenedArm {
  public:
   virtual ~OpenedArm() = default;
   virtual arm::Arm& arm() = 0;
-  virtual const arm::ImageSource* images() const = 0;
+  // Where the frames come from (null: none).
+  const arm::ImageSource* images() const { return images_; }
   // The simulated bench's arm (ground truth for tests), or null.
   virtual sim::SimulatedArm* simulated_arm() { return nullptr; }
   // Transport figures for the scan summary (timing, counters, the driver), or null.
   virtual nlohmann::json summary_json() const { return nullptr; }
+
+ protected:
+  const arm::ImageSource* images_ = nullptr;
+  std::unique_ptr<arm::ImageSource> owned_images_;
+  friend std::unique_ptr<OpenedArm> open_arm(const ArmSpec&, const robot::UrdfText&, const scan::ScanConfig&,
+                                             const sim::SimulatedArmOptions&);
 };
 
 // `urdf` and `config` are the controller's; `sim_options` the bench's arm (used for `sim`

@@ -26,6 +26,7 @@ enum class SafetyEventKind : int {
   kNoContact,              // the approach found no contact
   kPhaseTimeout,           // a phase did not complete in its time budget (the arm could not settle)
   kArmFailure,             // the arm (its transport) failed: an exception other than a safety stop
+  kImageLoss,              // the image source stopped delivering frames
   kArmStop,                // the arm refused to go on (SafetyStop): its driver holds it, commands
                            // applied too late, deadlines missed beyond the budget
 };

@@ -101,7 +101,7 @@ ScanConfig parse_scan_config(const json& doc, const std::string& path) {
              {"joint_velocity_fraction", &s.joint_velocity_fraction},
              {"soft_velocity_fraction", &s.soft_velocity_fraction},
              {"soft_velocity_damping_Nms", &s.soft_velocity_damping_Nms, ConfigField::kNonNegative}, {"torque_fraction", &s.torque_fraction},
-             {"stale_sensor_s", &s.stale_sensor_s}});
+             {"stale_sensor_s", &s.stale_sensor_s}, {"image_timeout_s", &s.image_timeout_s}});
   if (doc.contains("safety")) {
     const json& js = doc.at("safety");
     for (int i = 0; i < 3; ++i) {
@@ -179,7 +179,7 @@ json scan_config_json(const ScanConfig& c) {
         {"joint_velocity_fraction", s.joint_velocity_fraction},
         {"soft_velocity_fraction", s.soft_velocity_fraction},
         {"soft_velocity_damping_Nms", s.soft_velocity_damping_Nms}, {"torque_fraction", s.torque_fraction},
-        {"stale_sensor_s", s.stale_sensor_s}, {"workspace_min_m", io::json_vector(s.workspace_min_m)},
+        {"stale_sensor_s", s.stale_sensor_s}, {"image_timeout_s", s.image_timeout_s}, {"workspace_min_m", io::json_vector(s.workspace_min_m)},
         {"workspace_max_m", io::json_vector(s.workspace_max_m)}}},
       {"contact",
        {{"clearance_m", k.clearance_m}, {"standoff_m", k.standoff_m}, {"approach_speed_m_per_s", k.approach_speed_m_per_s},

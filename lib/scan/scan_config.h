@@ -37,6 +37,7 @@ struct SafetyLimits {
   double soft_velocity_damping_Nms = 10.0;   // ... with this viscous gain (N m s/rad)
   double torque_fraction = 0.9;              // saturate torques at this fraction of the URDF effort
   double stale_sensor_s = 0.005;             // F/T or joint state older than this stops the scan
+  double image_timeout_s = 1.0;              // once frames came, none for this long stops the scan
   // Workspace of the desired task position, in the phantom frame (m): commands are projected
   // into this box.
   Eigen::Vector3d workspace_min_m{-0.25, -0.05, -0.30};

@@ -39,6 +39,25 @@ inline std::uint32_t fold(std::uint64_t v) {
 
 double ProbeGeometry::face_width_m() const { return 2.0 * radius_m * std::sin(0.5 * fov_rad); }
 
+ProbeImageCalibration probe_image_calibration(const ProbeGeometry& g) {
+  // Isotropic pixels, the fan centred horizontally, top row at the fan top.
+  const double R = g.radius_m, D = g.depth_m, half = 0.5 * g.fov_rad;
+  const double fan_w = 2.0 * (R + D) * std::sin(half);
+  const double z_top = R * (1.0 - std::cos(half));  // outer elements
+  const double fan_h = z_top + D;                    // down to the tip of the centre beam
+  ProbeImageCalibration c;
+  c.spacing_m = std::max(fan_w / (g.width_px - 1), fan_h / (g.height_px - 1));
+  const double x0 = -0.5 * (g.width_px - 1) * c.spacing_m;
+  c.image_to_probe.setZero();
+  c.image_to_probe(0, 0) = 1.0;   // image x -> +x_p
+  c.image_to_probe(2, 1) = -1.0;  // image y -> -z_p
+  c.image_to_probe(1, 2) = 1.0;   // image normal -> +y_p
+  c.image_to_probe(0, 3) = x0;
+  c.image_to_probe(2, 3) = z_top;
+  c.image_to_probe(3, 3) = 1.0;
+  return c;
+}
+
 BModeSimulator::BModeSimulator(const Phantom& phantom, const ProbeGeometry& geometry,
                                std::uint64_t seed, const BModeParameters& params)
     : phantom_(phantom), g_(geometry), p_(params), seed_(seed) {
@@ -61,19 +80,10 @@ BModeSimulator::BModeSimulator(const Phantom& phantom, const ProbeGeometry& geom
     element_probe_[static_cast<std::size_t>(j)] = Eigen::Vector3d(0.0, 0.0, R) + R * d;
   }
 
-  // Image calibration: isotropic pixels, the fan centred horizontally, top row at the fan top.
-  const double fan_w = 2.0 * (R + D) * std::sin(half);
-  const double z_top = R * (1.0 - std::cos(half));  // outer elements
-  const double fan_h = z_top + D;                    // down to the tip of the centre beam
-  spacing_ = std::max(fan_w / (W - 1), fan_h / (H - 1));
-  const double x0 = -0.5 * (W - 1) * spacing_;
-  image_to_probe_.setZero();
-  image_to_probe_(0, 0) = 1.0;   // image x -> +x_p
-  image_to_probe_(2, 1) = -1.0;  // image y -> -z_p
-  image_to_probe_(1, 2) = 1.0;   // image normal -> +y_p
-  image_to_probe_(0, 3) = x0;
-  image_to_probe_(2, 3) = z_top;
-  image_to_probe_(3, 3) = 1.0;
+  const ProbeImageCalibration calibration = probe_image_calibration(g_);
+  spacing_ = calibration.spacing_m;
+  image_to_probe_ = calibration.image_to_probe;
+  const double x0 = image_to_probe_(0, 3), z_top = image_to_probe_(2, 3);
 
   // Scan-conversion table: each pixel centre to (beam angle, radius from the apex).
   fan_mask_ = cv::Mat::zeros(H, W, CV_8UC1);

@@ -74,6 +74,15 @@ struct BModeParameters {
   double psf_elevation_m = 0.0015;
 };
 
+// The simulated probe's image calibration: the (isotropic) pixel spacing and the image-to-probe
+// transform, (col * spacing, row * spacing, 0, 1) -> probe frame (m). What a receiver of its
+// frames over OpenIGTLink (execute-scan --images against arm-sim) places them with.
+struct ProbeImageCalibration {
+  double spacing_m = 0.0;
+  Eigen::Matrix4d image_to_probe = Eigen::Matrix4d::Identity();
+};
+ProbeImageCalibration probe_image_calibration(const ProbeGeometry& geometry);
+
 class BModeSimulator {
  public:
   // Keeps a reference to `phantom`, which must outlive the simulator.
