@@ -10,6 +10,7 @@
 #include <kdl/chainjnttojacsolver.hpp>
 #include <kdl/tree.hpp>
 #include <kdl_parser/kdl_parser.hpp>
+#include <mujoco/mujoco.h>
 
 #include <Eigen/Eigenvalues>
 #include <atomic>
@@ -176,13 +177,18 @@ TEST_F(RobotModelPanda, JdotDqMatchesFiniteDifferencesAlongTheMotion) {
   EXPECT_LT(max_err, 1e-6);
 }
 
-TEST_F(RobotModelPanda, DynamicsAndKinematicsMatchKdl) {
-  Kdl kdl(kPanda, "panda_link0", "panda_link8", testTool());
-  ASSERT_EQ(kdl.chain.getNrOfJoints(), 7u);
-  RobotData d = model_->make_data();
-  double e_a = 0, e_b = 0, e_g = 0, e_j = 0, e_x = 0, e_r = 0, e_jd = 0;
-  for (const auto& [q, dq] : states(*model_, 30)) {
-    update(*model_, d, q, dq);
+// Largest differences between the model and KDL over random states.
+struct KdlErrors {
+  double A = 0, b = 0, g = 0, J = 0, position = 0, rotation = 0, Jdot_dq = 0;
+};
+
+// `dynamics` gives A, b, g; `kdl` the pose and Jacobians (the same chain unless the tree has
+// masses off the chain to the flange, which MuJoCo fuses in and a KDL chain leaves out).
+KdlErrors compareWithKdl(const RobotModel& model, Kdl& kdl, Kdl& dynamics, int n) {
+  RobotData d = model.make_data();
+  KdlErrors e;
+  for (const auto& [q, dq] : states(model, n)) {
+    update(model, d, q, dq);
     // A symmetric positive definite.
     EXPECT_LT((d.A - d.A.transpose()).cwiseAbs().maxCoeff(), 1e-12);
     EXPECT_GT(Eigen::SelfAdjointEigenSolver<Matrix7d>(d.A).eigenvalues().minCoeff(), 0.0);
@@ -190,9 +196,9 @@ TEST_F(RobotModelPanda, DynamicsAndKinematicsMatchKdl) {
     const KDL::JntArray kq = toKdl(q), kdq = toKdl(dq);
     KDL::JntSpaceInertiaMatrix ka(kDof);
     KDL::JntArray kc(kDof), kg(kDof);
-    kdl.dyn->JntToMass(kq, ka);
-    kdl.dyn->JntToCoriolis(kq, kdq, kc);
-    kdl.dyn->JntToGravity(kq, kg);
+    dynamics.dyn->JntToMass(kq, ka);
+    dynamics.dyn->JntToCoriolis(kq, kdq, kc);
+    dynamics.dyn->JntToGravity(kq, kg);
     KDL::Jacobian kj(kDof);
     kdl.jac->JntToJac(kq, kj);
     KDL::Frame kf;
@@ -200,29 +206,39 @@ TEST_F(RobotModelPanda, DynamicsAndKinematicsMatchKdl) {
     KDL::Twist kjd;
     kdl.jacdot->JntToJacDot(KDL::JntArrayVel(kq, kdq), kjd);
 
-    e_a = std::max(e_a, (d.A - ka.data).cwiseAbs().maxCoeff());
-    e_b = std::max(e_b, (d.b - kc.data).cwiseAbs().maxCoeff());
-    e_g = std::max(e_g, (d.g - kg.data).cwiseAbs().maxCoeff());
-    e_j = std::max(e_j, (d.J - kj.data).cwiseAbs().maxCoeff());
+    e.A = std::max(e.A, (d.A - ka.data).cwiseAbs().maxCoeff());
+    e.b = std::max(e.b, (d.b - kc.data).cwiseAbs().maxCoeff());
+    e.g = std::max(e.g, (d.g - kg.data).cwiseAbs().maxCoeff());
+    e.J = std::max(e.J, (d.J - kj.data).cwiseAbs().maxCoeff());
     const Eigen::Vector3d kp(kf.p.x(), kf.p.y(), kf.p.z());
     Eigen::Matrix3d kr;
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c) kr(r, c) = kf.M(r, c);
-    e_x = std::max(e_x, (d.position - kp).cwiseAbs().maxCoeff());
-    e_r = std::max(e_r, (d.rotation - kr).cwiseAbs().maxCoeff());
+    e.position = std::max(e.position, (d.position - kp).cwiseAbs().maxCoeff());
+    e.rotation = std::max(e.rotation, (d.rotation - kr).cwiseAbs().maxCoeff());
     Vector6d kjdv;
     kjdv << kjd.vel.x(), kjd.vel.y(), kjd.vel.z(), kjd.rot.x(), kjd.rot.y(), kjd.rot.z();
-    e_jd = std::max(e_jd, (d.Jdot_dq - kjdv).cwiseAbs().maxCoeff());
+    e.Jdot_dq = std::max(e.Jdot_dq, (d.Jdot_dq - kjdv).cwiseAbs().maxCoeff());
   }
   std::printf("vs KDL max errors: A %.3g  b %.3g  g %.3g  J %.3g  pos %.3g  rot %.3g  "
-              "Jdot dq %.3g\n", e_a, e_b, e_g, e_j, e_x, e_r, e_jd);
-  EXPECT_LT(e_a, 1e-6);
-  EXPECT_LT(e_b, 1e-6);
-  EXPECT_LT(e_g, 1e-6);
-  EXPECT_LT(e_j, 1e-9);
-  EXPECT_LT(e_x, 1e-9);
-  EXPECT_LT(e_r, 1e-9);
-  EXPECT_LT(e_jd, 1e-6);
+              "Jdot dq %.3g\n", e.A, e.b, e.g, e.J, e.position, e.rotation, e.Jdot_dq);
+  return e;
+}
+
+void expectMatchesKdl(const KdlErrors& e) {
+  EXPECT_LT(e.A, 1e-6);
+  EXPECT_LT(e.b, 1e-6);
+  EXPECT_LT(e.g, 1e-6);
+  EXPECT_LT(e.J, 1e-9);
+  EXPECT_LT(e.position, 1e-9);
+  EXPECT_LT(e.rotation, 1e-9);
+  EXPECT_LT(e.Jdot_dq, 1e-6);
+}
+
+TEST_F(RobotModelPanda, DynamicsAndKinematicsMatchKdl) {
+  Kdl kdl(kPanda, "panda_link0", "panda_link8", testTool());
+  ASSERT_EQ(kdl.chain.getNrOfJoints(), 7u);
+  expectMatchesKdl(compareWithKdl(*model_, kdl, kdl, 30));
 }
 
 TEST_F(RobotModelPanda, OperationalSpaceQuantitiesSatisfyTheirDefinitions) {
@@ -270,6 +286,80 @@ TEST_F(RobotModelPanda, SingularConfigurationUsesTheDampedInverse) {
   EXPECT_TRUE(d.Lambda.allFinite());
   EXPECT_TRUE(d.N.allFinite());
   EXPECT_TRUE(d.mu.allFinite());
+}
+
+// A second vendor's arm (examples/robots/iiwa14.urdf, a KUKA LBR iiwa 14 R820 written from its
+// data sheet): the same code loads it once its flange is named (its tree has two leaves), its
+// geometry and limits are the data sheet's, and its dynamics and kinematics match KDL's.
+const std::string kIiwa = ROBUS_EXAMPLES_DIR "/robots/iiwa14.urdf";
+
+RobotModelOptions iiwaFlange() {
+  RobotModelOptions o;
+  o.tip_link = "iiwa_link_ee";
+  return o;
+}
+
+TEST(RobotModelIiwa14, TwoLeavesNeedTheFlangeNamed) {
+  try {
+    RobotModel::from_urdf_file(kIiwa);
+    FAIL() << "guessed the flange of a tree with two leaves";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("name the flange link"), std::string::npos) << e.what();
+  }
+}
+
+TEST(RobotModelIiwa14, ChainGeometryAndLimitsAreTheDataSheets) {
+  const RobotModel m = RobotModel::from_urdf_file(kIiwa, Eigen::Isometry3d::Identity(), iiwaFlange());
+  EXPECT_EQ(m.base_link(), "iiwa_link_0");
+  EXPECT_EQ(m.tip_link(), "iiwa_link_ee");
+  EXPECT_EQ(m.last_moving_link(), "iiwa_link_7");
+  const double deg = M_PI / 180.0;
+  const double qmax[7] = {170, 120, 170, 120, 170, 120, 175};
+  const double vmax[7] = {85, 85, 100, 75, 130, 135, 135};
+  const double emax[7] = {320, 320, 176, 176, 110, 40, 40};
+  for (int i = 0; i < kDof; ++i) {
+    const auto& l = m.joint_limits()[i];
+    EXPECT_EQ(l.name, "iiwa_joint_" + std::to_string(i + 1));
+    EXPECT_NEAR(l.upper, qmax[i] * deg, 1e-4);
+    EXPECT_NEAR(l.lower, -qmax[i] * deg, 1e-4);
+    EXPECT_NEAR(l.velocity, vmax[i] * deg, 1e-4);
+    EXPECT_DOUBLE_EQ(l.effort, emax[i]);
+  }
+  // Standing straight up the flange is 0.36 + 0.42 + 0.40 + 0.126 m above the base, pointing up;
+  // with A2 at 90 deg the arm lies along +x at the height of A2, and A4 at -90 deg then turns
+  // the 0.40 + 0.126 m beyond A4 straight down.
+  RobotData d = m.make_data();
+  update_kinematics(m, d, Vector7d::Zero());
+  EXPECT_LT((d.position - Eigen::Vector3d(0, 0, 1.306)).norm(), 1e-12);
+  EXPECT_LT((d.rotation - Eigen::Matrix3d::Identity()).norm(), 1e-12);
+  Vector7d q = Vector7d::Zero();
+  q[1] = M_PI / 2;
+  update_kinematics(m, d, q);
+  EXPECT_LT((d.position - Eigen::Vector3d(0.946, 0, 0.36)).norm(), 1e-12);
+  q[3] = -M_PI / 2;
+  update_kinematics(m, d, q);
+  EXPECT_LT((d.position - Eigen::Vector3d(0.42, 0, 0.36 - 0.526)).norm(), 1e-12);
+  EXPECT_LT((d.rotation.col(2) - Eigen::Vector3d(0, 0, -1)).norm(), 1e-12);
+  // The masses sum to the data sheet's ~30 kg (MuJoCo drops the root link's 6 kg, welded to
+  // the world; the marker bracket is fused into link 7).
+  double moving = 0.0;
+  for (int b = 0; b < m.mujoco()->nbody; ++b) moving += m.mujoco()->body_mass[b];
+  EXPECT_NEAR(moving + 6.0, 29.75, 1e-9);
+}
+
+// The marker bracket's 0.15 kg hangs off link 7 beside the flange: MuJoCo fuses it into link 7,
+// a KDL chain to the flange leaves it out. The chain to the bracket has every mass (the flange
+// link has none), so it gives the dynamics; the chain to the flange gives the kinematics.
+TEST(RobotModelIiwa14, DynamicsAndKinematicsMatchKdl) {
+  const RobotModel m = RobotModel::from_urdf_file(kIiwa, testTool(), iiwaFlange());
+  Kdl kdl(kIiwa, "iiwa_link_0", "iiwa_link_ee", testTool());
+  Kdl dynamics(kIiwa, "iiwa_link_0", "iiwa_marker_bracket", Eigen::Isometry3d::Identity());
+  ASSERT_EQ(kdl.chain.getNrOfJoints(), 7u);
+  ASSERT_EQ(dynamics.chain.getNrOfJoints(), 7u);
+  expectMatchesKdl(compareWithKdl(m, kdl, dynamics, 30));
+  // Without the bracket the gravity torques would differ (by up to ~1 N m): it is in the model.
+  const KdlErrors without = compareWithKdl(m, kdl, kdl, 5);
+  EXPECT_GT(without.g, 0.1);
 }
 
 TEST(RobotModelRefusals, SixJointsIsRefused) {

@@ -78,6 +78,7 @@ sim::SimulatedArmOptions simulated_arm_options(const scan::ScanConfig& config, c
   so.tip_link = config.tip_link;
   so.base_from_phantom = config.base_from_phantom;
   so.initial_q = bench.initial_q;
+  so.initial_q_margin_rad = config.safety.joint_position_margin_rad;
   so.joint_damping = bench.joint_damping;
   so.joint_friction = bench.joint_friction;
   so.payload_error_kg = bench.payload_error_kg;

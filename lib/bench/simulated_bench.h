@@ -27,6 +27,8 @@ struct SimulatedBenchConfig {
   double image_rate_hz = 7.0;
   int image_width = 256, image_height = 256;
   std::uint64_t seed = 1;
+  // sim.initial_q_rad: the start posture; the default suits the built-in Panda (another arm needs
+  // its own, inside its limits: the simulated arm refuses one outside them).
   arm::Vector7d initial_q = (arm::Vector7d() << 0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785).finished();
   double joint_damping = 0.4, joint_friction = 0.15, payload_error_kg = 0.25, torque_noise_Nm = 0.02;
   // Fault injection for tests of the safety stops (negative: never).

@@ -1,6 +1,7 @@
 #include "sim/simulated_arm.h"
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <stdexcept>
 
@@ -28,12 +29,33 @@ robot::SerialChain plant_chain(const std::string& urdf_text, const SimulatedArmO
   return robot::load_serial_chain(urdf_text, co);
 }
 
+// The start posture must be one the safety layer accepts: a posture outside this arm's limits
+// (e.g. the Panda's default on an arm with a shorter elbow range) would otherwise be a safety
+// stop at the first cycle instead of a configuration error before the arm moves.
+void check_initial_posture(const robot::SerialChain& chain, const SimulatedArmOptions& o) {
+  if (!o.initial_q.allFinite()) throw std::invalid_argument("sim.initial_q_rad is not finite");
+  for (int i = 0; i < robot::kDof; ++i) {
+    const robot::JointLimits& l = chain.limits[i];
+    if (l.continuous) continue;
+    const double q = o.initial_q[i];
+    if (q >= l.lower + o.initial_q_margin_rad && q <= l.upper - o.initial_q_margin_rad) continue;
+    char buf[320];
+    std::snprintf(buf, sizeof buf,
+                  "sim.initial_q_rad: joint %d ('%s') starts at %.3f rad, outside its limits [%.3f, %.3f] less the "
+                  "%.3f rad safety margin; give the simulated arm a start posture for this robot (the default "
+                  "is the built-in Panda's)",
+                  i + 1, l.name.c_str(), q, l.lower, l.upper, o.initial_q_margin_rad);
+    throw std::invalid_argument(buf);
+  }
+}
+
 }  // namespace
 
 SimulatedArm::SimulatedArm(const std::string& urdf_text, const Phantom& phantom, const SimulatedArmOptions& o)
     : chain_(plant_chain(urdf_text, o)), phantom_(phantom), o_(o), contact_(phantom, o.contact), ft_(o.ft),
       rng_(o.seed) {
   if (!o_.tool.matrix().allFinite()) throw std::invalid_argument("simulated arm: non-finite tool transform");
+  check_initial_posture(chain_, o_);
   m_ = mj_copyModel(nullptr, chain_.mujoco.get());
   nominal_ = mj_copyModel(nullptr, chain_.mujoco.get());
   if (!m_ || !nominal_) throw RuntimeFailure("cannot copy the MuJoCo model of the arm");

@@ -34,7 +34,11 @@ struct SimulatedArmOptions {
   Eigen::Isometry3d tool = Eigen::Isometry3d::Identity();
   std::string tip_link;
   double timestep_s = 0.001;
+  // The start posture (the default suits the built-in Panda). It must lie inside the URDF's
+  // position limits by initial_q_margin_rad (the safety layer's stop margin), or the arm is
+  // refused before it moves.
   arm::Vector7d initial_q = (arm::Vector7d() << 0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785).finished();
+  double initial_q_margin_rad = 0.0;
   double joint_damping = 0.4;        // N m s / rad, every joint (the controller's model has none)
   double joint_friction = 0.15;      // N m, Coulomb friction loss
   double payload_error_kg = 0.25;    // extra mass on the last link the controller does not know
@@ -69,7 +73,8 @@ struct SimulatedImage {
 class SimulatedArm : public arm::Arm, public arm::ImageSource {
  public:
   // `urdf_text`: the arm's URDF (robot::read_urdf). Throws std::invalid_argument for a URDF that
-  // is not a serial 7-DOF arm, RuntimeFailure when MuJoCo cannot build the plant.
+  // is not a serial 7-DOF arm or a start posture outside its joint limits, RuntimeFailure when
+  // MuJoCo cannot build the plant.
   SimulatedArm(const std::string& urdf_text, const Phantom& phantom, const SimulatedArmOptions& options = {});
   ~SimulatedArm() override;
   SimulatedArm(const SimulatedArm&) = delete;
