@@ -1,8 +1,13 @@
 #pragma once
 // Bringing the arm to rest after a stop or before a new motion: joint torques that decelerate
-// every joint with the same time constant, tau = -A(q) dq / T. Scaling by the mass matrix keeps
-// the damping stable on the light wrist joints, where a plain joint damping gain large enough
-// for the shoulder would, at a 1 kHz cycle, overshoot every cycle and make the wrist chatter.
+// every joint with the same time constant and then hold it where a pure damper would have
+// stopped it, tau = -A(q) (dq / T + (q - q_stop) / (4 T^2)), q_stop = q_0 + T dq_0 (critically
+// damped). Scaling by the mass matrix keeps the damping stable on the light wrist joints, where
+// a plain joint damping gain large enough for the shoulder would, at a 1 kHz cycle, overshoot
+// every cycle and make the wrist chatter. The hold matters under a load the arm's own gravity
+// compensation does not know (a payload error): a pure damper settles at a drift speed of
+// T A^-1 tau_load, which on an arm whose wrist is light and far from the shoulder (the iiwa of
+// examples/robots/iiwa14.urdf) stays above the rest speed; the hold turns it into a small offset.
 #include "arm/arm_interface.h"
 #include "control/robot_model.h"
 
