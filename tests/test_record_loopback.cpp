@@ -24,6 +24,7 @@
 #include "record/opencv_source.h"
 #include "record/peers.h"
 #include "record/redis_ft.h"
+#include "redis_server.h"
 #include "test_support.h"
 
 using namespace robus;
@@ -62,18 +63,6 @@ NetFtOptions loopback(int port) {
   return o;
 }
 
-int free_tcp_port() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t len = sizeof a;
-  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  const int port = ntohs(a.sin_port);
-  ::close(fd);
-  return port;
-}
 
 }  // namespace
 
@@ -201,7 +190,7 @@ TEST(RecordIgtl, SkipsOtherMessagesAndSurvivesGarbageBadCrcAndDisconnection) {
 TEST(RecordIgtl, ReportsAServerThatIsNotThere) {
   StreamCounters pc, ic;
   IgtlOptions o;
-  o.port = free_tcp_port();
+  o.port = test::free_tcp_port();
   const auto j = record_for("igtl_absent.journal", 0.5, [&](const RecordingContext& ctx) { IgtlClient(o).run(ctx, pc, ic); });
   ASSERT_FALSE(j.events.empty());
   EXPECT_EQ(j.events[0]["kind"], "disconnected");
@@ -209,25 +198,10 @@ TEST(RecordIgtl, ReportsAServerThatIsNotThere) {
 }
 
 TEST(RecordRedis, ReadsTheSaiForceAndMomentKeys) {
-  const char* candidates[] = {"/usr/bin/redis-server", "/usr/local/bin/redis-server"};
-  std::string server;
-  for (const char* c : candidates)
-    if (std::filesystem::exists(c)) server = c;
-  if (server.empty()) GTEST_SKIP() << "redis-server is not installed (scripts/install-deps.sh installs it)";
-  const int port = free_tcp_port();
-  const pid_t pid = fork();
-  if (pid == 0) {
-    const std::string p = std::to_string(port);
-    execl(server.c_str(), server.c_str(), "--port", p.c_str(), "--bind", "127.0.0.1", "--save", "", "--appendonly", "no",
-          "--daemonize", "no", "--loglevel", "warning", static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  redisContext* w = nullptr;
-  for (int i = 0; i < 100 && (!w || w->err); ++i) {
-    if (w) redisFree(w);
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    w = redisConnect("127.0.0.1", port);
-  }
+  const test::RedisServer server;
+  if (!server.available()) GTEST_SKIP() << "redis-server is not installed (scripts/install-deps.sh installs it)";
+  const int port = server.port();
+  redisContext* w = redisConnect("127.0.0.1", port);
   ASSERT_TRUE(w && !w->err);
   const std::string prefix = "sai::sensors::FrankaRobot::ft_sensor::end-effector";
   std::atomic<bool> done{false};
@@ -255,8 +229,6 @@ TEST(RecordRedis, ReadsTheSaiForceAndMomentKeys) {
   done = true;
   writer.join();
   redisFree(w);
-  kill(pid, SIGTERM);
-  waitpid(pid, nullptr, 0);
   EXPECT_GT(j.wrenches.size(), 300u);
   EXPECT_EQ(c.garbage.load(), 1u);
   EXPECT_GE(c.silences.load(), 1u);

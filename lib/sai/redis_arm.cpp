@@ -312,7 +312,7 @@ void RedisArm::exchange() {
     if (link_.reply(2).type != ReplyView::Type::kArray)
       throw TransportError("the driver at " + o_.endpoint.describe() + " did not step within " +
                            std::to_string(o_.lockstep_timeout_s) + " s (lock step)");
-    const double t = lockstep_t_.load() + o_.cycle_s;
+    const double t = static_cast<double>(++lockstep_cycles_) * o_.cycle_s;  // no running sum: no drift
     lockstep_t_.store(t);
     read_sensors(3, t);
     check_driver(t);

@@ -98,7 +98,8 @@ class RedisArm : public arm::Arm {
   arm::JointState state_;
   arm::ForceTorque wrench_;
   double last_fresh_state_t_ = 0.0;
-  std::atomic<double> lockstep_t_{0.0};  // read by an image source's receive thread
+  std::atomic<double> lockstep_t_{0.0};
+  long long lockstep_cycles_ = 0;  // read by an image source's receive thread
   std::string driver_identity_, driver_status_, session_;
   arm::ArmHealth health_;
   CycleTiming timing_;
