@@ -27,7 +27,8 @@ gtest_discover_tests(robus_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 # igtl-test-client: the same libopenigtlink client as a program, for the CLI tests (not installed).
 add_executable(igtl-test-client ${CMAKE_CURRENT_SOURCE_DIR}/igtl_test_client_main.cpp)
 target_link_libraries(igtl-test-client PRIVATE ${OPENIGTLINK_LIBRARY} Eigen3::Eigen nlohmann_json::nlohmann_json)
-set_target_properties(igtl-test-client PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+# Not in bin/: every program there is a robus tool (tests/cli/common_options.sh checks them all).
+set_target_properties(igtl-test-client PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/test-bin)
 
 # CLI tests: each tests/cli/*.sh is run with the bin and data directories.
 file(GLOB ROBUS_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.sh)

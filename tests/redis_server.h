@@ -1,7 +1,8 @@
 #pragma once
-// A private redis-server for a test: on a free loopback port, no persistence, stopped when the
-// object goes. available() is false when redis-server is not installed (the test then skips;
-// scripts/install-deps.sh installs it).
+// A redis-server for a test: the suite's when .ci/run started one (ROBUS_TEST_REDIS_PORT; the
+// test then keeps to a key prefix of its own, prefix()), else a private one on a free loopback
+// port, no persistence, stopped when the object goes. available() is false when redis-server is
+// not installed (the test then skips; scripts/install-deps.sh installs it).
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <hiredis/hiredis.h>
@@ -12,6 +13,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <thread>
@@ -34,6 +36,12 @@ inline int free_tcp_port() {
 class RedisServer {
  public:
   RedisServer() {
+    prefix_ = "t" + std::to_string(::getpid());
+    if (const char* shared = std::getenv("ROBUS_TEST_REDIS_PORT"); shared && *shared) {
+      port_ = std::atoi(shared);
+      shared_ = true;
+      return;
+    }
     for (const char* c : {"/usr/bin/redis-server", "/usr/local/bin/redis-server"})
       if (std::filesystem::exists(c)) server_ = c;
     if (server_.empty()) return;
@@ -64,11 +72,14 @@ class RedisServer {
   }
   RedisServer(const RedisServer&) = delete;
   RedisServer& operator=(const RedisServer&) = delete;
-  bool available() const { return pid_ > 0; }
+  bool available() const { return pid_ > 0 || shared_; }
   int port() const { return port_; }
+  // The key prefix of this test ("sai" would collide with another test on a shared server).
+  const std::string& prefix() const { return prefix_; }
 
  private:
-  std::string server_;
+  std::string server_, prefix_;
+  bool shared_ = false;
   int port_ = 0;
   pid_t pid_ = -1;
 };

@@ -99,8 +99,8 @@ struct ScriptedDriver;
 // A scripted lock-step driver: publishes a state per step from a function of the step.
 struct ScriptedDriver {
   using Script = std::function<void(int step, ScriptedDriver& d, sai::DriverSensors& s, std::string& status)>;
-  ScriptedDriver(int port, const std::string& identity, Script script)
-      : link(endpoint(port), sai::KeyNames{}, std::chrono::seconds(3)), script_(std::move(script)) {
+  ScriptedDriver(const test::RedisServer& server, const std::string& identity, Script script)
+      : link(endpoint(server), sai::KeyNames{}, std::chrono::seconds(3)), script_(std::move(script)) {
     link.announce(identity);
     publish(0);
     thread = std::thread([this] {
@@ -124,9 +124,10 @@ struct ScriptedDriver {
     stop = true;
     thread.join();
   }
-  static sai::RedisEndpoint endpoint(int port) {
+  static sai::RedisEndpoint endpoint(const test::RedisServer& server) {
     sai::RedisEndpoint e;
-    e.port = port;
+    e.port = server.port();
+    e.prefix = server.prefix();
     return e;
   }
   sai::DriverSensors sensors(int step) {
@@ -159,9 +160,10 @@ struct ScriptedDriver {
   std::thread thread;
 };
 
-sai::RedisArmOptions lockstep_options(int port) {
+sai::RedisArmOptions lockstep_options(const test::RedisServer& server) {
   sai::RedisArmOptions o;
-  o.endpoint.port = port;
+  o.endpoint.port = server.port();
+  o.endpoint.prefix = server.prefix();
   o.lockstep = true;
   o.lockstep_timeout_s = 2.0;
   o.expected_robot = "panda";
@@ -175,8 +177,8 @@ const char* kPandaIdentity = R"({"driver":"scripted","robot":"panda","joints":7}
 TEST(SaiRedisArm, LockStepCarriesEveryCommandAndEveryStateAtFullPrecision) {
   const test::RedisServer server;
   if (!server.available()) GTEST_SKIP() << "redis-server is not installed";
-  ScriptedDriver driver(server.port(), kPandaIdentity, [](int, ScriptedDriver&, sai::DriverSensors&, std::string&) {});
-  sai::RedisArm arm(lockstep_options(server.port()));
+  ScriptedDriver driver(server, kPandaIdentity, [](int, ScriptedDriver&, sai::DriverSensors&, std::string&) {});
+  sai::RedisArm arm(lockstep_options(server));
   EXPECT_EQ(arm.info().robot, "panda");
   EXPECT_EQ(arm.info().driver, "scripted");
   arm.start();
@@ -202,17 +204,17 @@ TEST(SaiRedisArm, RefusesADriverOfAnotherRobotAndStopsOnItsHoldOrAMalformedValue
   const test::RedisServer server;
   if (!server.available()) GTEST_SKIP() << "redis-server is not installed";
   {
-    ScriptedDriver other(server.port(), R"({"driver":"scripted","robot":"iiwa14","joints":7})",
+    ScriptedDriver other(server, R"({"driver":"scripted","robot":"iiwa14","joints":7})",
                          [](int, ScriptedDriver&, sai::DriverSensors&, std::string&) {});
-    EXPECT_THROW(sai::RedisArm arm(lockstep_options(server.port())), std::invalid_argument);
+    EXPECT_THROW(sai::RedisArm arm(lockstep_options(server)), std::invalid_argument);
   }
   {
     // The driver holds the arm from step 5 on: a hold of this controller's session stops it.
-    ScriptedDriver holding(server.port(), kPandaIdentity,
+    ScriptedDriver holding(server, kPandaIdentity,
                            [](int step, ScriptedDriver& d, sai::DriverSensors&, std::string& status) {
                              if (step >= 5) status = "hold:" + d.command.session + ":watchdog";
                            });
-    sai::RedisArm arm(lockstep_options(server.port()));
+    sai::RedisArm arm(lockstep_options(server));
     arm.start();
     int cycles = 0;
     try {
@@ -225,33 +227,33 @@ TEST(SaiRedisArm, RefusesADriverOfAnotherRobotAndStopsOnItsHoldOrAMalformedValue
   }
   {
     // A hold of another (an earlier, vanished) controller's session is not this one's.
-    ScriptedDriver earlier(server.port(), kPandaIdentity,
+    ScriptedDriver earlier(server, kPandaIdentity,
                            [](int, ScriptedDriver&, sai::DriverSensors&, std::string& status) {
                              status = "hold:1234-5678:watchdog";
                            });
-    sai::RedisArm arm(lockstep_options(server.port()));
+    sai::RedisArm arm(lockstep_options(server));
     arm.start();
     for (int k = 0; k < 10; ++k) arm.wait_cycle();
     EXPECT_TRUE(arm.health().ok);
   }
   {
     // A value that is not an array of three numbers is a protocol error (the runner: arm_failure).
-    ScriptedDriver garbled(server.port(), kPandaIdentity,
+    ScriptedDriver garbled(server, kPandaIdentity,
                            [](int step, ScriptedDriver& d, sai::DriverSensors& s, std::string&) {
                              if (step < 3) return;
                              s.force = nullptr;
                              d.link.link().command({"SET", d.link.keys().ft_force, "[1.0, oops]"});
                            });
-    sai::RedisArm arm(lockstep_options(server.port()));
+    sai::RedisArm arm(lockstep_options(server));
     arm.start();
     EXPECT_THROW(for (int k = 0; k < 10; ++k) arm.wait_cycle(), sai::TransportError);
   }
   {
-    ScriptedDriver broken(server.port(), kPandaIdentity,
+    ScriptedDriver broken(server, kPandaIdentity,
                           [](int step, ScriptedDriver&, sai::DriverSensors& s, std::string&) {
       if (step >= 3) s.force = nullptr;  // the F/T stops being written: its time stops advancing
     });
-    sai::RedisArm arm(lockstep_options(server.port()));
+    sai::RedisArm arm(lockstep_options(server));
     arm.start();
     for (int k = 0; k < 10; ++k) arm.wait_cycle();
     EXPECT_NEAR(arm.wrench().t, 0.002, 1e-12);  // the last change

@@ -18,6 +18,7 @@
 #include "record/peers.h"
 #include "sai/cycle_timing.h"
 #include "sai/driver_link.h"
+#include "sai/redis_arm.h"
 #include "sim/bmode.h"
 #include "sim/phantom.h"
 
@@ -195,7 +196,7 @@ struct ArmSimDriver::State {
         if (f.fault.kind == FaultKind::kImageLoss) images_lost = true;
         if (f.fault.kind == FaultKind::kDisconnect && !disconnected) {
           disconnected = true;
-          const int n = link.kill_clients("robus-controller");
+          const int n = link.kill_clients(sai::controller_client_name(o.endpoint.prefix));
           log::info("arm-sim: closed ", n, " controller connection(s)");
         }
       }

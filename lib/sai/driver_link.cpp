@@ -17,7 +17,7 @@ DriverLink::DriverLink(const RedisEndpoint& endpoint, const KeyNames& names, std
         k.prefix = endpoint.prefix;
         return make_sai_keys(k);
       }()),
-      link_(endpoint, timeout, "robus-arm-sim") {
+      link_(endpoint, timeout, "robus-arm-sim@" + endpoint.prefix) {
   for (std::string* s : {&q_text_, &dq_text_, &tau_text_, &force_text_, &moment_text_}) s->reserve(256);
 }
 

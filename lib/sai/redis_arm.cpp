@@ -40,6 +40,8 @@ bool read_counter(const ReplyView& v, long long& out) {
 
 }  // namespace
 
+std::string controller_client_name(const std::string& prefix) { return "robus-controller@" + prefix; }
+
 RedisArm::RedisArm(const RedisArmOptions& options)
     : o_(options),
       keys_([&] {
@@ -48,7 +50,7 @@ RedisArm::RedisArm(const RedisArmOptions& options)
         return make_sai_keys(k);
       }()),
       link_(options.endpoint, micros(options.lockstep ? options.lockstep_timeout_s + 1.0 : options.io_timeout_s),
-            options.client_name) {
+            options.client_name.empty() ? controller_client_name(options.endpoint.prefix) : options.client_name) {
   if (!(o_.cycle_s > 0.0) || !(o_.deadline_s > 0.0) || o_.max_missed_in_row < 1)
     throw std::invalid_argument("RedisArm: cycle, deadline and missed budget must be positive");
   tau_text_.reserve(256);

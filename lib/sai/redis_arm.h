@@ -48,9 +48,14 @@ struct RedisArmOptions {
   double lockstep_timeout_s = 5.0;        // lock step: the driver's step
   bool gravity_compensated = true;        // the Franka and the KUKA compensate gravity themselves
   std::string expected_robot;             // the controller's robot name; checked against arm-sim's identity
-  std::string client_name = "robus-controller";
+  std::string client_name;                // "": controller_client_name(prefix)
   int rt_priority = 0;                    // real time: SCHED_FIFO priority of the control thread (sai/realtime.h)
 };
+
+// The controller's Redis client name (CLIENT SETNAME): "robus-controller@PREFIX", so that a
+// driver, or a person with redis-cli, can tell it apart from other prefixes' controllers on the
+// same server.
+std::string controller_client_name(const std::string& prefix);
 
 class RedisArm : public arm::Arm {
  public:

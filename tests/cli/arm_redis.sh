@@ -69,7 +69,9 @@ done
 
 # The controller killed mid-scan: the driver's watchdog holds the arm, which comes to rest.
 start_arm_sim kill --lockstep --no-images --summary "$WORK/sim-kill.json" && pass || fail "arm-sim for SIGKILL"
-"$E" "$PATH_JSON" --arm "$REDIS_URL" --lockstep --no-images --record-rate 100 -o "$WORK/kill.h5" -q &
+# (the 84 s sagittal excerpt: still scanning when the kill comes, whatever the machine's speed)
+"$E" "$EX/paths/sagittal-lesion-excerpt.json" --arm "$REDIS_URL" --lockstep --no-images --record-rate 100 \
+  -o "$WORK/kill.h5" -q &
 CPID=$!
 sleep 6
 kill -KILL $CPID
@@ -91,7 +93,7 @@ expect_exit 2 "$O" "--lockstep is for a Redis arm" -- "$E" "$PATH_JSON" --lockst
 expect_exit 2 "$O" "unknown fault" -- "$BIN/arm-sim" --redis "$REDIS_URL" --inject "meteor@3"
 expect_exit 2 "$O" "latency:MS@T" -- "$BIN/arm-sim" --redis "$REDIS_URL" --inject "latency@3"
 # No driver on the keys: a runtime failure naming the key, nothing written.
-expect_exit 1 "$O" "no joint state at sai::sensors::NoSuchRobot::joint_positions" -- \
+expect_exit 1 "$O" "::sensors::NoSuchRobot::joint_positions" -- \
   "$E" "$PATH_JSON" --arm "$REDIS_URL" --robot-name NoSuchRobot -o "$O"
 # A driver that drives another robot than the controller's model.
 sed 's/<robot name="[^"]*"/<robot name="other_arm"/' "$EX/robots/panda_arm.urdf" > "$WORK/other.urdf"

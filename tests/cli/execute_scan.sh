@@ -135,6 +135,6 @@ expect_exit 2 "$O" "tip link 'no_such_link' is not in the URDF" -- \
   "$E" "$PATH_JSON" -o "$O" --robot "$WORK/two-leaves.urdf" --tip-link no_such_link
 # Usage.
 expect_exit 2 "$O" "either" -- "$E" -o "$O"
-expect_exit 2 "$O" "simulated arm" -- "$E" "$PATH_JSON" -o "$O" --arm franka
+expect_exit 2 "$O" "expected sim or redis://" -- "$E" "$PATH_JSON" -o "$O" --arm franka
 expect_exit 2 "" "output exists" -- "$E" "$PATH_JSON" -o "$WORK/scan.h5"
 finish

@@ -18,7 +18,7 @@ for _ in $(seq 1 1500); do
   sleep 0.02
 done
 if [ -n "$port" ]; then
-  "$BIN/igtl-test-client" 127.0.0.1 "$port" 30 60 >"$WORK/client.json" && pass || fail "client did not connect"
+  "$BIN/../test-bin/igtl-test-client" 127.0.0.1 "$port" 30 60 >"$WORK/client.json" && pass || fail "client did not connect"
 else
   fail "no port announced: $(cat "$WORK/err")"
 fi

@@ -36,20 +36,27 @@ free_port() {
   /usr/bin/python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'
 }
 
-# start_redis [extra redis-server options...]: a private redis-server on a free loopback port,
-# no persistence; sets REDIS_PORT and REDIS_URL, stopped when the test exits.
+# start_redis [extra redis-server options...]: the suite's redis-server when .ci/run started one
+# (ROBUS_TEST_REDIS_PORT; this test then keeps to its own key prefix), else a private one on a
+# free loopback port, no persistence, stopped when the test exits. Sets REDIS_PORT and REDIS_URL.
 start_redis() {
+  trap 'kill $REDIS_PID $ARM_SIM_PID 2>/dev/null; wait $REDIS_PID 2>/dev/null; rm -rf "$WORK"' EXIT
+  if [ -n "${ROBUS_TEST_REDIS_PORT:-}" ] && [ $# = 0 ]; then
+    REDIS_PORT=$ROBUS_TEST_REDIS_PORT
+    REDIS_URL="redis://127.0.0.1:$REDIS_PORT/t$$"
+    return
+  fi
   REDIS_PORT=$(free_port)
   redis-server --port "$REDIS_PORT" --bind 127.0.0.1 --save '' --appendonly no --daemonize no \
     --loglevel warning --dir "$WORK" "$@" >"$WORK/redis.log" 2>&1 &
   REDIS_PID=$!
-  trap 'kill $REDIS_PID 2>/dev/null; wait $REDIS_PID 2>/dev/null; kill $ARM_SIM_PID 2>/dev/null; rm -rf "$WORK"' EXIT
   for _ in $(seq 100); do
     redis-cli -p "$REDIS_PORT" ${REDISCLI_AUTH:+--no-auth-warning} ping >/dev/null 2>&1 && break
     sleep 0.05
   done
   REDIS_URL="redis://127.0.0.1:$REDIS_PORT"
 }
+REDIS_PID=
 ARM_SIM_PID=
 
 # start_arm_sim NAME [arm-sim options...]: arm-sim on REDIS_URL in the background, its ready line
