@@ -255,8 +255,12 @@ TEST(SaiRedisArm, RefusesADriverOfAnotherRobotAndStopsOnItsHoldOrAMalformedValue
     });
     sai::RedisArm arm(lockstep_options(server));
     arm.start();
-    for (int k = 0; k < 10; ++k) arm.wait_cycle();
-    EXPECT_NEAR(arm.wrench().t, 0.002, 1e-12);  // the last change
-    EXPECT_NEAR(arm.joint_state().t, 0.010, 1e-12);
+    // Reported as current for the 20 ms tolerance after its last change (step 2), then its time
+    // stays: the runner's stale check stops the scan 5 ms later.
+    for (int k = 0; k < 15; ++k) arm.wait_cycle();
+    EXPECT_NEAR(arm.wrench().t, 0.015, 1e-12);
+    for (int k = 0; k < 15; ++k) arm.wait_cycle();
+    EXPECT_NEAR(arm.wrench().t, 0.0215, 0.0006);
+    EXPECT_NEAR(arm.joint_state().t, 0.030, 1e-12);
   }
 }

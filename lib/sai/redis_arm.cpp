@@ -116,6 +116,12 @@ void RedisArm::start() {
   std::snprintf(session, sizeof session, "%d-%lld", static_cast<int>(::getpid()),
                 static_cast<long long>(Clock::now().time_since_epoch().count()));
   session_ = session;
+  if (!o_.lockstep && !clock_started_) {
+    // The controller's clock starts with its first run, as arm-sim's fault times do.
+    clock_started_ = true;
+    epoch_ = Clock::now();
+    state_.t = wrench_.t = last_fresh_state_t_ = last_fresh_ft_t_ = 0.0;
+  }
   // No stale go/done entries of an earlier run may drive the lock step.
   if (o_.lockstep) link_.append({"DEL", keys_.lockstep_done});
   link_.append({"SET", keys_.controller_session, session_});
@@ -212,7 +218,7 @@ void RedisArm::read_sensors(std::size_t r, double t) {
   }
   const double previous_t = state_.t;
   state_ = js;
-  if (fresh || t - last_fresh_state_t_ <= o_.stale_state_s) {
+  if (fresh || t - last_fresh_state_t_ <= o_.stale_tolerance_s) {
     state_.t = t;
     if (fresh) last_fresh_state_t_ = t;
     else ++stale_reads_;
@@ -235,8 +241,10 @@ void RedisArm::read_sensors(std::size_t r, double t) {
       last_ft_text_.assign(f.data, f.size);
       last_ft_text_.append(m.data, m.size);
       w.t = t;
+      last_fresh_ft_t_ = t;
     } else {
       ++repeated_ft_;
+      if (t - last_fresh_ft_t_ <= o_.stale_tolerance_s) w.t = t;  // else its time stays: stale
     }
     wrench_ = w;
   }

@@ -9,13 +9,14 @@
 // to the driver's step list and blocks until the driver has stepped (BLPOP), so a run is
 // deterministic and as fast as the two processes can go.
 //
-// Clock: the controller's own (the steady clock since connect; in lock step, cycles x 1 ms).
-// SAI publishes no timestamp; a state is fresh when robus's state counter advanced, or, from a
-// driver without it, when its text changed. A repeated state is still reported as current for
-// stale_state_s (the two 1 kHz loops are not synchronised, so a cycle may read the previous
-// state twice); after that its time stops advancing and the runner's stale-sensor check stops
-// the scan. The F/T's time is the last time its value changed (a real sensor's noise changes it
-// every sample).
+// Clock: the controller's own (the steady clock since the first start(); in lock step, cycles x
+// 1 ms). SAI publishes no timestamp; a state is fresh when robus's state counter advanced, or,
+// from a driver without it, when its text changed; an F/T reading when its value changed (a
+// real sensor's noise changes it every sample). A repeated state or reading is still reported
+// as current for stale_tolerance_s (the two 1 kHz loops are not synchronised, and a shared
+// machine stalls either for a few ms now and then); after that its time stops advancing and the
+// runner's stale-sensor check (safety.stale_sensor_s) stops the scan. The tolerance is the
+// deadline budget's: 20 ms, what libfranka allows (20 lost packets).
 //
 // It stops the scan (throws) on: a lost connection, a timeout or an error reply (TransportError);
 // a malformed value (TransportError: a protocol error); deadlines missed more than
@@ -42,7 +43,7 @@ struct RedisArmOptions {
   double cycle_s = 0.001;
   double deadline_s = 0.001;              // a round trip done later than this after its tick is missed
   int max_missed_in_row = 20;             // libfranka's budget: 20 late packets in a row stop the robot
-  double stale_state_s = 0.005;
+  double stale_tolerance_s = 0.020;
   double max_command_latency_s = 0.020;   // from the driver's applied counter (robus drivers only)
   double io_timeout_s = 0.100;            // real time: one round trip
   double lockstep_timeout_s = 5.0;        // lock step: the driver's step
@@ -96,13 +97,13 @@ class RedisArm : public arm::Arm {
   SaiKeys keys_;
   RedisLink link_;
   std::chrono::steady_clock::time_point epoch_, next_tick_, last_start_;
-  bool started_ = false, has_counters_ = false, link_broken_ = false, priority_set_ = false;
+  bool started_ = false, has_counters_ = false, link_broken_ = false, priority_set_ = false, clock_started_ = false;
   long long command_counter_ = 0, state_counter_ = -1, applied_counter_ = -1;
   arm::Vector7d tau_ = arm::Vector7d::Zero();
   std::string tau_text_, counter_text_, last_state_text_, last_ft_text_;
   arm::JointState state_;
   arm::ForceTorque wrench_;
-  double last_fresh_state_t_ = 0.0;
+  double last_fresh_state_t_ = 0.0, last_fresh_ft_t_ = 0.0;
   std::atomic<double> lockstep_t_{0.0};
   long long lockstep_cycles_ = 0;  // read by an image source's receive thread
   std::string driver_identity_, driver_status_, session_;

@@ -34,6 +34,84 @@ PY
 h5dump -a /metadata/arm "$WORK/redis.h5" >/dev/null 2>&1 || h5ls -r "$WORK/redis.h5" | grep -q metadata/arm \
   && pass || fail "the session names its arm"
 
+# A replay over Redis: the in-process scan's own session as the reference.
+start_arm_sim replay --lockstep --no-images && pass || fail "arm-sim for the replay"
+"$E" --replay "$WORK/in.h5" --arm "$REDIS_URL" --lockstep --no-images --record-rate 100 -o "$WORK/replay.h5" \
+  --summary "$WORK/replay.json" -q && pass || fail "replay over Redis"
+stop_arm_sim
+$PY -c "
+import json; s = json.load(open('$WORK/replay.json'))
+assert s['source'] == 'replay' and s['completed'] and s['force_samples'] > 3000 and s['peak_force_N'] < 20, s" \
+  && pass || fail "replay over Redis figures"
+
+# Frames over OpenIGTLink from arm-sim's probe; their loss stops the scan (image_loss).
+start_arm_sim images --lockstep --igtl-port 0 --summary "$WORK/sim-images.json" && pass || fail "arm-sim with images"
+IGTL_PORT=$($PY -c "import json; print(json.load(open('$WORK/images.ready'))['igtl_port'])")
+"$E" "$PATH_JSON" --arm "$REDIS_URL" --lockstep --images "igtl://127.0.0.1:$IGTL_PORT" --record-rate 100 \
+  -o "$WORK/images.h5" --summary "$WORK/images.json" -q && pass || fail "run with frames over OpenIGTLink"
+sleep 0.7
+stop_arm_sim
+$PY - "$WORK/images.json" "$WORK/images.h5" <<'PY' && pass || fail "frames over OpenIGTLink"
+import json, sys, h5py
+s = json.load(open(sys.argv[1]))
+assert s["completed"] and s["images"] >= 10, (s["images"], s["stop_reason"])
+link = s["arm"]["link"]["images"]
+assert link["frames"] >= s["images"] and link["garbage"] == 0 and link["skipped"] == 0, link
+f = h5py.File(sys.argv[2], "r")
+assert f["streams/ultrasound/frames"].shape[0] == s["images"]
+assert f["streams/ultrasound/frames"].shape[1:] == (256, 256), f["streams/ultrasound/frames"].shape
+PY
+start_arm_sim image-loss --lockstep --igtl-port 0 --inject image-loss@6 --summary "$WORK/sim-image-loss.json"
+IGTL_PORT=$($PY -c "import json; print(json.load(open('$WORK/image-loss.ready'))['igtl_port'])")
+"$E" "$PATH_JSON" --arm "$REDIS_URL" --lockstep --images "igtl://127.0.0.1:$IGTL_PORT" --record-rate 100 \
+  -o "$WORK/image-loss.h5" --summary "$WORK/image-loss.json" -q 2>"$WORK/image-loss.err"
+rc=$?
+sleep 0.7
+stop_arm_sim
+[ "$rc" = 3 ] && pass || fail "image-loss: exit $rc, expected 3: $(cat "$WORK/image-loss.err")"
+$PY -c "
+import json; s = json.load(open('$WORK/image-loss.json')); sim = json.load(open('$WORK/sim-image-loss.json'))
+stop = [e for e in s['safety_events'] if e['stop']][-1]
+assert stop['kind'] == 'image_loss' and 6.0 < stop['t_s'] < 8.5, stop
+assert sim['faults'][0]['injected'] and sim['peak_force_N'] < 20, sim" && pass || fail "image-loss figures"
+h5dump -H "$WORK/image-loss.h5" >/dev/null && pass || fail "image-loss: the session does not read back"
+
+# Another vendor's arm over Redis too: the KUKA iiwa 14 (docs/robots.md), a configuration change only.
+IIWA="$EX/robots/iiwa14.urdf"
+IIWA_CONFIG="$EX/scan-config-iiwa14.json"
+start_arm_sim iiwa --lockstep --no-images --robot "$IIWA" --config "$IIWA_CONFIG" --summary "$WORK/sim-iiwa.json" \
+  && pass || fail "arm-sim with the iiwa"
+"$E" "$PATH_JSON" --arm "$REDIS_URL" --lockstep --no-images --robot "$IIWA" --config "$IIWA_CONFIG" \
+  --record-rate 100 -o "$WORK/iiwa.h5" --summary "$WORK/iiwa.json" -q && pass || fail "iiwa over Redis"
+sleep 0.7
+stop_arm_sim
+$PY -c "
+import json; s = json.load(open('$WORK/iiwa.json')); sim = json.load(open('$WORK/sim-iiwa.json'))
+assert s['completed'] and s['arm']['robot'] == sim['robot'] != 'panda', (s['arm'], sim['robot'])
+assert max(s['position_error_mean_m']) < 3e-3 and s['peak_force_N'] < 17, s" && pass || fail "iiwa over Redis figures"
+
+# probe-ribs over Redis: a few touches of the bisecting search on the true skin; --tip is the
+# simulated bench's and is refused for a Redis arm.
+"$BIN/phantom-sim" truth -o "$WORK/truth.json" --mesh "$WORK/skin.ply" --quiet && pass || fail "truth"
+"$BIN/plan-sweep" serpentine "$WORK/skin.ply" --axis sagittal --width 0.035 --region=-0.3,0,-0.15,0.3,0.5,0.15 \
+  --u-lat 1,0,0 -o "$WORK/sagittal.json" --quiet && pass || fail "sagittal plan"
+expect_exit 2 "$WORK/r.json" "--tip shapes the simulated arm's touch probe" -- \
+  "$BIN/probe-ribs" "$WORK/skin.ply" "$WORK/sagittal.json" --arm "$REDIS_URL" --lockstep --tip 0.01 -o "$WORK/r.json"
+start_arm_sim ribs --lockstep --tip 0.01 --summary "$WORK/sim-ribs.json" && pass || fail "arm-sim with the touch tip"
+"$BIN/probe-ribs" "$WORK/skin.ply" "$WORK/sagittal.json" --arm "$REDIS_URL" --lockstep --strategy bisect \
+  --max-probes 6 -o "$WORK/ribs.json" -q 2>"$WORK/ribs.err"
+rc=$?
+sleep 0.7
+stop_arm_sim
+$PY -c "
+import json; r = json.load(open('$WORK/ribs.json')); sim = json.load(open('$WORK/sim-ribs.json'))
+assert r['probe_count'] == 6 and r['inputs']['arm'].startswith('redis://'), r['probe_count']
+ok = [m for m in r['measurements'] if m['status'] == 'ok']
+assert len(ok) >= 4, r['measurements']
+assert sim['controller_sessions'] >= 6 and sim['watchdog_trips'] == 0 and sim['peak_force_N'] < 20, sim
+print('probe-ribs over Redis:', [(m['class'], round(m['stiffness_N_per_m'])) for m in r['measurements']])" \
+  && pass || fail "probe-ribs over Redis (exit $rc): $(tail -2 "$WORK/ribs.err")"
+
 # Every injected fault ends in a safety stop (exit 3) at a force below the cap, with the session
 # written up to the stop; arm-sim sees the arm released.
 for fault in ft-dropout ft-nan ft-freeze state-nan latency:40 drop-commands disconnect; do
@@ -60,7 +138,8 @@ expect = {"ft-dropout": "stale_sensor", "ft-freeze": "stale_sensor", "ft-nan": "
           "disconnect": "arm_failure"}[fault.split(":")[0]]
 assert stop["kind"] == expect, (fault, stop, s["stop_reason"])
 # Detected within a few cycles of the fault (the first command came at the controller's t = 0).
-assert 9.8 <= stop["t_s"] <= 9.8 + {"latency": 0.05}.get(fault.split(":")[0], 0.02), (fault, stop)
+# (F/T and joint state: the transport's 20 ms tolerance, then the runner's 5 ms)
+assert 9.8 <= stop["t_s"] <= 9.8 + {"latency": 0.05, "ft-dropout": 0.03, "ft-freeze": 0.03}.get(fault.split(":")[0], 0.02), (fault, stop)
 if fault == "drop-commands":
     assert sim["watchdog_trips"] == 1 and 10.0 <= sim["hold_latency_ms"] <= 12.0, sim
 print(fault, "stop", stop["kind"], "at", stop["t_s"], "release after", f["fault_to_release_ms"], "ms")
