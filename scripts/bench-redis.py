@@ -100,11 +100,13 @@ def main():
     ap.add_argument("--load", action="store_true", help="run a compiler build during the real-time runs")
     ap.add_argument("--faults", action="store_true", help="also every fault and SIGKILL in real time")
     ap.add_argument("--skip-reference", action="store_true", help="skip the in-process and lock-step runs")
+    ap.add_argument("--watchdog-ms", type=float, default=10.0, help="arm-sim's command watchdog in the real-time runs")
     a = ap.parse_args()
     work = a.out or tempfile.mkdtemp(prefix="bench-redis-")
     os.makedirs(work, exist_ok=True)
     redis = Redis(work)
-    results = {"path": os.path.relpath(a.path, ROOT), "load": a.load, "runs": {}, "faults": {}}
+    results = {"path": os.path.relpath(a.path, ROOT), "load": a.load, "watchdog_ms": a.watchdog_ms, "runs": {},
+               "faults": {}}
     rows = []
     try:
         if not a.skip_reference:
@@ -116,7 +118,8 @@ def main():
             results["runs"]["lockstep"] = s
         load = start_load(work) if a.load else None
         try:
-            p, sim = arm_sim(a.bin, redis, work, "realtime", [])
+            wd = ["--watchdog-ms", str(a.watchdog_ms)]
+            p, sim = arm_sim(a.bin, redis, work, "realtime", wd)
             rc, s = scan(a.bin, work, "realtime", a.path, ["--arm", redis.url])
             stop(p, 0.2)
             s["arm_sim"] = json.load(open(sim))
@@ -126,7 +129,7 @@ def main():
                 for fault in ["ft-dropout", "ft-nan", "ft-freeze", "state-nan", "latency:40", "drop-commands",
                               "disconnect"]:
                     name = "rt-" + fault.split(":")[0]
-                    p, sim = arm_sim(a.bin, redis, work, name, ["--inject", fault + "@9.8"])
+                    p, sim = arm_sim(a.bin, redis, work, name, ["--inject", fault + "@9.8"] + wd)
                     rc, s = scan(a.bin, work, name, short, ["--arm", redis.url])
                     stop(p, 0.3)
                     simj = json.load(open(sim))
@@ -140,7 +143,7 @@ def main():
                         "fault_to_release_ms": f.get("fault_to_release_ms"), "fault_to_rest_ms": f.get("fault_to_rest_ms"),
                         "peak_force_after_N": f.get("peak_force_after_fault_N"), "session_reads": ok}
                 # SIGKILL of the controller mid-scan: the driver's watchdog holds the arm.
-                p, sim = arm_sim(a.bin, redis, work, "rt-kill", [])
+                p, sim = arm_sim(a.bin, redis, work, "rt-kill", wd)
                 c, _ = scan(a.bin, work, "rt-kill", short, ["--arm", redis.url], background=True)
                 time.sleep(9.0)
                 c.kill()
@@ -160,7 +163,8 @@ def main():
                 load.wait()
     finally:
         redis.stop()
-    print(f"path {results['path']}, load: {'a compiler build (-j2)' if a.load else 'none'}\n")
+    print(f"path {results['path']}, load: {'a compiler build (-j2)' if a.load else 'none'}, "
+          f"arm-sim watchdog {a.watchdog_ms} ms\n")
     print("| run | completed | position error mean x/y/z (mm) | force error mean x/y/z (N) | peak force (N) |")
     print("|---|---|---|---|---|")
     for k, s in results["runs"].items():

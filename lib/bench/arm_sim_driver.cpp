@@ -405,9 +405,15 @@ void ArmSimDriver::run(const std::atomic<bool>& stop) {
     s.take_command();
     s.step();
     next += period;
-    if (Clock::now() > next + period) {  // overrun: skip the ticks, do not burst
+    // After an overrun the arm's time goes on, as a real arm's does: the missed ticks are stepped
+    // at once with the torque in force (the controller could not have changed it: nothing was
+    // exchanged), so the arm's clock keeps with the wall clock.
+    const Clock::time_point now = Clock::now();
+    if (now > next) {
       ++s.overruns;
-      next = Clock::now() + period;
+      int missed = static_cast<int>((now - next) / period);
+      for (int k = 0; k < std::min(missed, 200); ++k) s.step();
+      next += missed * period;
     }
   };
   if (!s.o.lockstep) {
@@ -481,6 +487,7 @@ nlohmann::json ArmSimDriver::summary_json() const {
           {"first_command_s", s.t_first},
           {"controller_sessions", s.sessions},
           {"peak_force_N", s.peak_force_N},
+          {"final_contact_force_N", s.arm->contact().force_on_probe.norm()},
           {"watchdog_s", s.o.watchdog_s},
           {"watchdog_trips", s.watchdog_trips},
           {"hold_latency_ms", s.hold_latency_s.empty() ? nlohmann::json() : nlohmann::json(1e3 * worst_hold)},

@@ -2,6 +2,9 @@
 
 #include <pthread.h>
 #include <sched.h>
+#include <sys/mman.h>
+
+#include <cerrno>
 
 #include <cstring>
 
@@ -9,6 +12,9 @@ namespace robus::sai {
 
 std::string use_realtime_priority(int priority) {
   if (priority <= 0) return "";
+  // Pages locked in memory: a page fault on memory the kernel reclaimed (or a huge page it
+  // split) costs milliseconds, the size of a cycle.
+  if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) return std::string("mlockall: ") + std::strerror(errno);
   sched_param p{};
   p.sched_priority = priority;
   const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &p);

@@ -1,5 +1,6 @@
 #pragma once
-// Real-time scheduling for a 1 kHz loop: SCHED_FIFO at `priority` for the calling thread only
+// Real-time scheduling for a 1 kHz loop: the process's memory locked (mlockall: no page fault
+// in the cycle) and SCHED_FIFO at `priority` for the calling thread only
 // (other threads — image reception, rendering, file output — keep the normal scheduler). On a
 // loaded machine without it, a compiler or a browser takes the CPU for tens of ms and the loop
 // misses its deadlines (docs/arm-sim.md gives the figures). Needs CAP_SYS_NICE (root, or

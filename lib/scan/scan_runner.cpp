@@ -34,7 +34,11 @@ class ScanLoop {
   // One control cycle (sensors -> ... -> command, scan_runner.h); a stop ends the run.
   std::optional<ScanStop> cycle(const std::function<void(const ScanProgress&)>& progress);
   // After a stop: brake to rest (at least runner.brake_min_cycles) if the joint state can be trusted.
-  void brake_if_trusted();
+  // True when the arm came to rest.
+  bool brake_if_trusted();
+  // After a stop at rest in contact, when the arm still takes commands and the stop was not one
+  // of motion (joint limits) or of the arm itself: lift the probe off by contact.retract_m.
+  double retract_if_possible(SafetyEventKind stop_kind, ScanPhase stop_phase);
   // The result's figures (everything but the stop, wall time and session).
   void finish(ScanResult& result);
   const Recorder& recorder() const { return rec_; }
@@ -273,17 +277,33 @@ void ScanLoop::report_progress(const std::function<void(const ScanProgress&)>& p
   progress(pr);
 }
 
-void ScanLoop::brake_if_trusted() {
-  if (!joint_state_trusted_) return;
+bool ScanLoop::brake_if_trusted() {
+  if (!joint_state_trusted_) return false;
   BrakeOptions bo;
   bo.min_cycles = config_.runner.brake_min_cycles;
   bo.torque_cap_Nm = caps_.torque.minCoeff();
   // The arm may fail again while braking (a transport that is gone); the recording must survive.
   try {
-    brake_to_rest(model_, data_, arm_, bo);
+    return brake_to_rest(model_, data_, arm_, bo);
   } catch (const std::exception& e) {
     log::warn("braking after the stop failed: ", e.what());
   }
+  return false;
+}
+
+double ScanLoop::retract_if_possible(SafetyEventKind kind, ScanPhase phase) {
+  const bool in_contact = phase == ScanPhase::kApproach || phase == ScanPhase::kForceRamp ||
+                          phase == ScanPhase::kFollow || phase == ScanPhase::kRelease;
+  const bool arm_usable = kind == SafetyEventKind::kForceStop || kind == SafetyEventKind::kStaleSensor ||
+                          kind == SafetyEventKind::kNonFiniteSensor || kind == SafetyEventKind::kImageLoss;
+  if (!joint_state_trusted_ || !in_contact || !arm_usable || !(config_.contact.retract_m > 0.0)) return 0.0;
+  RetractOptions ro;
+  ro.distance_m = config_.contact.retract_m;
+  ro.torque_cap_Nm = caps_.torque.minCoeff();
+  const double lifted = retract_after_stop(model_, data_, arm_, ro);
+  if (lifted > 0.0) log::info("after the stop the probe was lifted ", 1e3 * lifted, " mm off the skin");
+  else log::warn("after the stop the probe could not be lifted off the skin");
+  return lifted;
 }
 
 void ScanLoop::finish(ScanResult& res) {
@@ -343,7 +363,9 @@ ScanResult ScanRunner::run(arm::Arm& arm, const ScanRunOptions& options) {
   if (stop) {
     res.safety_stop = stop->safety;
     res.stop_reason = stop->reason;
-    loop.brake_if_trusted();
+    const ScanPhase stop_phase = loop.phase();
+    if (loop.brake_if_trusted() && stop->safety && !res.events.empty())
+      res.retracted_m = loop.retract_if_possible(res.events.back().kind, stop_phase);
   }
   // Released at once, before the session is built: a driver whose watchdog expects a command
   // every few ms holds the arm on its own from here on.
@@ -381,6 +403,7 @@ nlohmann::json scan_summary_json(const ScanResult& r, const ReferenceTrajectory&
           {"motion_samples", r.position_error_m.samples},
           {"force_samples", r.force_error_N.samples},
           {"peak_force_N", r.peak_force_N},
+          {"retracted_after_stop_m", r.retracted_m},
           {"force_cap_N", c.safety.force_cap_N},
           {"duration_s", r.duration_s},
           {"follow_duration_s", r.follow_duration_s},

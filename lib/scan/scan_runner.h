@@ -74,6 +74,7 @@ struct ScanResult {
   AxisStatistics position_error_m, orientation_error_deg, force_error_N, force_error_nominal_N;
   double phase_start_s[8] = {};
   std::size_t images = 0;
+  double retracted_m = 0.0;     // after a safety stop in contact: how far the probe was lifted off
 };
 
 // What a run takes besides the arm.

@@ -140,6 +140,9 @@ assert stop["kind"] == expect, (fault, stop, s["stop_reason"])
 # Detected within a few cycles of the fault (the first command came at the controller's t = 0).
 # (F/T and joint state: the transport's 20 ms tolerance, then the runner's 5 ms)
 assert 9.8 <= stop["t_s"] <= 9.8 + {"latency": 0.05, "ft-dropout": 0.03, "ft-freeze": 0.03}.get(fault.split(":")[0], 0.02), (fault, stop)
+# Where the arm still takes commands and its joint state holds, the probe is lifted off the skin.
+if fault.split(":")[0] in ("ft-dropout", "ft-nan", "ft-freeze"):
+    assert s["retracted_after_stop_m"] > 0.04 and sim["final_contact_force_N"] == 0.0, (s["retracted_after_stop_m"], sim)
 if fault == "drop-commands":
     assert sim["watchdog_trips"] == 1 and 10.0 <= sim["hold_latency_ms"] <= 12.0, sim
 print(fault, "stop", stop["kind"], "at", stop["t_s"], "release after", f["fault_to_release_ms"], "ms")
