@@ -47,7 +47,9 @@ TEST(StiffnessProbe, ReadsSoftTissueAndRibNearTheirTrueStiffness) {
     ASSERT_TRUE(m.ok()) << m.detail;
     EXPECT_GT(m.r2, 0.95);
     (truth > 3000.0 ? rib : soft) = m.stiffness_N_per_m;
-    if (truth < 3000.0) EXPECT_NEAR(m.stiffness_N_per_m, truth, 0.2 * truth);
+    if (truth < 3000.0) {
+      EXPECT_NEAR(m.stiffness_N_per_m, truth, 0.2 * truth);
+    }
   }
   EXPECT_GT(rib, 2.5 * soft);
 }

@@ -2,7 +2,6 @@
 // a driver process behind the SAI Redis keys, for execute-scan / probe-ribs --arm redis://...
 // Prints one JSON line when it serves ({"ready", "igtl_port", "keys"}), runs until SIGINT or
 // SIGTERM (or --duration), then writes its summary.
-#include <csignal>
 #include <iostream>
 
 #include "bench/arm_sim_driver.h"
@@ -12,6 +11,7 @@
 #include "core/errors.h"
 #include "core/log.h"
 #include "core/provenance.h"
+#include "core/stop_signals.h"
 #include "io/json_schema.h"
 #include "sai/realtime.h"
 #include "sai/redis_link.h"
@@ -19,11 +19,6 @@
 #include "scan/scan_config.h"
 
 using namespace robus;
-
-namespace {
-std::atomic<bool> g_stop{false};
-extern "C" void on_signal(int) { g_stop = true; }
-}  // namespace
 
 int main(int argc, char** argv) {
   Command cmd("arm-sim",
@@ -54,6 +49,10 @@ int main(int argc, char** argv) {
   cli.add_flag("--lockstep", o.lockstep, "One physics step per command received (tests: faster than real time, repeatable)");
   cli.add_option("--watchdog-ms", watchdog_ms, "Hold the arm when no fresh command came for this long")
       ->capture_default_str()->check(CLI::Range(1.0, 1000.0));
+  cli.add_option("--lockstep-wait", o.lockstep_wait_s,
+                 "Lock step: a controller that sends no step request for this long (s, wall clock) has gone: "
+                 "hold the arm, in real time")
+      ->capture_default_str()->check(CLI::Range(0.05, 60.0));
   cli.add_option("--duration", o.duration_s, "Stop after this much arm time (s; 0: until SIGINT/SIGTERM)")
       ->capture_default_str()->check(CLI::Range(0.0, 1e6));
   cli.add_option("--tip", tip_m, "A flat square touch tip of this side (m) instead of the transducer's face")
@@ -71,12 +70,9 @@ int main(int argc, char** argv) {
     o.watchdog_s = 1e-3 * watchdog_ms;
     for (const std::string& spec : injects) o.faults.push_back(bench::parse_fault(spec));
     if (!summary_file.empty() && summary_file != "-") check_output_writable(summary_file, cmd.force());
-    scan::ScanConfig config = config_file.empty() ? scan::parse_scan_config(nlohmann::json::object(), "<defaults>")
-                                                  : scan::read_scan_config(config_file);
-    bench::apply_bench_calibration(config);
-    if (!tip_link.empty()) config.tip_link = tip_link;
-    bench::SimulatedBenchConfig bench_config =
-        bench::read_bench_config(config, config_file.empty() ? "<defaults>" : config_file);
+    bench::ToolConfiguration tool_config = bench::read_tool_configuration(config_file, tip_link);
+    scan::ScanConfig& config = tool_config.scan;
+    bench::SimulatedBenchConfig& bench_config = tool_config.bench;
     if (seed >= 0) bench_config.seed = static_cast<std::uint64_t>(seed);
     if (no_images) bench_config.images = false;
     const robot::UrdfText urdf = scan::read_robot_urdf(robot_file);
@@ -96,11 +92,7 @@ int main(int argc, char** argv) {
     } catch (const sai::TransportError& e) {
       throw RuntimeFailure(e.what());
     }
-    struct sigaction sa {};
-    sa.sa_handler = on_signal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, nullptr);
-    sigaction(SIGTERM, &sa, nullptr);
+    const std::atomic<bool>& stop = stop_on_signals();
     {
       const nlohmann::json ready = {{"ready", true},
                                     {"redis", o.endpoint.describe()},
@@ -117,12 +109,12 @@ int main(int argc, char** argv) {
     }
     std::string failure;
     try {
-      driver->run(g_stop);
+      driver->run(stop);
     } catch (const sai::TransportError& e) {
       failure = e.what();
     }
     nlohmann::json summary = driver->summary_json();
-    summary["stopped_by"] = failure.empty() ? (g_stop ? "signal" : "duration") : "redis failure: " + failure;
+    summary["stopped_by"] = failure.empty() ? (stop ? "signal" : "duration") : "redis failure: " + failure;
     summary["provenance"] = provenance().to_json();
     if (!summary_file.empty()) io::write_json_output(summary_file, summary, "arm-sim-summary", cmd.force());
     log::info("arm-sim: ", summary["cycles"], " cycles, peak force ", summary["peak_force_N"], " N, ",

@@ -82,13 +82,12 @@ int main(int argc, char** argv) {
     if (!print_config && path_file.empty() == replay_file.empty())
       throw UsageError("give either PATH.json or --replay SESSION.h5");
     bench::check_arm_spec(arm_spec);
+    if (!arm_spec.simulated() && seed >= 0)
+      throw UsageError("--seed is the simulated bench's (sim.seed); with --arm " + arm_spec.arm + " give it to arm-sim");
     // Everything is validated before the arm moves.
-    scan::ScanConfig config = config_file.empty() ? scan::parse_scan_config(nlohmann::json::object(), "<defaults>")
-                                                  : scan::read_scan_config(config_file);
-    bench::apply_bench_calibration(config);
-    if (!tip_link.empty()) config.tip_link = tip_link;
-    bench::SimulatedBenchConfig bench_config =
-        bench::read_bench_config(config, config_file.empty() ? "<defaults>" : config_file);
+    bench::ToolConfiguration tool_config = bench::read_tool_configuration(config_file, tip_link);
+    scan::ScanConfig& config = tool_config.scan;
+    bench::SimulatedBenchConfig& bench_config = tool_config.bench;
     if (beta >= 0.0) config.modulation.beta = beta;
     if (record_rate > 0.0) config.record_rate_hz = record_rate;
     if (no_images) bench_config.images = false;

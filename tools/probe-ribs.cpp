@@ -73,6 +73,8 @@ int main(int argc, char** argv) {
 
   return cmd.main(argc, argv, [&] {
     bench::check_arm_spec(arm_spec);
+    if (!arm_spec.simulated() && seed >= 0)
+      throw UsageError("--seed is the simulated bench's (sim.seed); with --arm " + arm_spec.arm + " give it to arm-sim");
     if (!arm_spec.simulated() && tip_option->count() > 0)
       throw UsageError("--tip shapes the simulated arm's touch probe; with --arm " + arm_spec.arm +
                        " the probe is what is mounted on the arm (its tool transform is in --config)");
@@ -84,12 +86,9 @@ int main(int argc, char** argv) {
     }
     ro.strategy = strategy == "paper" ? ribs::Strategy::kPaper : ribs::Strategy::kBisect;
     // Everything is read and checked before the arm moves.
-    scan::ScanConfig config = config_file.empty() ? scan::parse_scan_config(nlohmann::json::object(), "<defaults>")
-                                                  : scan::read_scan_config(config_file);
-    bench::apply_bench_calibration(config);
-    if (!tip_link.empty()) config.tip_link = tip_link;
-    bench::SimulatedBenchConfig bench_config =
-        bench::read_bench_config(config, config_file.empty() ? "<defaults>" : config_file);
+    bench::ToolConfiguration tool_config = bench::read_tool_configuration(config_file, tip_link);
+    scan::ScanConfig& config = tool_config.scan;
+    bench::SimulatedBenchConfig& bench_config = tool_config.bench;
     if (seed >= 0) bench_config.seed = static_cast<std::uint64_t>(seed);
     config.contact.clearance_m = clearance_m;
     const plan::PlanningMesh pm = plan::read_planning_mesh(mesh_path);

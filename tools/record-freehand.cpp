@@ -1,13 +1,13 @@
 // record-freehand: record an expert's freehand scan - contact force (ATI Net F/T over RDT or the
 // SAI Redis keys), tracked probe pose (OpenIGTLink from PLUS / 3D Slicer), ultrasound images
 // (OpenIGTLink IMAGE or an OpenCV capture) and typed narration - into a session file, crash-safely.
-#include <csignal>
 
 #include "core/atomic_output.h"
 #include "core/command.h"
 #include "core/errors.h"
 #include "core/log.h"
 #include "core/provenance.h"
+#include "core/stop_signals.h"
 #include "io/json_schema.h"
 #include "record/recorder.h"
 #include "bench/simulated_rig.h"
@@ -15,9 +15,6 @@
 using namespace robus;
 
 namespace {
-
-std::atomic<bool> g_stop{false};
-extern "C" void on_signal(int) { g_stop = true; }
 
 nlohmann::json report_json(const record::RecordingResult* r, const record::ConversionReport& c, const std::string& out) {
   nlohmann::json j;
@@ -105,12 +102,7 @@ int main(int argc, char** argv) {
       record::configure_sources(o, urls);
     }
 
-    struct sigaction sa {};
-    sa.sa_handler = on_signal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, nullptr);
-    sigaction(SIGTERM, &sa, nullptr);
-    const auto r = record::record_freehand(o, g_stop);
+    const auto r = record::record_freehand(o, stop_on_signals());
     log::info("wrote ", o.output, ": ", r.duration_s, " s, ", r.report.wrench_samples, " force samples, ",
               r.report.pose_samples, " poses, ", r.report.images, " images, ", r.report.annotations, " annotations; ",
               "dropped ft ", r.counters["ft"]["dropped"].get<std::uint64_t>(), ", events ", r.report.events);

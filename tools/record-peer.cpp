@@ -2,7 +2,6 @@
 // Net F/T speaking RDT over UDP and a PLUS-like OpenIGTLink server (TRANSFORM/TDATA poses, IMAGE
 // frames), with optional faults. Prints {"rdt_port","igtl_port"} when ready and the sent counts
 // when done (stdout, one JSON line each).
-#include <csignal>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -13,14 +12,11 @@
 
 #include "core/command.h"
 #include "core/errors.h"
+#include "core/stop_signals.h"
 #include "record/peers.h"
 
 using namespace robus;
 
-namespace {
-std::atomic<bool> g_stop{false};
-extern "C" void on_signal(int) { g_stop = true; }
-}  // namespace
 
 int main(int argc, char** argv) {
   Command cmd("record-peer", "Loopback Net F/T (RDT) and OpenIGTLink peers for record-freehand tests and benchmarks");
@@ -85,12 +81,9 @@ int main(int argc, char** argv) {
     }
     std::ostream& out = cmd.output() == "-" ? std::cout : file;
     out << nlohmann::json{{"rdt_port", ft ? ft->port() : 0}, {"igtl_port", igtl ? igtl->port() : 0}}.dump() << std::endl;
-    struct sigaction sa {};
-    sa.sa_handler = on_signal;
-    sigaction(SIGINT, &sa, nullptr);
-    sigaction(SIGTERM, &sa, nullptr);
+    const std::atomic<bool>& stop = stop_on_signals();
     const auto t0 = std::chrono::steady_clock::now();
-    while (!g_stop.load() && (duration <= 0 || std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < duration))
+    while (!stop.load() && (duration <= 0 || std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < duration))
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     if (ft) ft->stop();
     if (igtl) igtl->stop();

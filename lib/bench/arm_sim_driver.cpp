@@ -260,8 +260,8 @@ struct ArmSimDriver::State {
     status = "waiting";
   }
 
-  // The command just read: is it fresh, and what does the driver do with it.
-  void take_command() {
+  // The command just read: what the driver does with it. True when it was a fresh command.
+  bool take_command() {
     if (!cmd.session.empty() && cmd.session != session) {
       session = cmd.session;
       ++sessions;
@@ -269,12 +269,12 @@ struct ArmSimDriver::State {
       last_text = cmd.text;
       if (mode == Mode::kHold) log::info("arm-sim: a new controller (", session, "): the hold is lifted");
       enter_waiting();
-      return;
+      return false;
     }
     if (cmd.malformed) {
       ++malformed;
       if (mode == Mode::kRunning) enter_hold("malformed command");
-      return;
+      return false;
     }
     const bool changed = cmd.counter >= 0 ? cmd.counter != last_counter : cmd.text != last_text;
     const bool fresh = cmd.present && changed && cmd.controller_running && !fault_active(FaultKind::kDropCommands);
@@ -297,13 +297,13 @@ struct ArmSimDriver::State {
       if (!cmd.controller_running && controller_was_running) {
         enter_waiting();  // the controller released the arm (a clean stop)
         controller_was_running = false;
-        return;
+        return false;
       }
       if (t - last_fresh_t > o.watchdog_s) {
         ++watchdog_trips;
         hold_latency_s.push_back(t - last_fresh_t);
         enter_hold("no fresh command for " + std::to_string(static_cast<int>(1e3 * (t - last_fresh_t))) + " ms (watchdog)");
-        return;
+        return false;
       }
       // The newest command at least `latency` old.
       const double latency = active_latency();
@@ -316,6 +316,7 @@ struct ArmSimDriver::State {
         applied_counter = delayed[delayed_head].counter;
       }
     }
+    return fresh;
   }
 
   // The torque the driver sends: the controller's, or its own hold; then its safety layer.
@@ -427,9 +428,20 @@ void ArmSimDriver::run(const std::atomic<bool>& stop) {
   // in real time until a controller steps it again.
   s.link.exchange(s.sensors(q, ft), s.cmd);
   s.take_command();
+  // Waits for a step request in slices of 0.1 s, so that a signal ends arm-sim at once.
+  const auto wait_step = [&](long long& counter) {
+    const Clock::time_point until =
+        Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s.o.lockstep_wait_s));
+    while (!done()) {
+      const double left = seconds(until - Clock::now());
+      if (left <= 0.0) return false;
+      if (s.link.wait_step(std::min(0.1, left), counter)) return true;
+    }
+    return false;
+  };
   while (!done()) {
     long long counter = 0;
-    if (s.link.wait_step(s.o.lockstep_wait_s, counter)) {
+    if (wait_step(counter)) {
       s.link.read_command(s.cmd);
       s.take_command();
       s.step();
@@ -439,9 +451,11 @@ void ArmSimDriver::run(const std::atomic<bool>& stop) {
     }
     if (done()) break;
     s.link.read_command(s.cmd);
-    s.take_command();  // a clean release (is_running 0) -> waiting, not a trip
+    // A clean release (is_running 0) -> waiting, not a trip; nor is a command that came with
+    // its step request still on the way.
+    const bool fresh = s.take_command();
     s.note_faults();
-    if (s.mode == Mode::kRunning) {
+    if (s.mode == Mode::kRunning && !fresh) {
       ++s.watchdog_trips;
       s.hold_latency_s.push_back(s.t - s.last_fresh_t);
       s.enter_hold("no step request for " + std::to_string(s.o.lockstep_wait_s) + " s (lock-step watchdog)");
@@ -455,6 +469,10 @@ void ArmSimDriver::run(const std::atomic<bool>& stop) {
     s.step();
     s.link.publish_and_release(s.sensors(q, ft), counter);
   }
+  // A release that came after the last step (is_running 0) is seen before the summary.
+  s.link.read_command(s.cmd);
+  s.take_command();
+  s.note_faults();
 }
 
 nlohmann::json ArmSimDriver::summary_json() const {

@@ -47,7 +47,7 @@ struct ArmSimOptions {
   bool lockstep = false;
   double watchdog_s = 0.010;       // no fresh command for this long: hold
   double hold_ramp_s = 0.100;      // the last command ramps to zero over this while holding
-  double lockstep_wait_s = 0.5;    // lock step: no step request for this long (wall): hold in real time
+  double lockstep_wait_s = 2.0;    // lock step: no step request for this long (wall): hold in real time
   double duration_s = 0.0;         // > 0: end after this much arm time
   std::vector<Fault> faults;
   int igtl_port = -1;              // -1: no images; 0: any free port

@@ -72,6 +72,16 @@ nlohmann::json effective_config_json(const scan::ScanConfig& config, const Simul
   return j;
 }
 
+ToolConfiguration read_tool_configuration(const std::string& config_file, const std::string& tip_link) {
+  ToolConfiguration c;
+  c.scan = config_file.empty() ? scan::parse_scan_config(nlohmann::json::object(), "<defaults>")
+                               : scan::read_scan_config(config_file);
+  apply_bench_calibration(c.scan);
+  if (!tip_link.empty()) c.scan.tip_link = tip_link;
+  c.bench = read_bench_config(c.scan, config_file.empty() ? "<defaults>" : config_file);
+  return c;
+}
+
 sim::SimulatedArmOptions simulated_arm_options(const scan::ScanConfig& config, const SimulatedBenchConfig& bench) {
   sim::SimulatedArmOptions so;
   so.tool = config.tool;

@@ -56,6 +56,15 @@ scan::ScanConfig default_bench_scan_config();
 // shows it and the session records it).
 nlohmann::json effective_config_json(const scan::ScanConfig& config, const SimulatedBenchConfig& bench);
 
+// What an arm-facing tool (execute-scan, probe-ribs, arm-sim) reads before anything moves: the
+// scan configuration of `config_file` (empty: the defaults) with the bench's calibration when it
+// gives none, the flange link of `tip_link` when given, and the bench's "sim" section.
+struct ToolConfiguration {
+  scan::ScanConfig scan;
+  SimulatedBenchConfig bench;
+};
+ToolConfiguration read_tool_configuration(const std::string& config_file, const std::string& tip_link);
+
 sim::SimulatedArmOptions simulated_arm_options(const scan::ScanConfig& config, const SimulatedBenchConfig& bench);
 
 // The phantom and the arm on it. The arm is built from the URDF text on its own (the controller

@@ -17,6 +17,7 @@
 
 #include "core/errors.h"
 #include "core/log.h"
+#include "record/socket_io.h"
 
 namespace robus::record {
 namespace {
@@ -51,20 +52,6 @@ int listen_on(const std::string& host, int port, int* bound_port) {
   getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
   *bound_port = ntohs(a.sin_port);
   return fd;
-}
-
-bool send_all(int fd, const void* data, std::size_t n) {
-  const auto* p = static_cast<const std::uint8_t*>(data);
-  while (n) {
-    const ssize_t k = ::send(fd, p, n, MSG_NOSIGNAL);
-    if (k <= 0) {
-      if (k < 0 && errno == EINTR) continue;
-      return false;  // an error, or SO_SNDTIMEO ran out with the message part-sent
-    }
-    p += k;
-    n -= static_cast<std::size_t>(k);
-  }
-  return true;
 }
 
 void set_timestamp(igtl::MessageBase* m, double t) {

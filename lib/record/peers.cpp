@@ -18,6 +18,7 @@
 #include "core/errors.h"
 #include "record/clock.h"
 #include "record/netft_rdt.h"
+#include "record/socket_io.h"
 
 namespace robus::record {
 namespace {
@@ -41,20 +42,6 @@ int bind_loopback(int type, int port, int* bound_port) {
   getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
   *bound_port = ntohs(a.sin_port);
   return fd;
-}
-
-bool send_all(int fd, const void* data, std::size_t n) {
-  const auto* p = static_cast<const std::uint8_t*>(data);
-  while (n) {
-    const ssize_t k = ::send(fd, p, n, MSG_NOSIGNAL);
-    if (k <= 0) {
-      if (k < 0 && errno == EINTR) continue;
-      return false;
-    }
-    p += k;
-    n -= static_cast<std::size_t>(k);
-  }
-  return true;
 }
 
 void stamp(igtl::MessageBase* m) {

@@ -14,7 +14,7 @@ start_redis
 start_arm_sim lockstep --lockstep --no-images --summary "$WORK/sim.json" && pass || fail "arm-sim starts"
 "$E" "$PATH_JSON" --arm "$REDIS_URL" --lockstep --no-images --record-rate 100 -o "$WORK/redis.h5" \
   --summary "$WORK/redis.json" -q && pass || fail "run over Redis"
-sleep 0.7  # arm-sim sees the controller's release at its next step request timeout
+sleep 0.3
 stop_arm_sim
 $PY - "$WORK/in.json" "$WORK/redis.json" "$WORK/sim.json" <<'PY' && pass || fail "Redis figures against in-process"
 import json, sys
@@ -49,7 +49,6 @@ start_arm_sim images --lockstep --igtl-port 0 --summary "$WORK/sim-images.json" 
 IGTL_PORT=$($PY -c "import json; print(json.load(open('$WORK/images.ready'))['igtl_port'])")
 "$E" "$PATH_JSON" --arm "$REDIS_URL" --lockstep --images "igtl://127.0.0.1:$IGTL_PORT" --record-rate 100 \
   -o "$WORK/images.h5" --summary "$WORK/images.json" -q && pass || fail "run with frames over OpenIGTLink"
-sleep 0.7
 stop_arm_sim
 $PY - "$WORK/images.json" "$WORK/images.h5" <<'PY' && pass || fail "frames over OpenIGTLink"
 import json, sys, h5py
@@ -66,7 +65,6 @@ IGTL_PORT=$($PY -c "import json; print(json.load(open('$WORK/image-loss.ready'))
 "$E" "$PATH_JSON" --arm "$REDIS_URL" --lockstep --images "igtl://127.0.0.1:$IGTL_PORT" --record-rate 100 \
   -o "$WORK/image-loss.h5" --summary "$WORK/image-loss.json" -q 2>"$WORK/image-loss.err"
 rc=$?
-sleep 0.7
 stop_arm_sim
 [ "$rc" = 3 ] && pass || fail "image-loss: exit $rc, expected 3: $(cat "$WORK/image-loss.err")"
 $PY -c "
@@ -83,7 +81,6 @@ start_arm_sim iiwa --lockstep --no-images --robot "$IIWA" --config "$IIWA_CONFIG
   && pass || fail "arm-sim with the iiwa"
 "$E" "$PATH_JSON" --arm "$REDIS_URL" --lockstep --no-images --robot "$IIWA" --config "$IIWA_CONFIG" \
   --record-rate 100 -o "$WORK/iiwa.h5" --summary "$WORK/iiwa.json" -q && pass || fail "iiwa over Redis"
-sleep 0.7
 stop_arm_sim
 $PY -c "
 import json; s = json.load(open('$WORK/iiwa.json')); sim = json.load(open('$WORK/sim-iiwa.json'))
@@ -101,7 +98,6 @@ start_arm_sim ribs --lockstep --tip 0.01 --summary "$WORK/sim-ribs.json" && pass
 "$BIN/probe-ribs" "$WORK/skin.ply" "$WORK/sagittal.json" --arm "$REDIS_URL" --lockstep --strategy bisect \
   --max-probes 6 -o "$WORK/ribs.json" -q 2>"$WORK/ribs.err"
 rc=$?
-sleep 0.7
 stop_arm_sim
 $PY -c "
 import json; r = json.load(open('$WORK/ribs.json')); sim = json.load(open('$WORK/sim-ribs.json'))
@@ -121,7 +117,8 @@ for fault in ft-dropout ft-nan ft-freeze state-nan latency:40 drop-commands disc
   "$E" "$PATH_JSON" --arm "$REDIS_URL" --lockstep --no-images --record-rate 100 -o "$WORK/f-$name.h5" \
     --summary "$WORK/f-$name.json" -q 2>"$WORK/f-$name.err"
   rc=$?
-  sleep 0.7
+  # Cut off, the controller cannot release the arm: arm-sim's lock-step watchdog (2 s) holds it.
+  [ "$name" = disconnect ] && sleep 2.5
   stop_arm_sim
   [ "$rc" = 3 ] && pass || fail "$fault: exit $rc, expected 3: $(cat "$WORK/f-$name.err")"
   h5dump -H "$WORK/f-$name.h5" >/dev/null && pass || fail "$fault: the session does not read back"
@@ -143,6 +140,8 @@ assert 9.8 <= stop["t_s"] <= 9.8 + {"latency": 0.05, "ft-dropout": 0.03, "ft-fre
 # Where the arm still takes commands and its joint state holds, the probe is lifted off the skin.
 if fault.split(":")[0] in ("ft-dropout", "ft-nan", "ft-freeze"):
     assert s["retracted_after_stop_m"] > 0.04 and sim["final_contact_force_N"] == 0.0, (s["retracted_after_stop_m"], sim)
+if fault == "disconnect":
+    assert sim["watchdog_trips"] == 1 and sim["final_status"].startswith("hold:"), sim
 if fault == "drop-commands":
     assert sim["watchdog_trips"] == 1 and 10.0 <= sim["hold_latency_ms"] <= 12.0, sim
 print(fault, "stop", stop["kind"], "at", stop["t_s"], "release after", f["fault_to_release_ms"], "ms")
@@ -158,7 +157,7 @@ CPID=$!
 sleep 6
 kill -KILL $CPID
 wait $CPID 2>/dev/null
-sleep 2
+sleep 3.5  # arm-sim's lock-step watchdog: 2 s without a step request
 stop_arm_sim
 $PY -c "
 import json; s = json.load(open('$WORK/sim-kill.json'))
