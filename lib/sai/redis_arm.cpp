@@ -116,12 +116,7 @@ void RedisArm::start() {
   std::snprintf(session, sizeof session, "%d-%lld", static_cast<int>(::getpid()),
                 static_cast<long long>(Clock::now().time_since_epoch().count()));
   session_ = session;
-  if (!o_.lockstep && !clock_started_) {
-    // The controller's clock starts with its first run, as arm-sim's fault times do.
-    clock_started_ = true;
-    epoch_ = Clock::now();
-    state_.t = wrench_.t = last_fresh_state_t_ = last_fresh_ft_t_ = 0.0;
-  }
+
   // No stale go/done entries of an earlier run may drive the lock step.
   if (o_.lockstep) link_.append({"DEL", keys_.lockstep_done});
   link_.append({"SET", keys_.controller_session, session_});
@@ -327,6 +322,12 @@ void RedisArm::exchange() {
     read_sensors(3, t);
     check_driver(t);
     return;
+  }
+  if (!clock_started_) {
+    // The controller's clock starts with its first command, as arm-sim's fault times do.
+    clock_started_ = true;
+    epoch_ = next_tick_ = Clock::now();
+    state_.t = wrench_.t = last_fresh_state_t_ = last_fresh_ft_t_ = 0.0;
   }
   Clock::time_point now = Clock::now();
   if (now < next_tick_) {

@@ -9,7 +9,7 @@
 // to the driver's step list and blocks until the driver has stepped (BLPOP), so a run is
 // deterministic and as fast as the two processes can go.
 //
-// Clock: the controller's own (the steady clock since the first start(); in lock step, cycles x
+// Clock: the controller's own (the steady clock since the first command; in lock step, cycles x
 // 1 ms). SAI publishes no timestamp; a state is fresh when robus's state counter advanced, or,
 // from a driver without it, when its text changed; an F/T reading when its value changed (a
 // real sensor's noise changes it every sample). A repeated state or reading is still reported
