@@ -15,6 +15,7 @@
 #include "core/errors.h"
 #include "core/log.h"
 #include "core/provenance.h"
+#include "record/igtl_live_server.h"
 #include "record/peers.h"
 #include "sai/cycle_timing.h"
 #include "sai/driver_link.h"
@@ -99,7 +100,11 @@ struct ArmSimDriver::State {
   std::mutex pose_mutex;
   Eigen::Isometry3d probe_in_phantom = Eigen::Isometry3d::Identity(), probe_in_base = Eigen::Isometry3d::Identity();
   std::unique_ptr<sim::BModeSimulator> bmode;
-  std::unique_ptr<record::IgtlServerPeer> igtl;
+  std::unique_ptr<record::IgtlServerPeer> igtl;  // real time
+  std::unique_ptr<record::IgtlLiveServer> live;  // lock step
+  double image_rate_hz = 7.0, next_image_t = 0.0;
+  std::uint64_t frames = 0;
+  cv::Mat frame_buffer;
   std::atomic<bool> images_lost{false};
   // The driver's state.
   Mode mode = Mode::kWaiting;
@@ -142,34 +147,79 @@ struct ArmSimDriver::State {
     for (const Fault& f : o.faults) faults.push_back({f});
     if (o.igtl_port >= 0 && ao.images) {
       bmode = std::make_unique<sim::BModeSimulator>(phantom, ao.probe, ao.seed);
-      record::IgtlPeerOptions po;
-      po.port = o.igtl_port;
-      po.pose_rate_hz = 30.0;
-      po.pose_name = o.pose_name;
-      po.image_rate_hz = ao.image_rate_hz;
-      po.image_width = ao.probe.width_px;
-      po.image_height = ao.probe.height_px;
-      po.image_spacing_mm = 1e3 * bmode->spacing_x_m();
-      po.image_name = o.image_name;
-      po.image_gate = [this](double) { return !images_lost.load(); };
-      igtl = std::make_unique<record::IgtlServerPeer>(
-          po,
-          [this](double) -> std::optional<Eigen::Isometry3d> {
-            std::lock_guard<std::mutex> lock(pose_mutex);
-            return probe_in_base;
-          },
-          [this, w = ao.probe.width_px, h = ao.probe.height_px](double, std::uint64_t k, std::uint8_t* pixels) {
-            Eigen::Isometry3d pose;
-            {
-              std::lock_guard<std::mutex> lock(pose_mutex);
-              pose = probe_in_phantom;
-            }
-            cv::Mat frame;
-            bmode->render(pose, k, frame);
-            if (frame.rows == h && frame.cols == w && frame.type() == CV_8UC1)
-              for (int r = 0; r < h; ++r) std::memcpy(pixels + static_cast<std::size_t>(r) * w, frame.ptr(r), w);
-          });
+      image_rate_hz = ao.image_rate_hz;
+      if (o.lockstep)
+        start_arm_time_images(ao);
+      else
+        start_wall_clock_images(ao);
     }
+  }
+
+  // Lock step: frames rendered on the physics thread at the arm's own times (the same frames
+  // and as many per arm second as in process), handed to the OpenIGTLink server's queue.
+  void start_arm_time_images(const sim::SimulatedArmOptions& ao) {
+    record::IgtlLiveOptions lo;
+    lo.host = "127.0.0.1";
+    lo.port = o.igtl_port;
+    lo.transform_name = o.pose_name;
+    lo.image_name = o.image_name;
+    lo.frame_width = ao.probe.width_px;
+    lo.frame_height = ao.probe.height_px;
+    lo.frame_slots = 16;
+    live = std::make_unique<record::IgtlLiveServer>(lo);
+  }
+
+  // Real time: frames rendered on the server's own thread at the wall clock's times (rendering
+  // takes longer than a cycle), from the newest probe pose.
+  void start_wall_clock_images(const sim::SimulatedArmOptions& ao) {
+    record::IgtlPeerOptions po;
+    po.port = o.igtl_port;
+    po.pose_rate_hz = 30.0;
+    po.pose_name = o.pose_name;
+    po.image_rate_hz = ao.image_rate_hz;
+    po.image_width = ao.probe.width_px;
+    po.image_height = ao.probe.height_px;
+    po.image_spacing_mm = 1e3 * bmode->spacing_x_m();
+    po.image_name = o.image_name;
+    po.image_gate = [this](double) { return !images_lost.load(); };
+    igtl = std::make_unique<record::IgtlServerPeer>(
+        po,
+        [this](double) -> std::optional<Eigen::Isometry3d> {
+          std::lock_guard<std::mutex> lock(pose_mutex);
+          return probe_in_base;
+        },
+        [this, w = ao.probe.width_px, h = ao.probe.height_px](double, std::uint64_t k, std::uint8_t* pixels) {
+          Eigen::Isometry3d pose;
+          {
+            std::lock_guard<std::mutex> lock(pose_mutex);
+            pose = probe_in_phantom;
+          }
+          cv::Mat frame;
+          bmode->render(pose, k, frame);
+          if (frame.rows == h && frame.cols == w && frame.type() == CV_8UC1)
+            for (int r = 0; r < h; ++r) std::memcpy(pixels + static_cast<std::size_t>(r) * w, frame.ptr(r), w);
+        });
+  }
+
+  void publish_arm_time_image() {
+    if (!live) return;
+    const Eigen::Isometry3d pose = arm->probe_in_base();
+    live->publish_pose(t, pose);
+    if (t + 1e-12 < next_image_t) return;
+    next_image_t += 1.0 / image_rate_hz;
+    const std::uint64_t k = frames++;
+    if (images_lost.load()) return;
+    bmode->render(arm->probe_in_phantom(), k, frame_buffer);
+    arm::UltrasoundFrame f;
+    f.t = t;
+    f.index = k;
+    f.width = frame_buffer.cols;
+    f.height = frame_buffer.rows;
+    f.pixels = frame_buffer.ptr<std::uint8_t>(0);
+    f.spacing_x_m = bmode->spacing_x_m();
+    f.spacing_y_m = bmode->spacing_y_m();
+    f.image_to_probe = bmode->image_to_probe();
+    live->publish_frame(f, pose);
   }
 
   bool fault_active(FaultKind k) const {
@@ -359,7 +409,9 @@ struct ArmSimDriver::State {
     t = arm->time();
     ++cycles;
     peak_force_N = std::max(peak_force_N, arm->contact().force_on_probe.norm());
-    {
+    if (live) {
+      publish_arm_time_image();
+    } else {
       std::lock_guard<std::mutex> lock(pose_mutex);
       probe_in_phantom = arm->probe_in_phantom();
       probe_in_base = arm->probe_in_base();
@@ -385,9 +437,12 @@ ArmSimDriver::ArmSimDriver(const robot::UrdfText& urdf, const sim::SimulatedArmO
 
 ArmSimDriver::~ArmSimDriver() {
   if (s_->igtl) s_->igtl->stop();
+  if (s_->live) s_->live->stop();
 }
 
-int ArmSimDriver::igtl_port() const { return s_->igtl ? s_->igtl->port() : -1; }
+int ArmSimDriver::igtl_port() const {
+  return s_->igtl ? s_->igtl->port() : s_->live ? s_->live->port() : -1;
+}
 
 void ArmSimDriver::run(const std::atomic<bool>& stop) {
   State& s = *s_;
@@ -513,7 +568,7 @@ nlohmann::json ArmSimDriver::summary_json() const {
           {"final_status", s.status},
           {"malformed_commands", s.malformed},
           {"overruns", s.overruns},
-          {"images_sent", s.igtl ? s.igtl->images_sent() : 0},
+          {"images_sent", s.igtl ? s.igtl->images_sent() : s.live ? s.live->counters().images_sent.load() : 0},
           {"faults", faults},
           {"timing", s.timing.to_json(s.arm->cycle_s())}};
 }

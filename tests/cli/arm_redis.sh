@@ -53,7 +53,8 @@ stop_arm_sim
 $PY - "$WORK/images.json" "$WORK/images.h5" <<'PY' && pass || fail "frames over OpenIGTLink"
 import json, sys, h5py
 s = json.load(open(sys.argv[1]))
-assert s["completed"] and s["images"] >= 10, (s["images"], s["stop_reason"])
+# Lock step: arm-sim renders at the arm's own times, 7 Hz of arm time as in process.
+assert s["completed"] and abs(s["images"] - 7.0 * s["duration_s"]) <= 3, (s["images"], s["duration_s"], s["stop_reason"])
 link = s["arm"]["link"]["images"]
 assert link["frames"] >= s["images"] and link["garbage"] == 0 and link["skipped"] == 0, link
 f = h5py.File(sys.argv[2], "r")
