@@ -112,7 +112,11 @@ std::unique_ptr<OpenedArm> open_arm(const ArmSpec& spec, const robot::UrdfText& 
     io.width = sim_options.probe.width_px;
     io.height = sim_options.probe.height_px;
     if (!spec.image_size.empty()) std::tie(io.width, io.height) = record::parse_image_size(spec.image_size, "--image-size");
-    io.image_to_probe = sim::probe_image_calibration(sim_options.probe).image_to_probe;
+    io.image_to_probe = config.image_to_probe ? config.image_to_probe->matrix()
+                                              : sim::probe_image_calibration(sim_options.probe).image_to_probe;
+    if (!config.image_to_probe)
+      log::info("--images: the frames are placed with the simulated probe's calibration (image_to_probe in the "
+                "scan configuration gives a scanner's)");
     io.now = clock;
     opened->owned_images_ = std::make_unique<record::IgtlImageSource>(io);
     opened->images_ = opened->owned_images_.get();

@@ -7,7 +7,8 @@
 // for a Redis arm unless --images igtl://HOST[:PORT] names a PLUS server or any OpenIGTLink
 // sender (arm-sim --igtl-port serves its probe's). Frames over OpenIGTLink are stamped on the
 // arm's clock when they arrive and placed on the probe with the simulated probe's calibration
-// (sim::probe_image_calibration: right for arm-sim; a scanner's own calibration is not read yet).
+// (image_to_probe of the scan configuration; without it the simulated probe's,
+// sim::probe_image_calibration, which is right for arm-sim).
 #include <memory>
 #include <string>
 

@@ -73,6 +73,8 @@ ScanConfig parse_scan_config(const json& doc, const std::string& path) {
     c.base_from_phantom = r.pose(doc.at("phantom_in_base"), "phantom_in_base");
     c.calibration_given = true;
   }
+  if (doc.contains("image_to_probe") && !doc.at("image_to_probe").is_null())
+    c.image_to_probe = r.pose(doc.at("image_to_probe"), "image_to_probe");
   auto& g = c.gains;
   r.numbers(doc, "gains",
             {{"kp_motion_translation", &g.kp_motion_translation}, {"kv_motion_translation", &g.kv_motion_translation},
@@ -157,6 +159,7 @@ json scan_config_json(const ScanConfig& c) {
       {"format_version", "1.0"},
       {"tool", pose_json(c.tool)},
       {"phantom_in_base", pose_json(c.base_from_phantom)},
+      {"image_to_probe", c.image_to_probe ? pose_json(*c.image_to_probe) : json()},
       {"gains",
        {{"kp_motion_translation", g.kp_motion_translation}, {"kv_motion_translation", g.kv_motion_translation},
         {"kp_motion_rotation", g.kp_motion_rotation}, {"kv_motion_rotation", g.kv_motion_rotation},

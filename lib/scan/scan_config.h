@@ -4,6 +4,7 @@
 // valid configuration for the Panda and the digital phantom. The "sim" section belongs to the
 // simulated bench (lib/bench/bench_config.h): it is validated by the schema here and read there.
 #include <Eigen/Geometry>
+#include <optional>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -103,6 +104,10 @@ struct ScanConfig {
   // phantom at a known placement (lib/bench); a real arm needs it given.
   Eigen::Isometry3d base_from_phantom = Eigen::Isometry3d::Identity();
   bool calibration_given = false;
+  // The ultrasound image calibration: (col * spacing_x, row * spacing_y, 0, 1) -> probe face
+  // frame (m), for frames from an outside source (--images igtl://). Absent: the source's own
+  // (the simulated probe's for arm-sim).
+  std::optional<Eigen::Isometry3d> image_to_probe;
   control::ControllerGains gains = default_gains();
   control::ForceModulation modulation{50.0, 3.0};  // beta 50 /m: 1 mm of lag blends 5 % toward F_d,min
   SafetyLimits safety;

@@ -47,8 +47,16 @@ assert s['source'] == 'replay' and s['completed'] and s['force_samples'] > 3000 
 # Frames over OpenIGTLink from arm-sim's probe; their loss stops the scan (image_loss).
 start_arm_sim images --lockstep --igtl-port 0 --summary "$WORK/sim-images.json" && pass || fail "arm-sim with images"
 IGTL_PORT=$($PY -c "import json; print(json.load(open('$WORK/images.ready'))['igtl_port'])")
+# A scanner's image calibration comes from the scan configuration (here one that is not the
+# simulated probe's, so that the session shows it is the one used).
+$PY - "$WORK/calib.json" <<'PY'
+import json, sys
+json.dump({"image_to_probe": {"rotation_wxyz": [0.7071067811865476, 0.7071067811865476, 0.0, 0.0],
+                              "translation_m": [-0.0689, 0.0, 0.0068]}}, open(sys.argv[1], "w"))
+PY
 "$E" "$PATH_JSON" --arm "$REDIS_URL" --lockstep --images "igtl://127.0.0.1:$IGTL_PORT" --record-rate 100 \
-  -o "$WORK/images.h5" --summary "$WORK/images.json" -q && pass || fail "run with frames over OpenIGTLink"
+  --config "$WORK/calib.json" -o "$WORK/images.h5" --summary "$WORK/images.json" -q \
+  && pass || fail "run with frames over OpenIGTLink"
 stop_arm_sim
 $PY - "$WORK/images.json" "$WORK/images.h5" <<'PY' && pass || fail "frames over OpenIGTLink"
 import json, sys, h5py
@@ -60,6 +68,8 @@ assert link["frames"] >= s["images"] and link["garbage"] == 0 and link["skipped"
 f = h5py.File(sys.argv[2], "r")
 assert f["streams/ultrasound/frames"].shape[0] == s["images"]
 assert f["streams/ultrasound/frames"].shape[1:] == (256, 256), f["streams/ultrasound/frames"].shape
+m = f["streams/ultrasound"].attrs["image_to_probe"].reshape(4, 4)
+assert abs(m[0, 3] + 0.0689) < 1e-9 and abs(m[2, 3] - 0.0068) < 1e-9 and abs(m[2, 1] - 1.0) < 1e-9, m
 PY
 start_arm_sim image-loss --lockstep --igtl-port 0 --inject image-loss@6 --summary "$WORK/sim-image-loss.json"
 IGTL_PORT=$($PY -c "import json; print(json.load(open('$WORK/image-loss.ready'))['igtl_port'])")
