@@ -16,7 +16,9 @@ PACKAGES=(
   # the arm: MuJoCo plant and model functions, KDL as the second dynamics implementation
   libmujoco-dev libqhull-dev liborocos-kdl-dev libkdl-parser-dev liburdfdom-dev
   # recording: OpenIGTLink (PLUS / Slicer), hiredis (SAI keys), a Redis server for the tests
-  libopenigtlink-dev libhiredis-dev redis-server
+  libopenigtlink-dev libhiredis-dev redis-server redis-tools
+  # the test runner's process checks (pgrep: scripts/with-test-redis.sh, not in a minimal image)
+  procps
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # reference implementations and fixture scripts (Debian's python3, not a virtualenv's)
