@@ -59,6 +59,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 0.05));
   cli.add_option("--seed", seed, "Override sim.seed")->check(CLI::Range(0L, 1L << 40));
   cli.add_flag("--no-images", no_images, "Do not simulate or serve B-mode frames");
+  bool no_gravity = false;
+  cli.add_flag("--no-gravity-compensation", no_gravity,
+               "The simulated driver does not compensate gravity (the controller must: execute-scan --no-driver-gravity)");
   cli.add_option("--rt-priority", rt_priority,
                  "Real time: SCHED_FIFO priority of the 1 kHz loop (0: the normal scheduler)")->capture_default_str()
       ->check(CLI::Range(0, 99));
@@ -85,6 +88,7 @@ int main(int argc, char** argv) {
       so.images = false;
     }
     if (o.igtl_port < 0) so.images = false;
+    so.compensate_gravity = !no_gravity;
 
     std::unique_ptr<bench::ArmSimDriver> driver;
     try {

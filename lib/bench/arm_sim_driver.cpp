@@ -384,6 +384,8 @@ struct ArmSimDriver::State {
                                   ? limits_chain.limits[static_cast<std::size_t>(i)].effort : 50.0;
         tau[i] = 2.0 * effort * (hold_q[i] - js.q[i]) - 0.1 * effort * js.dq[i] + ramp * hold_from[i];
       }
+      // A driver whose arm does not compensate gravity holds it up itself.
+      if (!arm->gravity_compensated()) tau += arm->nominal_gravity();
     }
     // Joint-limit zones (9 deg soft: damping; 6 deg hard: nothing further into the limit).
     const double soft = 9.0 * kPi / 180.0, hard = 6.0 * kPi / 180.0;
@@ -428,7 +430,8 @@ ArmSimDriver::ArmSimDriver(const robot::UrdfText& urdf, const sim::SimulatedArmO
   nlohmann::json id = {{"driver", "robus arm-sim " + provenance().version},
                        {"robot", s_->limits_chain.robot_name},
                        {"joints", 7},
-                       {"lockstep", options.lockstep}};
+                       {"lockstep", options.lockstep},
+                       {"compensates_gravity", arm_options.compensate_gravity}};
   s_->link.announce(id.dump());
   s_->hold_q = s_->arm->joint_state().q;
   s_->probe_in_phantom = s_->arm->probe_in_phantom();

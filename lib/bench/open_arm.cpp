@@ -55,8 +55,8 @@ void add_arm_options(Command& cmd, ArmSpec& spec) {
   cli.add_option("--redis-password-file", spec.password_file, "File whose first line is the Redis password");
   cli.add_flag("--lockstep", spec.lockstep,
                "Redis: step the driver once per command (arm-sim --lockstep): faster than real time, repeatable");
-  cli.add_flag("--no-driver-gravity{false}", spec.driver_compensates_gravity,
-               "Redis: the driver does not compensate gravity; the controller adds it to the torques");
+  cli.add_flag_callback("--no-driver-gravity", [&spec] { spec.driver_compensates_gravity = false; },
+                        "Redis: the driver does not compensate gravity; the controller adds it to the torques");
   cli.add_option("--deadline-ms", spec.deadline_ms, "Redis, real time: a cycle's round trip must end this soon")
       ->capture_default_str()->check(CLI::Range(0.1, 100.0));
   cli.add_option("--max-missed", spec.max_missed_in_row, "Redis: stop after this many missed deadlines in a row")

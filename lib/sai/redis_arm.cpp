@@ -74,6 +74,12 @@ RedisArm::RedisArm(const RedisArmOptions& options)
       if (joints != 7)
         throw std::invalid_argument("the driver at " + o_.endpoint.describe() + " drives " + std::to_string(joints) +
                                     " joints; the controller needs 7");
+      if (j.contains("compensates_gravity") && j["compensates_gravity"].is_boolean() &&
+          j["compensates_gravity"].get<bool>() != o_.gravity_compensated)
+        throw std::invalid_argument(
+            "the driver at " + o_.endpoint.describe() +
+            (o_.gravity_compensated ? " does not compensate gravity: give --no-driver-gravity"
+                                    : " compensates gravity itself: leave out --no-driver-gravity"));
       if (!o_.expected_robot.empty() && !robot.empty() && robot != o_.expected_robot)
         throw std::invalid_argument("the driver at " + o_.endpoint.describe() + " drives robot '" + robot +
                                     "', but the controller's model is '" + o_.expected_robot +

@@ -20,11 +20,21 @@ bool brake_to_rest(const control::RobotModel& model, control::RobotData& data, a
       if (rest && k >= o.min_cycles) break;
       control::update(model, data, js.q, js.dq);
       const arm::Vector7d decel = js.dq / T + (js.q - q_stop) / (4.0 * T * T);
-      const arm::Vector7d tau = (-(data.A * decel)).cwiseMax(-o.torque_cap_Nm).cwiseMin(o.torque_cap_Nm);
+      arm::Vector7d tau = (-(data.A * decel)).cwiseMax(-o.torque_cap_Nm).cwiseMin(o.torque_cap_Nm);
+      if (!arm.gravity_compensated()) tau += data.g;  // the cap is on the braking part only
       arm.command(tau);
       arm.wait_cycle();
     }
-    arm.command(arm::Vector7d::Zero());
+    // Released: zero torque for an arm that holds itself up, g(q) for one that does not.
+    arm::Vector7d hold = arm::Vector7d::Zero();
+    if (!arm.gravity_compensated()) {
+      const arm::JointState js = arm.joint_state();
+      if (js.q.allFinite()) {
+        control::update(model, data, js.q, arm::Vector7d::Zero());
+        hold = data.g;
+      }
+    }
+    arm.command(hold);
   } catch (const std::exception&) {
     return false;
   }

@@ -173,7 +173,8 @@ void SimulatedArm::wait_cycle() {
   mj_comPos(nominal_, nominal_d_);
   mj_rne(nominal_, nominal_d_, 0, gravity_);  // qvel = 0, no acceleration: gravity alone
   for (int i = 0; i < 7; ++i) {
-    const double applied = command_[i] + gravity_[i] + o_.torque_noise_Nm * gauss_(rng_);
+    const double applied =
+        command_[i] + (o_.compensate_gravity ? gravity_[i] : 0.0) + o_.torque_noise_Nm * gauss_(rng_);
     d_->qfrc_applied[i] = applied;
     state_.tau[i] = applied;
   }

@@ -44,6 +44,9 @@ struct SimulatedArmOptions {
   double payload_error_kg = 0.25;    // extra mass on the last link the controller does not know
   Eigen::Vector3d payload_offset_m{0.0, 0.0, 0.05};  // its centre of mass in the last link's frame
   double torque_noise_Nm = 0.02;     // per joint, per cycle
+  // Like a real Franka or KUKA the arm compensates gravity itself (with its nominal model); false:
+  // a driver that does not, whose controller must add g(q) to its torques.
+  bool compensate_gravity = true;
   std::uint64_t seed = 1;
   // Pose of the phantom frame in the robot base frame (phantom RAS -> base). Default: phantom
   // y (anterior) up along base z, head along base +x, origin 0.50 m in front of the base,
@@ -86,7 +89,7 @@ class SimulatedArm : public arm::Arm, public arm::ImageSource {
   arm::ForceTorque wrench() const override { return wrench_; }
   // Throws SafetyStop on a non-finite command (the arm keeps its last safe command: zero).
   void command(const arm::Vector7d& tau) override;
-  bool gravity_compensated() const override { return true; }
+  bool gravity_compensated() const override { return o_.compensate_gravity; }
   void wait_cycle() override;
   arm::UltrasoundStreamInfo stream_info() const override {
     return {o_.images, o_.image_rate_hz, o_.probe.width_px, o_.probe.height_px};
@@ -101,6 +104,8 @@ class SimulatedArm : public arm::Arm, public arm::ImageSource {
   const std::optional<SimulatedImage>& latest_image() const { return image_; }
   const SimulatedArmOptions& options() const { return o_; }
   const BModeSimulator* bmode() const { return bmode_.get(); }
+  // g(q) of the arm's own nominal model at the current state (what it adds when it compensates).
+  arm::Vector7d nominal_gravity() const { return Eigen::Map<const arm::Vector7d>(gravity_); }
 
  private:
   void sense();

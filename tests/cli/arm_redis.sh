@@ -177,6 +177,23 @@ h = s['holds'][0]
 assert 'watchdog' in h['reason'] and h['to_rest_ms'] is not None and h['to_rest_ms'] < 1000, h
 assert s['peak_force_N'] < 20.0, s" && pass || fail "SIGKILL: the arm is held: $(cat "$WORK/sim-kill.json")"
 
+# A driver that does not compensate gravity: the controller adds g(q) (--no-driver-gravity), and
+# a controller that would not is refused before anything moves (arm-sim's identity says so).
+start_arm_sim nograv --lockstep --no-images --no-gravity-compensation && pass || fail "arm-sim without gravity"
+"$E" "$PATH_JSON" --arm "$REDIS_URL" --lockstep --no-driver-gravity --no-images --record-rate 100 \
+  -o "$WORK/nograv.h5" --summary "$WORK/nograv.json" -q && pass || fail "scan adding gravity"
+expect_exit 2 "$WORK/never2.h5" "does not compensate gravity: give --no-driver-gravity" -- \
+  "$E" "$PATH_JSON" --arm "$REDIS_URL" --lockstep --no-images -o "$WORK/never2.h5"
+stop_arm_sim
+$PY - "$WORK/in.json" "$WORK/nograv.json" <<'PY' && pass || fail "gravity added by the controller: figures"
+import json, sys
+a, b = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+assert b["completed"], b["stop_reason"]
+for x, y in zip(a["position_error_mean_m"], b["position_error_mean_m"]):
+    assert y <= 1.5 * x + 1e-5, (a["position_error_mean_m"], b["position_error_mean_m"])
+assert b["peak_force_N"] < 20, b["peak_force_N"]
+PY
+
 # Refusals: exit 2 before anything moves.
 O="$WORK/never.h5"
 expect_exit 2 "$O" "a password on the command line" -- "$E" "$PATH_JSON" --arm "redis://:secret@127.0.0.1:$REDIS_PORT" -o "$O"
