@@ -114,11 +114,11 @@ void RedisLink::append(int argc, const char* const* argv, const std::size_t* len
   ++pending_;
 }
 
-void RedisLink::append(std::initializer_list<std::string> args) {
+void RedisLink::append(std::initializer_list<std::string_view> args) {
   const char* argv[16];
   std::size_t len[16];
   int n = 0;
-  for (const std::string& a : args) {
+  for (const std::string_view a : args) {
     if (n == 16) throw std::invalid_argument("RedisLink::append: more than 16 arguments");
     argv[n] = a.data();
     len[n] = a.size();
@@ -158,7 +158,7 @@ ReplyView RedisLink::element(std::size_t i, std::size_t j) const {
   return view_of(r->element[j]);
 }
 
-ReplyView RedisLink::command(std::initializer_list<std::string> args) {
+ReplyView RedisLink::command(std::initializer_list<std::string_view> args) {
   append(args);
   round_trip();
   return reply(0);

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 struct redisContext;
@@ -56,9 +57,10 @@ class RedisLink {
   RedisLink& operator=(const RedisLink&) = delete;
 
   void set_timeout(std::chrono::microseconds timeout);
-  // Queue a command (arguments as they go on the wire, binary-safe).
+  // Queue a command (arguments as they go on the wire, binary-safe). The views are copied into
+  // the output buffer at once: nothing is allocated for them (the driver's 1 kHz loop uses it).
   void append(int argc, const char* const* argv, const std::size_t* lengths);
-  void append(std::initializer_list<std::string> args);
+  void append(std::initializer_list<std::string_view> args);
   // Send everything queued and read one reply per command; error replies throw.
   void round_trip();
   std::size_t replies() const { return replies_.size(); }
@@ -66,7 +68,7 @@ class RedisLink {
   ReplyView reply(std::size_t i) const;
   ReplyView element(std::size_t i, std::size_t j) const;
   // One command, one reply (setup and tests; not for the cycle).
-  ReplyView command(std::initializer_list<std::string> args);
+  ReplyView command(std::initializer_list<std::string_view> args);
   const RedisEndpoint& endpoint() const { return endpoint_; }
 
  private:
