@@ -49,6 +49,9 @@ int main(int argc, char** argv) {
                        "radial: the edge along rays from the grown region's centre (a border echo's crest, else the half-level); "
                        "grown: the grown region as it is")
       ->capture_default_str()->check(CLI::IsMember({"radial", "grown"}));
+  cmd.cli().add_flag("--not-imaged-ok", options.not_imaged_ok,
+                     "A seed where the volume holds no ultrasound (the sweep did not image the lesion) is a result: "
+                     "the report says imaged: false, the mask is empty, the MPR shows the volume at the seed; exit 0");
   cmd.cli().add_option("--report", report, "Measurements JSON (- for stdout)");
   cmd.cli().add_option("--mpr", mpr, "PNG of three orthogonal slices with the contour");
 
@@ -74,7 +77,7 @@ int main(int argc, char** argv) {
     }
     const auto volume = robus::io::read_image_file(input);
     const auto seg = robus::volume::segment_lesion(volume, options);
-    if (seg.voxels == 0) throw robus::RuntimeFailure("segmentation is empty");
+    if (seg.imaged && seg.voxels == 0) throw robus::RuntimeFailure("segmentation is empty");
     robus::io::ImageFile mask = seg.grid;  // the ROI's grid: same spacing and axes as the volume
     mask.voxels = seg.mask;
     mask.fields.clear();
@@ -82,6 +85,10 @@ int main(int argc, char** argv) {
     mask.fields.emplace_back("RobusTool", robus::provenance().tool + " " + robus::provenance().version);
     robus::io::write_image_file(cmd.output(), mask, cmd.force());
     if (!mpr.empty()) robus::volume::write_mpr_png(mpr, volume, seg, options, cmd.force());
+    if (!seg.imaged)
+      robus::log::warn("the volume holds no ultrasound at the seed (", s[0], ", ", s[1], ", ", s[2],
+                       ") mm: the lesion was not imaged; the report says so");
+    else
     robus::log::info("lesion: ", seg.mask_volume_cm3, " cm3 (", seg.voxels, " voxels), bounding box ", seg.bbox_volume_cm3,
                      " cm3, equivalent diameter ", seg.equivalent_diameter_mm, " mm, centroid (", seg.centroid_mm[0], ", ",
                      seg.centroid_mm[1], ", ", seg.centroid_mm[2], ") mm",

@@ -28,7 +28,9 @@ struct CloudToMeshOptions {
   std::optional<Eigen::Vector3d> camera;  // default: the cloud's recorded viewpoint
   int depth = 9;                    // Poisson octree depth
   double density_quantile = 0.06;   // vertices below this density quantile are pruned
-  int threads = -1;                 // Open3D threads (-1 = all)
+  // Open3D threads of the Poisson solve: one gives the same mesh on every run (with more they
+  // differ run to run, and on 2 cores they are no faster: ../shared/NOTES.md).
+  int threads = 1;
   std::uint64_t seed = 1;           // RANSAC
 };
 

@@ -130,7 +130,8 @@ void roi_corners_mm(const LesionSegmentationOptions& o, Eigen::Vector3d* lo, Eig
 LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentationOptions& o);
 
 nlohmann::json LesionSegmentation::to_json() const {
-  return {{"voxels", voxels},
+  return {{"imaged", imaged},
+          {"voxels", voxels},
           {"mask_volume_cm3", mask_volume_cm3},
           {"bbox_volume_cm3", bbox_volume_cm3},
           {"bbox_extent_mm", {bbox_extent_mm[0], bbox_extent_mm[1], bbox_extent_mm[2]}},
@@ -175,7 +176,13 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
   if (sx < box[0] || sx > box[1] || sy < box[2] || sy > box[3] || sz < box[4] || sz > box[5])
     throw UsageError("--seed lies outside the --roi");
   const std::vector<float> sm = smooth(v, g, box, o.smoothing_sigma_mm);
-  if (sm[g.idx(sx, sy, sz)] < 0) throw UsageError("--seed lies in an empty part of the volume (no ultrasound there)");
+  if (sm[g.idx(sx, sy, sz)] < 0) {
+    if (!o.not_imaged_ok) throw UsageError("--seed lies in an empty part of the volume (no ultrasound there)");
+    s.imaged = false;
+    s.mask.assign(static_cast<std::size_t>(g.nx) * static_cast<std::size_t>(g.ny) * static_cast<std::size_t>(g.nz), 0);
+    s.centroid_mm = o.seed_mm;
+    return s;
+  }
   // Seed statistics: the mean within seed_radius_mm, against the ROI's median, decides whether
   // the lesion is brighter or darker than its surroundings.
   const Eigen::Vector3d seed_p = point_of(v, sx, sy, sz);

@@ -43,9 +43,14 @@ struct LesionSegmentationOptions {
   RadialBoundaryOptions radial;
   // Shell around the core where the surrounding tissue is measured (mm from the core).
   double shell_inner_mm = 2.0, shell_outer_mm = 6.0;
+  // A seed in an empty part of the volume (no ultrasound there: the sweep did not image the
+  // lesion) is a result, not an error: the segmentation comes back with imaged = false and an
+  // empty mask. A pipeline that compounds every sweep keeps going and its report says so.
+  bool not_imaged_ok = false;
 };
 
 struct LesionSegmentation {
+  bool imaged = true;                // false: the seed lies where the volume holds no ultrasound
   std::vector<std::uint8_t> mask;    // 1 inside, on `grid` (the ROI of the volume)
   io::ImageFile grid;                // geometry of the mask (voxels empty)
   std::size_t voxels = 0;
@@ -66,7 +71,8 @@ struct LesionSegmentation {
   nlohmann::json to_json() const;
 };
 
-// Throws InputError-like UsageError when the seed lies outside the volume or in an empty voxel.
+// Throws UsageError when the seed lies outside the volume or the ROI, or in an empty voxel
+// (unless options.not_imaged_ok: then the result has imaged = false, no voxels).
 LesionSegmentation segment_lesion(const io::ImageFile& volume, const LesionSegmentationOptions& options);
 
 // PNG of the three orthogonal slices through the centroid with the mask contour drawn.

@@ -1,7 +1,7 @@
 # segment-lesion on a generated volume (fixed seed): a 20 mm echogenic sphere in speckle.
 source "$(dirname "$0")/lib.sh"
 L="$BIN/segment-lesion"
-/usr/bin/python3 - "$WORK/v.mha" "$WORK/v16.mha" <<'PY'
+/usr/bin/python3 - "$WORK/v.mha" "$WORK/v16.mha" "$WORK/missed.mha" <<'PY'
 import sys, zlib, numpy as np
 rng = np.random.default_rng(4)
 n, sp = 100, 0.5
@@ -18,6 +18,9 @@ def write(path, data, etype):
     open(path, "wb").write(h.encode() + d)
 write(sys.argv[1], v, "MET_UCHAR")
 write(sys.argv[2], v.astype(np.uint16), "MET_USHORT")
+# A sweep that missed the lesion: the half of the volume that holds it carries no ultrasound (0).
+v[:, :, n // 2:] = 0
+write(sys.argv[3], v, "MET_UCHAR")
 PY
 "$L" "$WORK/v.mha" --seed 65,85,6 -o "$WORK/m.mha" --report "$WORK/r.json" --mpr "$WORK/mpr.png" -q && pass || fail "run"
 /usr/bin/python3 - "$WORK/r.json" "$WORK/mpr.png" "$WORK/m.mha" <<'PY' && pass || fail "figures"
@@ -42,4 +45,19 @@ expect_exit 2 "$WORK/o2.mha" "--seed: expected 3" -- "$L" "$WORK/v.mha" --seed 1
 expect_exit 2 "$WORK/o3.mha" "v16.mha: ElementType MET_USHORT is not supported" -- "$L" "$WORK/v16.mha" --seed 65,85,6 -o "$WORK/o3.mha"
 expect_exit 2 "$WORK/o4.mha" "--mpr must end in .png" -- "$L" "$WORK/v.mha" --seed 65,85,6 -o "$WORK/o4.mha" --mpr "$WORK/x.jpg"
 expect_exit 2 "$WORK/o5.mha" "--seed lies outside the --roi" -- "$L" "$WORK/v.mha" --seed 65,85,6 -o "$WORK/o5.mha" --roi 40,60,-20,50,70,-10
+# The seed where the volume holds no ultrasound: an error, unless the pipeline asks for the
+# result "not imaged" (report imaged: false, an empty mask, the MPR at the seed, exit 0).
+expect_exit 2 "$WORK/o6.mha" "empty part of the volume" -- "$L" "$WORK/missed.mha" --seed 65,85,6 -o "$WORK/o6.mha"
+"$L" "$WORK/missed.mha" --seed 65,85,6 --not-imaged-ok -o "$WORK/m0.mha" --report "$WORK/r0.json" --mpr "$WORK/mpr0.png" -q \
+  && pass || fail "--not-imaged-ok run"
+/usr/bin/python3 - "$WORK/r0.json" "$WORK/m0.mha" "$WORK/mpr0.png" <<'PY' && pass || fail "not imaged: report and mask"
+import json, sys, zlib, numpy as np
+r = json.load(open(sys.argv[1]))
+assert r["imaged"] is False and r["voxels"] == 0 and r["mask_volume_cm3"] == 0 and r["bbox_volume_cm3"] == 0, r
+b = open(sys.argv[2], "rb").read(); i = b.index(b"ElementDataFile = LOCAL\n") + 24
+m = np.frombuffer(zlib.decompress(b[i:]), np.uint8)
+assert m.size > 1000 and m.max() == 0
+import os; assert os.path.getsize(sys.argv[3]) > 1000
+PY
+python3 -c "import json,sys; assert json.load(open(sys.argv[1]))['imaged'] is True" "$WORK/r.json" && pass || fail "an imaged lesion's report says imaged"
 finish

@@ -1,0 +1,119 @@
+#!/usr/bin/env bash
+# Makefile.pipeline's dependency graph, with stand-in tools that write their outputs in an
+# instant: the session layout of docs/sessions.md, a finished session re-run does nothing,
+# touching the mesh re-plans without re-meshing, -j2 runs two seeds side by side into their own
+# directories with the files of one-at-a-time runs, and a failing stage leaves no output.
+source "$(dirname "$0")/lib.sh" "$@"
+
+# The stand-in: logs "tool first-positional seed" and writes every file named by an output option; scan-report
+# also writes SESSION_DIR/report.json, arm-sim its ready file. Every file holds the tool, the
+# seed and its arguments with the session root replaced, so two roots can be compared.
+FAKE=$WORK/bin
+mkdir -p "$FAKE"
+cat >"$FAKE/stand-in" <<'EOF'
+#!/usr/bin/env bash
+tool=$(basename "$0")
+seed=; prev=; outs=(); first=
+for a in "$@"; do
+  case "$prev" in
+    -o|--summary|--report|--map|--preview|--mesh|--mpr|--heatmap|--picture|--figure) outs+=("$a") ;;
+    --seed) seed=$a ;;
+  esac
+  [ -z "$first" ] && [ "${a#-}" = "$a" ] && first=$a
+  prev=$a
+done
+[ -n "${FAIL_TOOL:-}" ] && [ "$tool" = "$FAIL_TOOL" ] && { echo "$tool: failing on purpose" >&2; exit 1; }
+echo "$tool ${first##*/} $seed" >>"$STAND_IN_LOG"
+[ "$tool" = scan-report ] && outs+=("$first/report.json")
+body="$tool seed=$seed ${*//$STAND_IN_ROOT/ROOT}"
+for o in "${outs[@]}"; do
+  if [ "$tool" = arm-sim ]; then echo '{"igtl_port": 0}' >"$o"; else echo "$body" >"$o"; fi
+done
+[ "$tool" = arm-sim ] && exec sleep 30
+exit 0
+EOF
+chmod +x "$FAKE/stand-in"
+for t in phantom-sim cloud2mesh plan-sweep probe-ribs execute-scan trim-scan pod-extract compare-sessions \
+         sync-frames compound segment-lesion shadow-fraction rib-clearance scan-report dhash-compare \
+         record-freehand arm-sim; do
+  ln -s stand-in "$FAKE/$t"
+done
+
+run_make() {  # run_make ROOT [make arguments...]
+  local root=$1; shift
+  STAND_IN_ROOT=$root make -s -C "$SRC" -f Makefile.pipeline BIN="$FAKE" OUT="$root" "$@"
+}
+export STAND_IN_LOG=$WORK/log
+
+# 1. The demo: every file of the layout (docs/sessions.md) is made, each tool once per file set.
+D=$WORK/demo
+: >"$STAND_IN_LOG"
+run_make "$D" demo >"$WORK/demo.out" 2>&1 && pass || fail "demo with stand-ins: $(cat "$WORK/demo.out")"
+for f in replay/freehand.h5 replay/pod.h5 replay/pod.json replay/trimmed.h5 replay/trim.json replay/replay.h5 \
+         replay/replay.json replay/compare.json replay/compare.png replay/replay-tracked.h5 replay/replay-sync.json \
+         replay/replay-volume.mha replay/replay-compound.json replay/replay-lesion.mha replay/replay-lesion.json \
+         replay/replay-lesion.png replay/report.json replay/report.html \
+         autonomous/truth.json autonomous/skin.ply autonomous/cloud.pcd autonomous/mesh.ply autonomous/mesh-report.json \
+         autonomous/sagittal.json autonomous/sagittal.png autonomous/ribs.json autonomous/ribs.png \
+         autonomous/rib-error.json autonomous/under-rib.json autonomous/under-rib.png autonomous/soft-tissue.json \
+         autonomous/soft-tissue.png autonomous/scan-under-rib.h5 autonomous/scan-under-rib.json \
+         autonomous/scan-soft-tissue.h5 autonomous/scan-soft-tissue.json autonomous/shadow-under-rib.json \
+         autonomous/shadow-soft-tissue.json autonomous/soft-tissue-clearance.json \
+         autonomous/scan-under-rib-lesion.json autonomous/scan-soft-tissue-lesion.png \
+         autonomous/scan-soft-tissue-volume.mha autonomous/report.json autonomous/report.html \
+         extras/rib-error-paper.json extras/scan-redis-transverse.json extras/freehand-lesion.json extras/nwire.mha; do
+  [ -s "$D/$f" ] && pass || fail "demo did not make $f"
+done
+# The layout document lists every file the sessions hold.
+for f in $(cd "$D" && find replay autonomous -type f -printf "%f\n"); do
+  pattern=$(sed -E 's/^scan-(under-rib|soft-tissue)/scan-SWEEP/; s/^shadow-(under-rib|soft-tissue)/shadow-SWEEP/' <<<"$f")
+  grep -qF "\`$pattern\`" "$SRC/docs/sessions.md" && pass || fail "docs/sessions.md does not list $f"
+done
+[ "$(grep -c '^cloud2mesh' "$STAND_IN_LOG")" = 1 ] && pass || fail "cloud2mesh ran $(grep -c '^cloud2mesh' "$STAND_IN_LOG") times"
+[ "$(grep -c '^execute-scan' "$STAND_IN_LOG")" = 7 ] && pass \
+  || fail "execute-scan ran $(grep -c '^execute-scan' "$STAND_IN_LOG") times, expected 7 (replay, 2 sweeps, 4 in the extras)"
+grep -q "execute-scan.*--replay ROOT/replay/trimmed.h5" "$D/replay/replay.json" && pass || fail "the replay does not replay the trimmed exam"
+grep -q "seed=1" "$D/autonomous/scan-under-rib.json" && pass || fail "execute-scan without the session's seed"
+
+# 2. A finished session re-run does nothing: no tool runs, make -q agrees.
+: >"$STAND_IN_LOG"
+run_make "$D" demo >/dev/null 2>&1
+[ ! -s "$STAND_IN_LOG" ] && pass || fail "a finished demo re-ran: $(tr '\n' ' ' <"$STAND_IN_LOG")"
+run_make "$D" -q replay autonomous extras && pass || fail "make -q says the finished demo is out of date"
+
+# 3. Touching the mesh re-plans (and what follows), but does not re-mesh the cloud.
+sleep 1
+touch "$D/autonomous/mesh.ply"
+: >"$STAND_IN_LOG"
+run_make "$D" autonomous >/dev/null 2>&1 && pass || fail "autonomous after touching the mesh"
+grep -q '^plan-sweep' "$STAND_IN_LOG" && pass || fail "touching the mesh did not re-plan"
+grep -q '^probe-ribs' "$STAND_IN_LOG" && pass || fail "touching the mesh did not re-touch the ribs"
+! grep -q '^cloud2mesh\|^phantom-sim cloud' "$STAND_IN_LOG" && pass || fail "touching the mesh re-made the cloud or mesh: $(tr '\n' ' ' <"$STAND_IN_LOG")"
+! grep -q '^trim-scan\|^pod-extract' "$STAND_IN_LOG" && pass || fail "touching the mesh re-ran the replay session"
+
+# 4. Two seeds side by side (-j2) equal the same seeds one at a time; a second make does nothing.
+: >"$STAND_IN_LOG"
+run_make "$WORK/side" -j2 seeds SEEDS="1 2" >"$WORK/side.out" 2>&1 && pass || fail "seeds -j2: $(cat "$WORK/side.out")"
+run_make "$WORK/one" seeds SEEDS=1 >/dev/null 2>&1 && run_make "$WORK/one" seeds SEEDS=2 >/dev/null 2>&1 && pass \
+  || fail "seeds one at a time"
+diff -r "$WORK/side" "$WORK/one" >"$WORK/diff" && pass || fail "side-by-side seeds differ: $(head -5 "$WORK/diff")"
+grep -q "seed=2" "$WORK/side/seed-2/replay/freehand.h5" && grep -q "seed=1" "$WORK/side/seed-1/replay/freehand.h5" && pass \
+  || fail "the seed sessions do not carry their seeds"
+[ ! -e "$WORK/side/seed-1/extras" ] && pass || fail "seeds made the extras"
+: >"$STAND_IN_LOG"
+run_make "$WORK/side" -j2 seeds SEEDS="1 2" >/dev/null 2>&1
+[ ! -s "$STAND_IN_LOG" ] && pass || fail "a second seeds run re-ran: $(tr '\n' ' ' <"$STAND_IN_LOG")"
+
+# 5. A stage that fails leaves no output behind, and make stops with an error.
+FAIL_TOOL=trim-scan run_make "$WORK/fail" replay >/dev/null 2>&1 && fail "a failing trim-scan passed" || pass
+[ ! -e "$WORK/fail/replay/trimmed.h5" ] && [ ! -e "$WORK/fail/replay/replay.h5" ] && pass || fail "a failed stage left output"
+
+# 6. A lab's inputs: FREEHAND and CLOUD are linked in, the phantom's truth stages are left out.
+cp "$D/replay/freehand.h5" "$WORK/exam.h5"; cp "$D/autonomous/cloud.pcd" "$WORK/cloud.pcd"
+: >"$STAND_IN_LOG"
+run_make "$WORK/lab" replay autonomous FREEHAND="$WORK/exam.h5" CLOUD="$WORK/cloud.pcd" >"$WORK/lab.out" 2>&1 && pass \
+  || fail "a session from given inputs: $(cat "$WORK/lab.out")"
+[ -L "$WORK/lab/replay/freehand.h5" ] && [ -L "$WORK/lab/autonomous/cloud.pcd" ] && pass || fail "the given inputs are not linked"
+! grep -q '^phantom-sim' "$STAND_IN_LOG" && pass || fail "phantom-sim ran for a lab session: $(grep phantom-sim "$STAND_IN_LOG")"
+! grep -q -- "--truth" "$WORK/lab/autonomous/shadow-under-rib.json" && pass || fail "shadow-fraction compared with a truth that is not there"
+finish
