@@ -98,7 +98,9 @@ std::vector<int> hamming_matrix(const std::vector<Hash64>& hashes) {
 }
 
 cv::Mat render_heatmap(const std::vector<double>& matrix, std::size_t n,
-                       const std::vector<std::string>& labels, const std::string& title) {
+                       const std::vector<std::string>& labels, const std::string& title,
+                       const std::vector<std::string>& axis_labels) {
+  auto mark = [&](std::size_t i) { return i < axis_labels.size() ? axis_labels[i] : std::to_string(i); };
   const int cell = n <= 12 ? 72 : std::max(6, 864 / static_cast<int>(std::max<std::size_t>(n, 1)));
   const int margin_left = 60, margin_top = 60, legend = 140;
   const int side = cell * static_cast<int>(n);
@@ -131,10 +133,12 @@ cv::Mat render_heatmap(const std::vector<double>& matrix, std::size_t n,
       }
     }
     if (cell >= 14) {
-      const std::string k = std::to_string(i);
-      cv::putText(img, k, {margin_left - 24, margin_top + static_cast<int>(i) * cell + cell / 2 + 5},
+      const std::string k = mark(i);
+      // Index marks keep their historical place; named marks are right-aligned / centred.
+      const int kw = axis_labels.empty() ? 10 : cv::getTextSize(k, cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, nullptr).width;
+      cv::putText(img, k, {margin_left - 14 - kw, margin_top + static_cast<int>(i) * cell + cell / 2 + 5},
                   cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
-      cv::putText(img, k, {margin_left + static_cast<int>(i) * cell + cell / 2 - 5, margin_top - 8},
+      cv::putText(img, k, {margin_left + static_cast<int>(i) * cell + cell / 2 - kw / 2, margin_top - 8},
                   cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
     }
   }
@@ -149,7 +153,7 @@ cv::Mat render_heatmap(const std::vector<double>& matrix, std::size_t n,
   cv::putText(img, "0", {bx + 26, margin_top + side}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
   // Legend: index -> source (first 12).
   for (std::size_t i = 0; i < std::min<std::size_t>(n, 12); ++i) {
-    std::string l = std::to_string(i) + ": " + labels[i];
+    std::string l = mark(i) + ": " + labels[i];
     if (l.size() > 90) l = l.substr(0, 40) + "..." + l.substr(l.size() - 45);
     cv::putText(img, l, {10, margin_top + side + 36 + 22 * static_cast<int>(i)}, cv::FONT_HERSHEY_SIMPLEX,
                 0.42, {0, 0, 0}, 1, cv::LINE_AA);

@@ -34,7 +34,10 @@ std::vector<Hash64> hash_sources(const std::vector<ImageSource>& sources, int th
 std::vector<int> hamming_matrix(const std::vector<Hash64>& hashes);
 
 // A colour picture of a distance matrix with its values and labels (the paper's Fig. "dhash").
+// Rows and columns are marked by their index, or by `axis_labels` (short names such as "F1")
+// when given; the legend below lists "mark: label" for the first 12.
 cv::Mat render_heatmap(const std::vector<double>& matrix, std::size_t n,
-                       const std::vector<std::string>& labels, const std::string& title);
+                       const std::vector<std::string>& labels, const std::string& title,
+                       const std::vector<std::string>& axis_labels = {});
 
 }  // namespace robus::image
