@@ -129,6 +129,7 @@ int main(int argc, char** argv) {
                                "'pancreas transverse'), t=SECONDS or frame=INDEX (FIRST's ultrasound frames)")
       ->required()
       ->expected(1)
+      ->allow_extra_args(false)
       ->take_all();
   cmd.add_output("Result JSON (schemas/compare-sessions.schema.json; - for stdout)", false, "-");
   cli.add_option("--figure", o.figure, "PNG of the paper's figure: the 2 x n images and the normalised matrix");
@@ -145,6 +146,7 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 100.0));
   cli.add_option("--normalize-by", o.normalize_by, "The two images whose distance normalises (default F1 F2)")
-      ->expected(2);
+      ->expected(2)
+      ->allow_extra_args(false);
   return cmd.main(argc, argv, [&] { run(cmd, o); });
 }

@@ -135,6 +135,11 @@ for k, red in enumerate(r["reductions"]):   # n > 2: the nearest non-matching S 
     assert red["opposite"]["bits"] == min(row[3 + j] for j in range(3) if j != k), red
 PY
 
+# Options before the positionals: --at and --normalize-by take only their own values.
+"$C" --at "pancreas transverse" --at "liver sagittal" --normalize-by F1 F2 "$WORK/f1.h5" "$WORK/f2.h5" -o - -q > "$WORK/first.json" \
+  && $PY -c "import json, sys; a, b = json.load(open(sys.argv[1])), json.load(open(sys.argv[2])); assert a['hamming'] == b['hamming'] and a['views'] == b['views']" "$WORK/c.json" "$WORK/first.json" \
+  && pass || fail "options first"
+
 # Bad input: exit 2, the message names the file and the problem, no output (JSON nor figure).
 $BIN/phantom-sim freehand --time-scale 0.05 --no-images -q -o "$WORK/noimg.h5" && pass || fail "exam without images"
 cp "$WORK/f2.h5" "$WORK/nopose.h5"
