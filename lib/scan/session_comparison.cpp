@@ -306,6 +306,10 @@ SessionComparison compare_sessions(const io::Session& first, const std::string& 
         ++v.first_candidates;
         for (std::size_t j = 0; j < sp.frames.size(); ++j) {
           if (!sp.candidate(j)) continue;
+          // d >= |dp|: a pair already this far in position cannot be strictly closer.
+          if (found && (fp.frames[i].position - sp.frames[j].position).squaredNorm() >=
+                           v.distance.metric_m * v.distance.metric_m)
+            continue;
           const PoseDistance d = pose_distance(fp.frames[i], sp.frames[j], rho);
           // Strictly smaller: ties keep the lowest FIRST index, then the lowest SECOND index.
           if (!found || d.metric_m < v.distance.metric_m) {
