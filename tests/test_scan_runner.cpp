@@ -138,6 +138,43 @@ TEST(ScanRunner, FollowsAPlannedStretchWithinThePapersErrorBudget) {
   EXPECT_LT(r.session.wrench->force.back().norm(), 1.0);
 }
 
+// The recording holds the projected errors themselves (commands position_error, orientation_error,
+// force_error): recorded every cycle, the mean of their absolute values is the summary's mean.
+TEST(ScanRunner, RecordsTheProjectedErrorsItsSummaryAverages) {
+  scan::ScanConfig config = bench::default_bench_scan_config();
+  config.record_rate_hz = 1000.0;  // every cycle of the 1 kHz simulated arm
+  const auto ref = scan::read_path_reference(kExcerpt, config.safety.force_cap_N);
+  const auto r = run(config, ref);
+  ASSERT_TRUE(r.completed) << r.stop_reason;
+  ASSERT_TRUE(r.session.commands);
+  const auto& ch = r.session.commands->channels;
+  struct Case {
+    const char* channel;
+    const scan::AxisStatistics& stats;
+  };
+  for (const Case& c : {Case{"position_error", r.position_error_m}, Case{"orientation_error", r.orientation_error_deg},
+                        Case{"force_error", r.force_error_N}}) {
+    ASSERT_TRUE(ch.count(c.channel)) << c.channel;
+    const Eigen::MatrixXd& m = ch.at(c.channel);
+    ASSERT_EQ(m.cols(), 3);
+    ASSERT_EQ(static_cast<std::size_t>(m.rows()), r.session.commands->t.size());
+    for (int k = 0; k < 3; ++k) {
+      double sum = 0.0;
+      std::size_t n = 0;
+      for (Eigen::Index i = 0; i < m.rows(); ++i)
+        if (std::isfinite(m(i, k))) {
+          sum += std::abs(m(i, k));
+          ++n;
+        }
+      EXPECT_EQ(n, c.stats.samples) << c.channel << " axis " << k;
+      ASSERT_GT(n, 1000u);
+      EXPECT_NEAR(sum / n, c.stats.mean[k], 1e-6 * std::max(1.0, c.stats.mean[k]) + 1e-7) << c.channel << " axis " << k;
+    }
+    // Outside the follow phase the channel is NaN (the first recorded cycle is the bias phase).
+    EXPECT_TRUE(std::isnan(m(0, 0))) << c.channel;
+  }
+}
+
 TEST(ScanRunner, AFrozenForceSensorStopsTheArmAndTheRecordingSurvives) {
   scan::ScanConfig config = bench::default_bench_scan_config();
   bench::SimulatedBenchConfig faulty;

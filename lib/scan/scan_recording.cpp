@@ -56,7 +56,8 @@ int record_every_cycles(double record_rate_hz, double dt) {
 void Recorder::reserve(const RecordingCapacity& capacity) {
   const std::size_t n = capacity.rows;
   for (auto* v : {&t, &phase, &alpha}) v->reserve(n);
-  for (auto* v : {&pos, &force, &torque, &des_pos, &ref_pos, &des_force, &normal}) v->reserve(3 * n);
+  for (auto* v : {&pos, &force, &torque, &des_pos, &ref_pos, &des_force, &normal, &pos_err, &ori_err, &force_err})
+    v->reserve(3 * n);
   for (auto* v : {&quat, &des_quat}) v->reserve(4 * n);
   for (auto* v : {&q, &dq, &tau, &cmd_tau}) v->reserve(7 * n);
   image_t.reserve(capacity.frames);
@@ -66,7 +67,8 @@ void Recorder::reserve(const RecordingCapacity& capacity) {
 void Recorder::add_cycle(double time, const control::RobotData& data, const Vector3d& f_s, const Vector3d& t_s,
                          const arm::JointState& js, const Vector7d& tau_cmd, const control::TaskGoal& goal,
                          const ReferenceSample& ref, const Vector3d& desired_force, const Vector3d& n_b,
-                         double phase_value, double alpha_value, const PhantomFrame& f) {
+                         double phase_value, double alpha_value, const PhantomFrame& f,
+                         const TrackingErrors& errors) {
   t.push_back(time);
   put3(pos, f.P * data.position);
   putq(quat, f.R_pb * data.rotation);
@@ -83,6 +85,9 @@ void Recorder::add_cycle(double time, const control::RobotData& data, const Vect
   put3(normal, f.R_pb * n_b);
   phase.push_back(phase_value);
   alpha.push_back(alpha_value);
+  put3(pos_err, errors.position_m);
+  put3(ori_err, errors.orientation_deg);
+  put3(force_err, errors.force_N);
 }
 
 void Recorder::add_image(const arm::UltrasoundFrame& frame) {
@@ -150,6 +155,17 @@ io::CommandStream command_stream(const Recorder& r) {
   cmd.units["phase"] = "0 bias 1 move 2 approach 3 force-ramp 4 follow 5 release 6 retract 7 done";
   cmd.channels["alpha"] = as_matrix(r.alpha, 1);
   cmd.units["alpha"] = "force modulation blend";
+  // The projected errors that the summary's means and p95 are taken of (lib/scan/tracking_statistics.h).
+  cmd.channels["position_error"] = as_matrix(r.pos_err, 3);
+  cmd.units["position_error"] =
+      "m, phantom axes, motion-space projected position error, signed; NaN outside the follow phase";
+  cmd.channels["orientation_error"] = as_matrix(r.ori_err, 3);
+  cmd.units["orientation_error"] =
+      "deg, phantom axes, motion-space orientation error, signed; NaN outside the follow phase";
+  cmd.channels["force_error"] = as_matrix(r.force_err, 3);
+  cmd.units["force_error"] =
+      "N, phantom axes, force-space error against the desired force, signed; NaN outside the follow phase "
+      "or out of contact";
   return cmd;
 }
 

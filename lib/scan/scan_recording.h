@@ -18,6 +18,7 @@
 #include "scan/reference_trajectory.h"
 #include "scan/scan_config.h"
 #include "scan/scan_runner.h"
+#include "scan/tracking_statistics.h"
 
 namespace robus::scan {
 
@@ -45,7 +46,7 @@ int record_every_cycles(double record_rate_hz, double dt);
 // Columns of the recording (phantom frame), row-major, appended per recorded cycle.
 struct Recorder {
   std::vector<double> t, pos, quat, force, torque, q, dq, tau, cmd_tau, des_pos, des_quat, ref_pos, des_force, normal,
-      phase, alpha;
+      phase, alpha, pos_err, ori_err, force_err;
   std::vector<double> image_t;
   std::vector<std::uint8_t> pixels;
   int width = 0, height = 0;
@@ -55,11 +56,13 @@ struct Recorder {
   void reserve(const RecordingCapacity& capacity);
   // One recorded cycle. data: the task state; f_s, t_s: sensed force (bias removed) and torque
   // on the tissue, base frame; tau: the commanded torque; goal: the law's goal after the
-  // generators; desired_force: F_d after modulation (base); n_b: the contact normal (base).
+  // generators; desired_force: F_d after modulation (base); n_b: the contact normal (base);
+  // errors: the cycle's projected tracking errors (TrackingErrors::none() outside the follow
+  // phase), recorded as they are (NaN where there is none).
   void add_cycle(double t, const control::RobotData& data, const Eigen::Vector3d& f_s, const Eigen::Vector3d& t_s,
                  const arm::JointState& js, const control::Vector7d& tau, const control::TaskGoal& goal,
                  const ReferenceSample& ref, const Eigen::Vector3d& desired_force, const Eigen::Vector3d& n_b,
-                 double phase, double alpha, const PhantomFrame& frame);
+                 double phase, double alpha, const PhantomFrame& frame, const TrackingErrors& errors);
   // The arm's newest frame, if it is new: the first one fixes the image geometry, frames of
   // another size are skipped.
   void add_image(const arm::UltrasoundFrame& frame);

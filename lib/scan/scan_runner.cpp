@@ -52,7 +52,7 @@ class ScanLoop {
   bool step_motion(const PhaseCommand& command, double t);
   void step_force(double force_N, double t);
   void step_recording(double t, const Vector3d& f_s, const Vector3d& t_s, const arm::JointState& js,
-                      const ShapedTorque& tau, const control::ControlOutput& out);
+                      const ShapedTorque& tau, const control::ControlOutput& out, const TrackingErrors& errors);
   Eigen::Isometry3d probe_in_base() const;
   std::optional<ScanStop> check_image_stream(double t);
   void report_progress(const std::function<void(const ScanProgress&)>& progress, double t, const Vector3d& f_s);
@@ -153,10 +153,13 @@ std::optional<ScanStop> ScanLoop::cycle(const std::function<void(const ScanProgr
   const MotionStatus motion{motion_done, (data_.position - command.target_p).norm(), ts.velocity.head<3>().norm()};
   if (auto stop = phases_.complete(sensing, motion)) return stop;
   // --- statistics, recording ----------------------------------------------------------------------
-  if (phases_.phase() == ScanPhase::kFollow)
-    stats_.add(data_, drives_.spec, phases_.reference(), f_s, out.desired_force, phases_.normal_b(), frame_,
-               lim_.force_cap_N);
-  step_recording(t, f_s, t_s, js, tau, out);
+  TrackingErrors errors = TrackingErrors::none();
+  if (phases_.phase() == ScanPhase::kFollow) {
+    errors = tracking_errors(data_, drives_.spec, phases_.reference(), f_s, out.desired_force, phases_.normal_b(),
+                             frame_, lim_.force_cap_N);
+    stats_.add(errors);
+  }
+  step_recording(t, f_s, t_s, js, tau, out, errors);
   // --- command, advance -----------------------------------------------------------------------------
   try {
     arm_.command(tau.torque);
@@ -227,10 +230,11 @@ void ScanLoop::step_force(double force_N, double t) {
 }
 
 void ScanLoop::step_recording(double t, const Vector3d& f_s, const Vector3d& t_s, const arm::JointState& js,
-                              const ShapedTorque& tau, const control::ControlOutput& out) {
+                              const ShapedTorque& tau, const control::ControlOutput& out,
+                              const TrackingErrors& errors) {
   if (cycle_ % record_every_ == 0) {
     rec_.add_cycle(t, data_, f_s, t_s, js, tau.torque, goal_, phases_.reference(), out.desired_force,
-                   phases_.normal_b(), static_cast<double>(phases_.phase()), out.alpha, frame_);
+                   phases_.normal_b(), static_cast<double>(phases_.phase()), out.alpha, frame_, errors);
     if (observer_) observer_->on_sample(t, probe_in_base());
   }
   if (!images_ || !images_->latest(frame_buffer_)) return;

@@ -13,24 +13,32 @@ void TrackingStatistics::reserve(std::size_t n) {
     for (auto* v : {&err_pos_[i], &err_ori_[i], &err_force_[i], &err_nominal_[i]}) v->reserve(n);
 }
 
-void TrackingStatistics::add(const control::RobotData& data, const control::TaskSpecification& spec,
-                             const ReferenceSample& ref, const Vector3d& f_s, const Vector3d& desired_force,
-                             const Vector3d& n_b, const PhantomFrame& frame, double force_cap_N) {
-  const Vector3d e_p = frame.R_pb * (spec.omega_m.topLeftCorner<3, 3>() * (data.position - frame.B * ref.position));
-  const Vector3d e_r =
-      frame.R_pb * control::rotation_error(data.rotation, frame.R_bp * ref.orientation.toRotationMatrix());
-  for (int i = 0; i < 3; ++i) {
-    err_pos_[i].push_back(static_cast<float>(std::abs(e_p[i])));
-    err_ori_[i].push_back(static_cast<float>(std::abs(e_r[i]) * 180.0 / M_PI));
-  }
-  if (spec.in_contact && ref.contact) {
+TrackingErrors tracking_errors(const control::RobotData& data, const control::TaskSpecification& spec,
+                               const ReferenceSample& ref, const Vector3d& f_s, const Vector3d& desired_force,
+                               const Vector3d& n_b, const PhantomFrame& frame, double force_cap_N) {
+  TrackingErrors e;
+  e.position_m = frame.R_pb * (spec.omega_m.topLeftCorner<3, 3>() * (data.position - frame.B * ref.position));
+  e.orientation_deg =
+      frame.R_pb * control::rotation_error(data.rotation, frame.R_bp * ref.orientation.toRotationMatrix()) *
+      (180.0 / M_PI);
+  e.in_contact = spec.in_contact && ref.contact;
+  if (e.in_contact) {
     const Matrix3d of = spec.omega_f.topLeftCorner<3, 3>();
-    const Vector3d e_f = frame.R_pb * (of * (f_s - desired_force));
-    const Vector3d e_n = frame.R_pb * (of * (f_s - std::min(ref.force_N, force_cap_N) * n_b));
-    for (int i = 0; i < 3; ++i) {
-      err_force_[i].push_back(static_cast<float>(std::abs(e_f[i])));
-      err_nominal_[i].push_back(static_cast<float>(std::abs(e_n[i])));
-    }
+    e.force_N = frame.R_pb * (of * (f_s - desired_force));
+    e.force_nominal_N = frame.R_pb * (of * (f_s - std::min(ref.force_N, force_cap_N) * n_b));
+  }
+  return e;
+}
+
+void TrackingStatistics::add(const TrackingErrors& e) {
+  for (int i = 0; i < 3; ++i) {
+    err_pos_[i].push_back(static_cast<float>(std::abs(e.position_m[i])));
+    err_ori_[i].push_back(static_cast<float>(std::abs(e.orientation_deg[i])));
+  }
+  if (!e.in_contact) return;
+  for (int i = 0; i < 3; ++i) {
+    err_force_[i].push_back(static_cast<float>(std::abs(e.force_N[i])));
+    err_nominal_[i].push_back(static_cast<float>(std::abs(e.force_nominal_N[i])));
   }
 }
 

@@ -7,6 +7,7 @@
 //
 // The samples are floats, reserved for the reference's duration before the loop starts, so
 // that the cycle allocates nothing.
+#include <cmath>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -25,16 +26,34 @@ struct AxisStatistics {
   std::size_t samples = 0;
 };
 
+// The projected errors of one follow cycle, phantom axes, signed: the motion-space position
+// error (m) and orientation error (deg); the force-space error against the law's desired force
+// and against the reference's nominal force (capped), N, when both the scan and the reference
+// are in contact (in_contact false and the force errors NaN otherwise).
+struct TrackingErrors {
+  Eigen::Vector3d position_m = Eigen::Vector3d::Constant(NAN);
+  Eigen::Vector3d orientation_deg = Eigen::Vector3d::Constant(NAN);
+  Eigen::Vector3d force_N = Eigen::Vector3d::Constant(NAN);
+  Eigen::Vector3d force_nominal_N = Eigen::Vector3d::Constant(NAN);
+  bool in_contact = false;
+  // All NaN: the value recorded outside the follow phase.
+  static TrackingErrors none() { return TrackingErrors{}; }
+};
+
+// The errors of one cycle: the task state `data`, the task specification, the reference sample,
+// the sensed force f_s and the law's desired force (base frame), the contact normal n_b (base),
+// the force cap.
+TrackingErrors tracking_errors(const control::RobotData& data, const control::TaskSpecification& spec,
+                               const ReferenceSample& ref, const Eigen::Vector3d& f_s,
+                               const Eigen::Vector3d& desired_force, const Eigen::Vector3d& n_b,
+                               const PhantomFrame& frame, double force_cap_N);
+
 class TrackingStatistics {
  public:
   // Room for `samples` follow cycles per series.
   void reserve(std::size_t samples);
-  // One follow cycle: the task state `data`, the task specification, the reference sample, the
-  // sensed force f_s and the law's desired force (base frame), the contact normal n_b (base),
-  // the force cap.
-  void add(const control::RobotData& data, const control::TaskSpecification& spec, const ReferenceSample& ref,
-           const Eigen::Vector3d& f_s, const Eigen::Vector3d& desired_force, const Eigen::Vector3d& n_b,
-           const PhantomFrame& frame, double force_cap_N);
+  // One follow cycle's errors (tracking_errors()); the force errors count only in contact.
+  void add(const TrackingErrors& errors);
   // Mean and p95 of each series (reorders the samples).
   void finish(AxisStatistics& position_m, AxisStatistics& orientation_deg, AxisStatistics& force_N,
               AxisStatistics& force_nominal_N);
