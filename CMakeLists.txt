@@ -119,6 +119,18 @@ robus_layer(record PUBLIC io PRIVATE core image arm robus_opencv ZLIB::ZLIB Thre
             ${OPENIGTLINK_LIBRARY} ${HIREDIS_LIBRARY})
 robus_layer(scan PUBLIC arm control image io ribs robot PRIVATE core force mesh plan volume)
 robus_layer(sim PUBLIC arm io robot robus_opencv PRIVATE core image mesh ${MUJOCO_LIBRARY})
+# The report page's script and style, compiled in (lib/report/page.js, page.css).
+set(ROBUS_REPORT_ASSETS "")
+foreach(asset js css)
+  set(out ${CMAKE_BINARY_DIR}/generated/robus_report_page_${asset}.cpp)
+  add_custom_command(OUTPUT ${out}
+    COMMAND ${CMAKE_COMMAND} -DINPUT=${CMAKE_SOURCE_DIR}/lib/report/page.${asset} -DOUT=${out}
+            -DNAME=report_page_${asset} -P ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake
+    DEPENDS ${CMAKE_SOURCE_DIR}/lib/report/page.${asset} ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake
+    COMMENT "Embedding the report page's ${asset}")
+  list(APPEND ROBUS_REPORT_ASSETS ${out})
+endforeach()
+robus_layer(report SOURCES ${ROBUS_REPORT_ASSETS} PUBLIC io nlohmann_json::nlohmann_json Eigen3::Eigen PRIVATE core)
 robus_layer(bench PUBLIC arm record robot sai scan sim PRIVATE core robus_opencv Threads::Threads)
 
 # Every layer, for the tests and benchmarks.

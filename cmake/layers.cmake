@@ -2,7 +2,7 @@
 # (docs/architecture.md shows it as a picture). cmake/check_layers.cmake enforces it on every
 # `#include "LAYER/..."` in lib/, at configure time and as the ctest test layers.check.
 # A layer's build target links only layers listed here.
-set(ROBUS_LAYERS core io image force mesh robot plan control arm sai ribs volume record scan sim bench)
+set(ROBUS_LAYERS core io image force mesh robot plan control arm sai ribs volume record scan sim bench report)
 
 set(ROBUS_LAYER_ALLOWED_core    "")
 set(ROBUS_LAYER_ALLOWED_io      core)
@@ -23,3 +23,5 @@ set(ROBUS_LAYER_ALLOWED_sim     core io image mesh robot arm)
 # The simulated bench composes the simulator with the scan and record layers for the tools, and
 # opens the arm a tool names (the bench or a SAI driver over Redis).
 set(ROBUS_LAYER_ALLOWED_bench   core io image force mesh robot plan control arm sai ribs volume record scan sim)
+# The scan report reads a session directory's files (JSON, HDF5, PLY, PNG) through io only.
+set(ROBUS_LAYER_ALLOWED_report  core io)

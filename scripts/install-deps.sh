@@ -23,6 +23,8 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   # reference implementations and fixture scripts (Debian's python3, not a virtualenv's)
   python3 python3-numpy python3-pil python3-h5py
+  # scan-report's page test and screenshots (headless)
+  chromium
 )
 
 missing=()
