@@ -123,10 +123,8 @@ nlohmann::json trim_report(double full_s, double trimmed_s, double full_m, doubl
           {"provenance", prov("trim-scan")}};
 }
 
-// A 1x1 PNG (a valid file for the data URI).
-const std::string kPng = std::string("\x89PNG\r\n\x1a\n\0\0\0\rIHDR\0\0\0\1\0\0\0\1\x08\x06\0\0\0\x1f\x15\xc4\x89", 33) +
-                         std::string("\0\0\0\rIDATx\x9c" "c\xf8\x0f\0\0\x01\x01\0\x05\x18\xd8N", 25) +
-                         std::string("\0\0\0\0IEND\xae" "B`\x82", 12);
+// A PNG signature and some bytes: what the page embeds as a data URI (it does not decode it).
+const std::string kPng = std::string("\x89PNG\r\n\x1a\n", 8) + "fixture";
 
 const nlohmann::json* find(const nlohmann::json& report, const std::string& name, const std::string& subject,
                            const std::string& component = "") {
@@ -236,8 +234,8 @@ TEST(ScanReport, APartialSessionNamesWhatIsMissing) {
   for (const auto& m : r.json["missing"])
     EXPECT_EQ(m["make_command"], "make -f Makefile.pipeline " + (dir / m["file"].get<std::string>()).string());
   // The page says so in every section that lacks its input, and still has every section.
-  EXPECT_NE(r.html.find("<b>missing:</b> <code>pod.h5</code>"), std::string::npos);
-  EXPECT_NE(r.html.find("belongs to the autonomous session"), std::string::npos);
+  EXPECT_NE(r.html.find("<li><code>pod.h5</code> &mdash; "), std::string::npos);
+  EXPECT_NE(r.html.find("<b>not in this session:</b> the patient mesh"), std::string::npos);
   for (const auto& id : report::section_ids())
     EXPECT_NE(r.html.find("id=\"" + id + "\""), std::string::npos) << id;
   EXPECT_NE(find(r.json, "force_error_mean_N", "replay", "y"), nullptr);

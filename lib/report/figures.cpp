@@ -1,5 +1,6 @@
 #include "report/figures.h"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <tuple>
@@ -227,6 +228,15 @@ std::vector<Figure> extract_figures(const SessionInputs& in) {
   rib_figures(in, c);
   lesion_figures(in, c);
   dhash_figures(in, c);
+  // Grouped by what they are of, in the page's order (stable: the order inside a group stays).
+  auto rank = [](const std::string& subject) {
+    static const char* const order[] = {"freehand", "replay", "ribs", "under-rib", "soft-tissue"};
+    for (int i = 0; i < 5; ++i)
+      if (subject == order[i]) return i;
+    return 5;
+  };
+  std::stable_sort(figures.begin(), figures.end(),
+                   [&](const Figure& a, const Figure& b) { return rank(a.subject) < rank(b.subject); });
   // dHash views carry the paper's value in compare.json (or by plane): put it on the figure.
   if (const nlohmann::json* cmp = in.doc("compare.json")) {
     const auto views = compare_views(*cmp);

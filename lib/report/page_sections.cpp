@@ -30,23 +30,25 @@ std::string open_section(const std::string& id, const std::string& title, const 
   return s;
 }
 
-// The "missing" box of the files among `names` that the session lacks.
+// The "missing" box of the files among `names` that the session lacks (one box, a line per file).
 std::string missing_box(const SessionInventory& inv, const std::vector<std::string>& names) {
-  std::string s;
-  for (const MissingFile& m : inv.missing_of(names)) {
-    s += "<div class=\"missing\"><b>missing:</b> " + code(m.file.name) + " &mdash; " + escape_html(m.file.stage) +
-         ". Made by " + code(m.file.made_by) + "; make it with " + code(m.make_command);
+  const auto missing = inv.missing_of(names);
+  if (missing.empty()) return "";
+  std::string s = "<div class=\"missing\"><b>missing:</b><ul>";
+  for (const MissingFile& m : missing) {
+    s += "<li>" + code(m.file.name) + " &mdash; " + escape_html(m.file.stage) + "; made by " + code(m.file.made_by) +
+         ": " + code(m.make_command);
     if (m.file.phantom_only) s += " (phantom sessions only)";
-    s += "</div>";
+    s += "</li>";
   }
-  return s;
+  return s + "</ul></div>";
 }
 
 // The box for a section whose whole experiment is not in this directory.
 std::string absent_experiment_box(const std::string& experiment, const std::string& what) {
-  return "<div class=\"missing\"><b>missing:</b> " + escape_html(what) + " belongs to the " + experiment +
-         " session, which has no file in this directory (" + code("make -f Makefile.pipeline " + experiment) +
-         " makes one; docs/sessions.md).</div>";
+  return "<div class=\"missing\"><b>not in this session:</b> " + escape_html(what) + " (part of the " + experiment +
+         " experiment, whose session directory is another one: " + code("make -f Makefile.pipeline " + experiment) +
+         ", docs/sessions.md).</div>";
 }
 
 std::string decimation_note(const Plot& p) {
@@ -61,7 +63,8 @@ std::string chart_html(PageContext& c, const std::string& section, const Plot& p
   nlohmann::json j = plot_json(p);
   j["section"] = section;
   c.display["plots"].push_back(j);
-  return render_svg(p.chart) + decimation_note(p);
+  return render_svg(p.chart) + decimation_note(p) +
+         (p.note.empty() ? "" : "<p class=\"note\">" + escape_html(p.note) + "</p>");
 }
 
 const Figure* find_figure(const std::vector<Figure>& figs, const std::string& name, const std::string& subject,
@@ -109,6 +112,15 @@ std::string axis_table(const std::vector<Figure>& figs, const std::string& subje
     s += paper + "</tr>";
   }
   return s + "</table>";
+}
+
+std::string subject_title(const std::string& subject) {
+  if (subject == "freehand") return "Freehand exam: POD of the contact forces, trim to a survey reference";
+  if (subject == "replay") return "Robotic replay of the trimmed exam";
+  if (subject == "ribs") return "Rib delineation by touch";
+  if (subject == "under-rib") return "Autonomous rib boundary sweep (under-rib)";
+  if (subject == "soft-tissue") return "Autonomous soft-tissue sweep";
+  return "dHash comparison: " + escape_html(subject);
 }
 
 bool experiment_present(const SessionInventory& inv, const std::string& experiment) {
@@ -181,7 +193,7 @@ std::string section_figures(PageContext& c) {
     const Figure& f = figs[i];
     if (f.subject != subject) {
       subject = f.subject;
-      s += "<tr class=\"grp\"><td colspan=\"6\">" + escape_html(subject) + "</td></tr>";
+      s += "<tr class=\"grp\"><td colspan=\"6\">" + subject_title(subject) + "</td></tr>";
     }
     // x, y, z of one figure in one row.
     std::size_t n = 1;
@@ -292,7 +304,6 @@ std::string section_ribs(PageContext& c) {
                                "The stiffness of every touch along the sagittal sweep's lateral paths and the rib "
                                "boundary found from them (probe-ribs).");
   if (!inv.autonomous) return s + absent_experiment_box("autonomous", "the rib delineation") + "</section>";
-  if (inv.has("ribs.png")) s += png_img(inv.path("ribs.png"), "stiffness map with the rib boundary", "wide");
   std::string kv;
   auto add = [&kv](const std::string& k, const std::string& v) { kv += "<div>" + k + "</div><div>" + v + "</div>"; };
   if (const nlohmann::json* r = c.in.doc("ribs.json")) {
@@ -308,7 +319,10 @@ std::string section_ribs(PageContext& c) {
                                       fmt(1000.0 * e->value("max_abs_error_m", NAN), 2) + " mm over " +
                                       std::to_string(e->value("boundary_point_count", 0)) +
                                       " boundary points (the paper gives no number)");
-  if (!kv.empty()) s += "<div class=\"kv\" style=\"margin-top:8px\">" + kv + "</div>";
+  s += "<div class=\"side\">";
+  if (inv.has("ribs.png")) s += png_img(inv.path("ribs.png"), "stiffness map with the rib boundary");
+  if (!kv.empty()) s += "<div class=\"kv\">" + kv + "</div>";
+  s += "</div>";
   return s + missing_box(inv, {"ribs.png", "ribs.json", "rib-error.json"}) + "</section>";
 }
 
@@ -372,7 +386,8 @@ std::string section_volumes(PageContext& c) {
     const std::string experiment = v.subject == "replay" ? "replay" : "autonomous";
     if (!experiment_present(inv, experiment)) continue;
     body += "<div class=\"sweep\"><h3>" + escape_html(v.title) + "</h3>";
-    if (inv.has(v.picture)) body += png_img(inv.path(v.picture), v.title + ": MPR slices with the lesion contour", "wide");
+    body += "<div class=\"side\">";
+    if (inv.has(v.picture)) body += png_img(inv.path(v.picture), v.title + ": MPR slices with the lesion contour");
     if (c.in.doc(v.report)) {
       body += "<table><tr><th>measure</th><th>this volume</th><th>paper</th></tr>";
       for (const char* name : {"lesion_volume_cm3", "lesion_mask_volume_cm3", "lesion_equivalent_diameter_mm"}) {
@@ -385,7 +400,7 @@ std::string section_volumes(PageContext& c) {
       }
       body += "</table>";
     }
-    body += missing_box(inv, {v.report, v.picture}) + "</div>";
+    body += "</div>" + missing_box(inv, {v.report, v.picture}) + "</div>";
   }
   if (!inv.replay) body += absent_experiment_box("replay", "the replay's volume");
   if (!inv.autonomous) body += absent_experiment_box("autonomous", "the sweeps' volumes");

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "core/errors.h"
 #include "io/hdf5_util.h"
@@ -123,6 +124,20 @@ Plot exam_force_plot(const io::Session& exam, const std::string& title, std::siz
   std::vector<double> f(w.size());
   for (std::size_t i = 0; i < f.size(); ++i) f[i] = w.force[i].norm();
   add_series(p, "|F| expert", "#9467bd", w.t, f, max_points);
+  if (f.size() > 1000) {
+    std::vector<double> sorted = f;
+    const std::size_t k = static_cast<std::size_t>(0.999 * static_cast<double>(sorted.size()));
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k), sorted.end());
+    const double p999 = sorted[k], peak = *std::max_element(f.begin(), f.end());
+    if (p999 > 0 && peak > 2.0 * p999) {
+      p.chart.y_max = 1.5 * p999;
+      const auto above = std::count_if(f.begin(), f.end(), [&](double x) { return x > p.chart.y_max; });
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "y axis clipped at %.1f N: %ld samples above it, the largest %.0f N.",
+                    p.chart.y_max, static_cast<long>(above), peak);
+      p.note = buf;
+    }
+  }
   return p;
 }
 

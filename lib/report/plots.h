@@ -13,6 +13,7 @@ struct Plot {
   Chart chart;
   std::size_t samples = 0;  // samples of the longest series before decimation
   std::size_t shown = 0;    // points of the longest series drawn
+  std::string note;         // e.g. what the y axis clips
 };
 
 // Colours of the phantom axes x, y, z and of three more series.
@@ -30,8 +31,8 @@ std::vector<Plot> tracking_plots(const io::Session& scan, std::size_t max_points
 // Force profile of a scan: |F| sensed and |F_d| desired (commands desired_force) over time.
 Plot scan_force_plot(const io::Session& scan, const std::string& title, std::size_t max_points);
 
-// Force profile of an exam (a session's wrench): |F| and its component along the mean
-// direction of the contact forces.
+// Force profile of an exam (a session's wrench): |F|. Single-sample spikes far above the rest
+// (more than twice the 99.9th percentile) are clipped by the y axis, and the note says so.
 Plot exam_force_plot(const io::Session& exam, const std::string& title, std::size_t max_points);
 
 nlohmann::json plot_json(const Plot& plot);  // {title, samples, shown}

@@ -92,9 +92,8 @@ std::string render_svg(const Chart& c) {
       << "\" text-anchor=\"middle\">no samples</text></svg>";
     return o.str();
   }
-  if (c.zero_line && !c.log_y) {
-    yr.add(0.0);
-  }
+  if (c.zero_line && !c.log_y) yr.add(0.0);
+  if (std::isfinite(c.y_max) && !c.log_y && c.y_max > yr.lo) yr.hi = std::min(yr.hi, c.y_max);
   if (xr.hi - xr.lo < 1e-9) xr.hi = xr.lo + 1.0;
   if (yr.hi - yr.lo < 1e-12) {
     yr.lo -= 0.5;
@@ -141,7 +140,11 @@ std::string render_svg(const Chart& c) {
     << escape_html(c.x_label) << "</text>";
   o << "<text class=\"al\" transform=\"translate(14," << top + ph / 2 << ") rotate(-90)\" text-anchor=\"middle\">"
     << escape_html(c.y_label) << "</text>";
-  // Series: one path each, M at every restart after a gap.
+  // Series: one path each, M at every restart after a gap; clipped to the plot area.
+  static int clip_count = 0;
+  const std::string clip = "clip" + std::to_string(++clip_count);
+  o << "<clipPath id=\"" << clip << "\"><rect x=\"" << left << "\" y=\"" << top << "\" width=\"" << pw
+    << "\" height=\"" << ph << "\"/></clipPath><g clip-path=\"url(#" << clip << ")\">";
   for (const auto& s : c.series) {
     o << "<path class=\"ln\" stroke=\"" << escape_html(s.color) << "\" d=\"";
     bool pen = false;
@@ -156,6 +159,7 @@ std::string render_svg(const Chart& c) {
     }
     o << "\"/>";
   }
+  o << "</g>";
   // Legend, top right.
   double lx = left + pw - 10;
   for (auto it = c.series.rbegin(); it != c.series.rend(); ++it) {

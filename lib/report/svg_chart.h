@@ -1,6 +1,7 @@
 #pragma once
 // Line charts as inline SVG: axes with round ticks, grid, a legend, one polyline per series
 // (NaN breaks the line), linear or logarithmic y.
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -18,6 +19,7 @@ struct Chart {
   std::string y_label;
   bool log_y = false;
   bool zero_line = false;  // draw y = 0 (signed errors)
+  double y_max = NAN;      // when finite: the top of the y axis; the lines are clipped there
   std::vector<ChartSeries> series;
   int width = 1100, height = 230;
 };

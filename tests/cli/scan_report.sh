@@ -72,7 +72,7 @@ missing = {m["file"] for m in r["missing"]}
 assert {"trimmed.h5", "trim.json", "replay.h5", "replay.json", "compare.json"} <= missing, missing
 assert r["display"]["plots"] and all(p["shown"] <= 1500 for p in r["display"]["plots"]), r["display"]
 PY
-grep -q '<b>missing:</b> <code>replay.h5</code>' "$WORK/p.html" && pass || fail "the page says replay.h5 is missing"
+grep -q '<li><code>replay.h5</code> &mdash; ' "$WORK/p.html" && pass || fail "the page says replay.h5 is missing"
 
 # --- the pages in headless Chromium ------------------------------------------------------------------
 check_page() {  # check_page PAGE.html NAME WANT_VIEW
