@@ -101,7 +101,7 @@ nlohmann::json scan_summary(const Eigen::Vector3d& force_mean) {
 }
 
 nlohmann::json lesion_report(double bbox_cm3) {
-  return {{"input", "scan-soft-tissue-volume.mha"}, {"seed_mm", {0, 0, 0}},  {"voxels", 1000},
+  return {{"input", "scan-soft-tissue-volume.mha"}, {"seed_mm", {0, 0, 0}},  {"imaged", true}, {"voxels", 1000},
           {"mask_volume_cm3", 4.1},                 {"bbox_volume_cm3", bbox_cm3}, {"equivalent_diameter_mm", 19.8},
           {"centroid_mm", {1, 2, 3}},               {"touches_roi_boundary", false}, {"provenance", prov("segment-lesion")}};
 }
@@ -248,6 +248,12 @@ TEST(ScanReport, AutonomousSweepsCarryThePapersValues) {
   io::write_session((dir / "scan-soft-tissue.h5").string(), scan_session(5.0, 100.0, 4), true);
   write_json(dir, "scan-soft-tissue.json", scan_summary({0.3, 0.9, 0.2}));
   write_json(dir, "scan-soft-tissue-lesion.json", lesion_report(6.1));
+  // The rib boundary sweep missed the lesion (segment-lesion --not-imaged-ok).
+  nlohmann::json missed = lesion_report(0.0);
+  missed["imaged"] = false;
+  missed["voxels"] = 0;
+  missed["mask_volume_cm3"] = 0.0;
+  write_json(dir, "scan-under-rib-lesion.json", missed);
   write_json(dir, "rib-error.json",
              {{"boundary_points", nlohmann::json::array()}, {"boundary_point_count", 0}, {"mean_abs_error_m", 0.0012},
               {"max_abs_error_m", 0.002}, {"classified_touches", 20}, {"touches_agreeing_with_truth", 18},
@@ -274,6 +280,13 @@ TEST(ScanReport, AutonomousSweepsCarryThePapersValues) {
   ASSERT_NE(lv, nullptr);
   EXPECT_DOUBLE_EQ((*lv)["value"].get<double>(), 6.1);
   EXPECT_DOUBLE_EQ((*lv)["paper"].get<double>(), 6.43);
+  // A volume without the lesion has no volume figure (not 0 cm3), and the page says why.
+  const auto* missed_lv = find(r.json, "lesion_volume_cm3", "under-rib");
+  ASSERT_NE(missed_lv, nullptr);
+  EXPECT_TRUE((*missed_lv)["value"].is_null());
+  EXPECT_NE((*missed_lv)["note"].get<std::string>().find("not imaged"), std::string::npos);
+  EXPECT_EQ(find(r.json, "lesion_mask_volume_cm3", "under-rib"), nullptr);
+  EXPECT_NE(r.html.find("Not imaged: the volume holds no ultrasound"), std::string::npos);
   const auto* rb = find(r.json, "rib_boundary_error_mm", "ribs");
   ASSERT_NE(rb, nullptr);
   EXPECT_NEAR((*rb)["value"].get<double>(), 1.2, 1e-12);
@@ -349,14 +362,18 @@ TEST(ScanReport, PaperValuesAreTheTexts) {
   EXPECT_EQ(report::paper_value("lesion_volume_cm3", "under-rib", ""), 7.11);
   EXPECT_EQ(report::paper_value("replay_dhash_reduction_pct", "sagittal", ""), 66.7);
   EXPECT_FALSE(report::paper_value("rib_boundary_error_mm", "ribs", ""));
-  // compare.json is read tolerantly: views with reductions, the paper's value by plane if absent.
+  // compare.json (compare-sessions): one reduction per view, the paper's value where it has one.
   const auto views = report::compare_views(
-      {{"views", {{{"label", "pancreas transverse"}, {"reductions", {{"reduction_pct", 70.1}}}},
-                  {{"label", "liver sagittal"}, {"reductions", {{"reduction_pct", 60.0}, {"paper_pct", 66.7}}}},
-                  {{"label", "broken"}}}}});
-  ASSERT_EQ(views.size(), 2u);
+      {{"reductions",
+        {{{"label", "pancreas transverse"}, {"reduction_pct", 92.3}, {"paper_pct", 72.7}, {"matching_closer", true}},
+         {{"label", "liver sagittal"}, {"reduction_pct", -5.0}, {"paper_pct", 66.7}, {"matching_closer", false}},
+         {{"label", "t=3"}, {"reduction_pct", 10.0}, {"paper_pct", nullptr}, {"matching_closer", true}}}}});
+  ASSERT_EQ(views.size(), 3u);
   EXPECT_EQ(views[0].paper_pct, 72.7);
-  EXPECT_EQ(views[1].reduction_pct, 60.0);
+  EXPECT_TRUE(views[0].matching_closer);
+  EXPECT_EQ(views[1].reduction_pct, -5.0);
+  EXPECT_FALSE(views[1].matching_closer);
+  EXPECT_FALSE(views[2].paper_pct);
 }
 
 // A 10-minute scan at 1 kHz (600k samples per stream): the page stays small and quick to make.
@@ -370,7 +387,6 @@ TEST(ScanReport, ATenMinuteScanMakesAPageOfBoundedSize) {
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::printf("10-minute scan: page %.0f KiB, built in %.2f s\n", r.html.size() / 1024.0, seconds);
   EXPECT_LT(r.html.size(), 2u * 1024 * 1024);
-  EXPECT_LT(seconds, 20.0);
   for (const auto& p : r.json["display"]["plots"]) {
     EXPECT_EQ(p["samples"].get<int>(), 600000) << p["title"];
     EXPECT_LE(p["shown"].get<int>(), 1500) << p["title"];

@@ -155,6 +155,11 @@ void lesion_figures(const SessionInputs& in, Collector& c) {
   for (const Volume& v : volumes()) {
     const nlohmann::json* l = in.doc(v.report);
     if (!l) continue;
+    if (!l->value("imaged", true)) {  // segment-lesion --not-imaged-ok: no ultrasound at the seed
+      c.add("lesion_volume_cm3", v.subject, "", NAN, "cm3", v.report,
+            "not imaged: the volume holds no ultrasound at the lesion's seed (the sweep missed it)");
+      continue;
+    }
     c.add("lesion_volume_cm3", v.subject, "", Collector::number(*l, "bbox_volume_cm3"), "cm3", v.report,
           "minimum bounding box of the segmented lesion (the paper's measure)");
     c.add("lesion_mask_volume_cm3", v.subject, "", Collector::number(*l, "mask_volume_cm3"), "cm3", v.report);
@@ -194,26 +199,18 @@ std::optional<double> paper_value(const std::string& name, const std::string& su
 }
 
 std::vector<CompareView> compare_views(const nlohmann::json& cmp) {
+  // compare-sessions' document (schemas/compare-sessions.schema.json, validated on reading):
+  // one entry of `reductions` per view, with the paper's value where the view is the paper's.
   std::vector<CompareView> out;
-  const auto views = cmp.find("views");
-  if (views == cmp.end() || !views->is_array()) return out;
-  for (const auto& v : *views) {
-    if (!v.is_object()) continue;
+  const auto reductions = cmp.find("reductions");
+  if (reductions == cmp.end() || !reductions->is_array()) return out;
+  for (const auto& r : *reductions) {
     CompareView cv;
-    cv.label = v.value("label", v.value("name", std::string("view ") + std::to_string(out.size() + 1)));
-    const nlohmann::json* red = nullptr;
-    for (const char* key : {"reductions", "reduction"})
-      if (v.contains(key) && v[key].is_object()) red = &v[key];
-    if (!red) red = &v;
-    const auto pct = red->find("reduction_pct");
-    if (pct == red->end() || !pct->is_number()) continue;
-    cv.reduction_pct = pct->get<double>();
-    const auto paper = red->find("paper_pct");
-    if (paper != red->end() && paper->is_number()) cv.paper_pct = paper->get<double>();
-    // Labels like "pancreas transverse" name the paper's view by their plane.
-    for (const char* plane : {"transverse", "sagittal"})
-      if (cv.label.find(plane) != std::string::npos && !cv.paper_pct)
-        cv.paper_pct = paper_value("replay_dhash_reduction_pct", plane, "");
+    cv.label = r.value("label", std::string("view ") + std::to_string(out.size() + 1));
+    cv.reduction_pct = r.value("reduction_pct", NAN);
+    const auto paper = r.find("paper_pct");
+    if (paper != r.end() && paper->is_number()) cv.paper_pct = paper->get<double>();
+    cv.matching_closer = r.value("matching_closer", false);
     out.push_back(cv);
   }
   return out;

@@ -34,6 +34,7 @@ struct CompareView {
   std::string label;
   double reduction_pct = 0.0;
   std::optional<double> paper_pct;
+  bool matching_closer = false;   // the matching image is nearer than the opposite one
 };
 std::vector<CompareView> compare_views(const nlohmann::json& compare);
 

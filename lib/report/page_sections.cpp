@@ -388,7 +388,11 @@ std::string section_volumes(PageContext& c) {
     body += "<div class=\"sweep\"><h3>" + escape_html(v.title) + "</h3>";
     body += "<div class=\"side\">";
     if (inv.has(v.picture)) body += png_img(inv.path(v.picture), v.title + ": MPR slices with the lesion contour");
-    if (c.in.doc(v.report)) {
+    const nlohmann::json* lesion = c.in.doc(v.report);
+    if (lesion && !lesion->value("imaged", true)) {
+      body += "<p class=\"note\">Not imaged: the volume holds no ultrasound at the lesion's seed, so this sweep did "
+              "not see the lesion (segment-lesion --not-imaged-ok); the slices show the volume at the seed.</p>";
+    } else if (lesion) {
       body += "<table><tr><th>measure</th><th>this volume</th><th>paper</th></tr>";
       for (const char* name : {"lesion_volume_cm3", "lesion_mask_volume_cm3", "lesion_equivalent_diameter_mm"}) {
         const Figure* f = find_figure(c.figures, name, v.subject, "");
@@ -418,12 +422,14 @@ std::string section_dhash(PageContext& c) {
   if (const nlohmann::json* cmp = c.in.doc("compare.json")) {
     const auto views = compare_views(*cmp);
     if (views.empty()) {
-      s += "<p class=\"note\">compare.json has no views with a reduction_pct.</p>";
+      s += "<p class=\"note\">compare.json has no reductions.</p>";
     } else {
-      s += "<table><tr><th>view</th><th>reduction of the distance (%)</th><th>paper (%)</th></tr>";
+      s += "<table><tr><th>view</th><th>matching image closer</th><th>reduction of the distance (%)</th>"
+           "<th>paper (%)</th></tr>";
       for (const auto& v : views)
-        s += "<tr><td>" + escape_html(v.label) + "</td><td class=\"num\">" + fmt(v.reduction_pct, 1) +
-             "</td><td class=\"num\">" + (v.paper_pct ? fmt(*v.paper_pct, 1) : std::string("&mdash;")) + "</td></tr>";
+        s += "<tr><td>" + escape_html(v.label) + "</td><td>" + (v.matching_closer ? "yes" : "<b>no</b>") +
+             "</td><td class=\"num\">" + fmt(v.reduction_pct, 1) + "</td><td class=\"num\">" +
+             (v.paper_pct ? fmt(*v.paper_pct, 1) : std::string("&mdash;")) + "</td></tr>";
       s += "</table>";
     }
   }

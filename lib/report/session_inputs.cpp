@@ -54,7 +54,8 @@ std::string schema_of(const std::string& name) {
       {"sagittal.json", "path"},           {"under-rib.json", "path"},
       {"soft-tissue.json", "path"},        {"ribs.json", "ribs"},
       {"rib-error.json", "rib-error"},     {"soft-tissue-clearance.json", "rib-clearance"},
-      {"shadow-under-rib.json", "shadow-report"}, {"shadow-soft-tissue.json", "shadow-report"}};
+      {"shadow-under-rib.json", "shadow-report"}, {"shadow-soft-tissue.json", "shadow-report"},
+      {"compare.json", "compare-sessions"}};
   const auto it = fixed.find(name);
   if (it != fixed.end()) return it->second;
   if (ends_with(name, "-lesion.json")) return "segment-lesion-report";

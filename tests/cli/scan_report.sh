@@ -23,7 +23,7 @@ cp "$SRC/docs/lesion-mpr.png" "$A/scan-soft-tissue-lesion.png"
 $PY - "$A/scan-soft-tissue-lesion.json" <<'PY'
 import json, sys
 prov = {"tool": "segment-lesion", "version": "0", "command_line": "fixture", "created_utc": "2026-01-01T00:00:00Z"}
-json.dump({"input": "v.mha", "seed_mm": [0, 0, 0], "voxels": 900, "mask_volume_cm3": 3.9, "bbox_volume_cm3": 6.2,
+json.dump({"input": "v.mha", "seed_mm": [0, 0, 0], "imaged": True, "voxels": 900, "mask_volume_cm3": 3.9, "bbox_volume_cm3": 6.2,
            "equivalent_diameter_mm": 19.5, "centroid_mm": [0, 0, 0], "touches_roi_boundary": False, "provenance": prov},
           open(sys.argv[1], "w"))
 PY
@@ -59,6 +59,9 @@ P="$WORK/replay"
 mkdir -p "$P"
 cp "$EX/session_small.h5" "$P/freehand.h5"
 "$BIN/pod-extract" "$P/freehand.h5" -o "$P/pod.h5" --summary "$P/pod.json" -q && pass || fail "pod-extract"
+# compare-sessions' own output (the exam against itself: every matching image at distance 0).
+"$BIN/compare-sessions" "$P/freehand.h5" "$P/freehand.h5" --at frame=0 --at frame=5 -o "$P/compare.json" \
+  --figure "$P/compare.png" -q && pass || fail "compare-sessions"
 err=$("$R" "$P" -o "$WORK/p.html" --json "$WORK/p.json" 2>&1 >/dev/null) && pass || fail "a partial session exits 0: $err"
 grep -q "missing replay.h5" <<<"$err" && grep -q "make -f Makefile.pipeline $P/trim.json" <<<"$err" && pass \
   || fail "stderr names the missing files and how to make them: $err"
@@ -69,7 +72,11 @@ r = json.load(open(sys.argv[1]))
 fig = {(f["name"], f["subject"], f["component"]): f for f in r["figures"]}
 assert fig[("sigma_mean_N", "freehand", "sigma1")]["paper"] == 13.90
 missing = {m["file"] for m in r["missing"]}
-assert {"trimmed.h5", "trim.json", "replay.h5", "replay.json", "compare.json"} <= missing, missing
+assert {"trimmed.h5", "trim.json", "replay.h5", "replay.json"} <= missing, missing
+assert "compare.json" not in missing
+red = [f for f in r["figures"] if f["name"] == "replay_dhash_reduction_pct"]
+assert [f["subject"] for f in red] == ["frame=0", "frame=5"] and all(f["value"] == 100.0 for f in red), red
+assert all(f["paper"] is None for f in red), red
 assert r["display"]["plots"] and all(p["shown"] <= 1500 for p in r["display"]["plots"]), r["display"]
 PY
 grep -q '<li><code>replay.h5</code> &mdash; ' "$WORK/p.html" && pass || fail "the page says replay.h5 is missing"
