@@ -218,7 +218,8 @@ TEST(ScanReport, FiguresAreTheSessionsOwnBesideThePapers) {
 }
 
 TEST(ScanReport, APartialSessionNamesWhatIsMissing) {
-  const fs::path dir = test::scratch_dir("report") / "replay-only";
+  const fs::path out = test::scratch_dir("report") / "partial";
+  const fs::path dir = out / "replay";   // a session of Makefile.pipeline: OUT/replay
   fs::create_directories(dir);
   io::write_session((dir / "replay.h5").string(), scan_session(4.0, 100.0, 3), true);
   write_json(dir, "replay.json", scan_summary({0.1, 0.2, 0.3}));
@@ -232,7 +233,16 @@ TEST(ScanReport, APartialSessionNamesWhatIsMissing) {
   // Only the replay experiment's files: the autonomous session is another directory.
   EXPECT_EQ(std::find(missing.begin(), missing.end(), "mesh.ply"), missing.end());
   for (const auto& m : r.json["missing"])
-    EXPECT_EQ(m["make_command"], "make -f Makefile.pipeline " + (dir / m["file"].get<std::string>()).string());
+    EXPECT_EQ(m["make_command"],
+              "make -f Makefile.pipeline OUT=" + out.string() + " " + (dir / m["file"].get<std::string>()).string());
+  // A directory that is not a session of Makefile.pipeline gets the tool that makes the file.
+  const fs::path lab = test::scratch_dir("report") / "lab-exam-3";
+  fs::create_directories(lab);
+  fs::copy_file(dir / "replay.h5", lab / "replay.h5", fs::copy_options::overwrite_existing);
+  fs::copy_file(dir / "replay.json", lab / "replay.json", fs::copy_options::overwrite_existing);
+  for (const auto& m : build(lab).json["missing"]) {
+    if (m["file"] == "trim.json") EXPECT_EQ(m["make_command"], "trim-scan freehand.h5 --report");
+  }
   // The page says so in every section that lacks its input, and still has every section.
   EXPECT_NE(r.html.find("<li><code>pod.h5</code> &mdash; "), std::string::npos);
   EXPECT_NE(r.html.find("<b>not in this session:</b> the patient mesh"), std::string::npos);

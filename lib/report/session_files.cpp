@@ -83,10 +83,18 @@ SessionInventory take_inventory(const std::string& dir) {
   if (inv.present.empty())
     throw InputError(dir, "holds no file of a robus session (docs/sessions.md: e.g. freehand.h5, replay.h5, "
                           "mesh.ply, scan-soft-tissue.h5)");
+  // A session of Makefile.pipeline is OUT/replay or OUT/autonomous: its missing files are make
+  // targets with that OUT. Any other directory gets the tool that makes the file.
+  const fs::path session = fs::path(dir).lexically_normal();
+  const fs::path leaf = session.filename().empty() ? session.parent_path().filename() : session.filename();
+  const fs::path out = session.filename().empty() ? session.parent_path().parent_path() : session.parent_path();
+  const bool make_session = leaf == "replay" || leaf == "autonomous";
   for (const auto& f : layout_files()) {
     if (inv.has(f.name)) continue;
     if ((f.experiment == "replay" && !inv.replay) || (f.experiment == "autonomous" && !inv.autonomous)) continue;
-    inv.missing.push_back({f, "make -f Makefile.pipeline " + inv.path(f.name)});
+    const std::string out_dir = out.empty() ? "." : out.string();
+    inv.missing.push_back({f, make_session ? "make -f Makefile.pipeline OUT=" + out_dir + " " + inv.path(f.name)
+                                           : std::string(f.made_by)});
   }
   return inv;
 }

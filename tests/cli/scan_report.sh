@@ -63,7 +63,7 @@ cp "$EX/session_small.h5" "$P/freehand.h5"
 "$BIN/compare-sessions" "$P/freehand.h5" "$P/freehand.h5" --at frame=0 --at frame=5 -o "$P/compare.json" \
   --figure "$P/compare.png" -q && pass || fail "compare-sessions"
 err=$("$R" "$P" -o "$WORK/p.html" --json "$WORK/p.json" 2>&1 >/dev/null) && pass || fail "a partial session exits 0: $err"
-grep -q "missing replay.h5" <<<"$err" && grep -q "make -f Makefile.pipeline $P/trim.json" <<<"$err" && pass \
+grep -q "missing replay.h5" <<<"$err" && grep -qF "make -f Makefile.pipeline OUT=$WORK $P/trim.json" <<<"$err" && pass \
   || fail "stderr names the missing files and how to make them: $err"
 [ ! -e "$P/report.json" ] && [ -f "$WORK/p.json" ] && pass || fail "--json puts report.json elsewhere"
 $PY - "$WORK/p.json" <<'PY' && pass || fail "replay figures"
