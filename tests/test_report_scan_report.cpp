@@ -241,7 +241,9 @@ TEST(ScanReport, APartialSessionNamesWhatIsMissing) {
   fs::copy_file(dir / "replay.h5", lab / "replay.h5", fs::copy_options::overwrite_existing);
   fs::copy_file(dir / "replay.json", lab / "replay.json", fs::copy_options::overwrite_existing);
   for (const auto& m : build(lab).json["missing"]) {
-    if (m["file"] == "trim.json") EXPECT_EQ(m["make_command"], "trim-scan freehand.h5 --report");
+    if (m["file"] == "trim.json") {
+      EXPECT_EQ(m["make_command"], "trim-scan freehand.h5 --report");
+    }
   }
   // The page says so in every section that lacks its input, and still has every section.
   EXPECT_NE(r.html.find("<li><code>pod.h5</code> &mdash; "), std::string::npos);
