@@ -19,7 +19,8 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 CONFIG QUIET)
 find_package(HDF5 REQUIRED COMPONENTS C CXX)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+# calib3d and aruco (contrib, in Debian's libopencv-dev): the vision layer's stereo calibration.
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d aruco)
 find_package(ZLIB REQUIRED)
 find_package(Open3D REQUIRED)
 # Debian's mujoco::mujoco target names a missing include directory (/usr/include/libqhull_r):
@@ -108,6 +109,7 @@ robus_layer(io SOURCES ${ROBUS_SCHEMA_CPP} PUBLIC core robus_hdf5 Eigen3::Eigen 
 robus_layer(image PUBLIC robus_opencv nlohmann_json::nlohmann_json PRIVATE core io)
 robus_layer(force PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE core io)
 robus_layer(mesh PUBLIC io PRIVATE core Open3D::Open3D)
+robus_layer(vision PUBLIC io robus_opencv nlohmann_json::nlohmann_json Eigen3::Eigen PRIVATE core)
 robus_layer(robot SOURCES ${ROBUS_ROBOT_CPP} PUBLIC Eigen3::Eigen PRIVATE core ${MUJOCO_LIBRARY} ${URDFDOM_MODEL_LIBRARY})
 robus_layer(plan PUBLIC io mesh robus_opencv PRIVATE core)
 robus_layer(control PUBLIC robot PRIVATE core ${MUJOCO_LIBRARY})

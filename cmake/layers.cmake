@@ -2,13 +2,15 @@
 # (docs/architecture.md shows it as a picture). cmake/check_layers.cmake enforces it on every
 # `#include "LAYER/..."` in lib/, at configure time and as the ctest test layers.check.
 # A layer's build target links only layers listed here.
-set(ROBUS_LAYERS core io image force mesh robot plan control arm sai ribs volume record scan sim bench)
+set(ROBUS_LAYERS core io image force mesh vision robot plan control arm sai ribs volume record scan sim bench)
 
 set(ROBUS_LAYER_ALLOWED_core    "")
 set(ROBUS_LAYER_ALLOWED_io      core)
 set(ROBUS_LAYER_ALLOWED_image   core io)
 set(ROBUS_LAYER_ALLOWED_force   core io)
 set(ROBUS_LAYER_ALLOWED_mesh    core io)
+# Stereo calibration and matching (OpenCV), camera-to-robot registration.
+set(ROBUS_LAYER_ALLOWED_vision  core io mesh)
 set(ROBUS_LAYER_ALLOWED_robot   core)
 set(ROBUS_LAYER_ALLOWED_plan    core io mesh)
 set(ROBUS_LAYER_ALLOWED_control core force robot)

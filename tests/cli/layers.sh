@@ -23,7 +23,7 @@ grep -q 'lib/control/robot_model.h: #include "sim/phantom.h"  (layer control may
 grep -q 'lib/scan/scan_runner.cpp: #include "bench/simulated_bench.h"' <<<"$out" && pass \
   || fail "the message does not name the scan layer's wrong include: $out"
 # A folder of lib/ that is no layer is refused too (a new folder must take its place in the table).
-mkdir -p "$WORK/tree/lib/vision" && touch "$WORK/tree/lib/vision/x.h"
+mkdir -p "$WORK/tree/lib/gadget" && touch "$WORK/tree/lib/gadget/x.h"
 out=$(cmake -DROOT="$WORK/tree" -P "$WORK/tree/cmake/check_layers.cmake" 2>&1)
-grep -q 'lib/vision/ is not a layer' <<<"$out" && pass || fail "an unknown folder passed: $out"
+grep -q 'lib/gadget/ is not a layer' <<<"$out" && pass || fail "an unknown folder passed: $out"
 finish
