@@ -94,6 +94,32 @@ int main(int argc, char** argv) {
   cloud->add_option("--height", cam_h, "Camera height in pixels")->capture_default_str()->check(CLI::Range(16, 4096));
   cloud->add_flag("--ascii", ascii, "Write ASCII instead of binary");
 
+  // stereo-pair
+  auto* pair = cli.add_subcommand("stereo-pair",
+      "What a passive stereo rig sees: textured left (-o) and right (--right) colour images (.png) of the bench, "
+      "and the rig's truth (--rig JSON: intrinsics, distortion, R, T, the left camera's pose; stereo-cloud reads it)");
+  std::string right_path, rig_path;
+  double baseline = 0.06, k1 = -0.05, k2 = 0.01, pixel_noise = 1.5, focal = 0.0;
+  pair->add_option("--right", right_path, "Right image (.png)")->required();
+  pair->add_option("--rig", rig_path, "The rig's truth (JSON, schemas/stereo-rig.schema.json)")->required();
+  pair->add_option("--camera", camera, "Left camera position X,Y,Z (m, phantom frame)")->delimiter(',');
+  pair->add_option("--look-at", look_at, "Point the left camera looks at X,Y,Z (m)")->delimiter(',');
+  pair->add_option("--width", cam_w, "Image width in pixels")->capture_default_str()->check(CLI::Range(16, 4096));
+  pair->add_option("--height", cam_h, "Image height in pixels")->capture_default_str()->check(CLI::Range(16, 4096));
+  pair->add_option("--focal", focal, "Focal length, px (default: from a 69 deg horizontal field of view)");
+  pair->add_option("--baseline", baseline, "Baseline, m")->capture_default_str()->check(CLI::Range(0.005, 1.0));
+  pair->add_option("--k1", k1, "Radial distortion k1 of both cameras")->capture_default_str();
+  pair->add_option("--k2", k2, "Radial distortion k2 of both cameras")->capture_default_str();
+  pair->add_option("--noise", pixel_noise, "Pixel noise, grey levels (std)")->capture_default_str()->check(CLI::Range(0.0, 50.0));
+
+  // stereo-error
+  auto* serr = cli.add_subcommand("stereo-error",
+      "Error of a stereo cloud (left camera frame; a dense PCD/PLY, e.g. stereo-cloud --dense) against the true skin "
+      "of the rig's scene (JSON: mean, p95 along the rays)");
+  std::string serr_cloud;
+  serr->add_option("CLOUD", serr_cloud, "Cloud in the left camera's frame")->required();
+  serr->add_option("--rig", rig_path, "The rig's truth (stereo-pair --rig)")->required();
+
   // truth
   auto* truth = cli.add_subcommand("truth", "Ground truth JSON: rib boundary, lesions, organs, stiffness field");
   std::string mesh_path;
@@ -156,6 +182,53 @@ int main(int argc, char** argv) {
       pc.comment = "robus phantom-sim cloud; " + provenance().to_json().dump();
       io::write_point_cloud(cmd.output(), pc, !ascii, cmd.force());
       log::info("wrote ", pc.size(), " points to ", cmd.output());
+    } else if (pair->parsed()) {
+      if (file_extension(cmd.output()) != "png" || file_extension(right_path) != "png")
+        throw UsageError("stereo-pair: -o and --right must be .png");
+      if (file_extension(rig_path) != "json") throw UsageError(rig_path + ": --rig must be .json");
+      check_output_writable(right_path, cmd.force());
+      check_output_writable(rig_path, cmd.force());
+      sim::StereoCameraOptions co;
+      if (!camera.empty()) co.position = parse_vec3(camera, "--camera");
+      if (!look_at.empty()) co.look_at = parse_vec3(look_at, "--look-at");
+      co.width = cam_w;
+      co.height = cam_h;
+      co.focal_px = focal;
+      co.baseline_m = baseline;
+      co.seed = seed;
+      sim::StereoImageOptions so;
+      so.k1 = k1;
+      so.k2 = k2;
+      so.pixel_noise = pixel_noise;
+      log::info("rendering a ", cam_w, "x", cam_h, " stereo pair, baseline ", baseline, " m");
+      const sim::StereoImages rig = sim::render_stereo_images(phantom, co, so);
+      nlohmann::json j = sim::stereo_rig_json(rig, cam_w, cam_h);
+      j["pixel_noise"] = pixel_noise;
+      j["seed"] = seed;
+      j["left_image"] = cmd.output();
+      j["right_image"] = right_path;
+      j["provenance"] = provenance().to_json();
+      write_png(right_path, rig.right, cmd.force());
+      write_png(cmd.output(), rig.left, cmd.force());
+      io::write_json_output(rig_path, j, "stereo-rig", cmd.force());
+    } else if (serr->parsed()) {
+      const nlohmann::json rig = io::read_json_file(rig_path);
+      io::validate_input_json(rig, "stereo-rig", rig_path);
+      Eigen::Matrix4d M;
+      for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) M(r, c) = rig["left_camera_to_phantom"][r][c].get<double>();
+      Eigen::Isometry3d T(M);
+      const io::PointCloud pc = io::read_point_cloud(serr_cloud);
+      const sim::StereoCloudError e = sim::stereo_cloud_error(phantom, pc, T);
+      nlohmann::json j{{"cloud", serr_cloud}, {"rig", rig_path}, {"points", e.points}, {"on_skin", e.on_skin},
+                       {"on_other", e.on_other}, {"no_surface", e.no_surface}, {"mean_abs_error_m", e.mean_abs_m},
+                       {"median_abs_error_m", e.median_abs_m}, {"p95_abs_error_m", e.p95_abs_m},
+                       {"max_abs_error_m", e.max_abs_m}, {"mean_signed_error_m", e.mean_signed_m}, {"seed", seed},
+                       {"provenance", provenance().to_json()}};
+      if (e.on_skin == 0) throw InputError(serr_cloud, "no point of the cloud lies on a ray to the phantom's skin");
+      log::info(serr_cloud, ": ", e.on_skin, " of ", e.points, " points on the skin; error mean ", 1e3 * e.mean_abs_m,
+                " mm, p95 ", 1e3 * e.p95_abs_m, " mm, signed mean ", 1e3 * e.mean_signed_m, " mm");
+      io::write_json_output(cmd.output(), j, "stereo-error", cmd.force());
     } else if (truth->parsed()) {
       if (!mesh_path.empty()) check_output_writable(mesh_path, cmd.force());
       sim::TruthOptions to;

@@ -9,6 +9,8 @@
 #include <sstream>
 #include <thread>
 
+#include <opencv2/calib3d.hpp>
+
 #include "core/errors.h"
 
 namespace robus::sim {
@@ -446,6 +448,178 @@ io::PointCloud render_cloud(const Phantom& phantom, const StereoCameraOptions& o
     info->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
   return cloud;
+}
+
+}  // namespace robus::sim
+
+// ---------------------------------------------------------------------------------------------
+// Stereo images (a passive rig): see stereo_camera.h.
+namespace robus::sim {
+namespace {
+
+// Value noise in 3D: a hashed value per lattice point, smoothly interpolated.
+double lattice(std::int64_t x, std::int64_t y, std::int64_t z, std::uint64_t seed) {
+  const std::uint64_t h = mix64(seed ^ mix64(static_cast<std::uint64_t>(x) * 0x9e3779b97f4a7c15ULL ^
+                                             mix64(static_cast<std::uint64_t>(y) * 0xc2b2ae3d27d4eb4fULL ^
+                                                   static_cast<std::uint64_t>(z) * 0x165667b19e3779f9ULL)));
+  return static_cast<double>(h >> 11) * 0x1.0p-53;
+}
+
+double value_noise(const Eigen::Vector3d& p, double cell, std::uint64_t seed) {
+  const Eigen::Vector3d q = p / cell;
+  const double fx = std::floor(q.x()), fy = std::floor(q.y()), fz = std::floor(q.z());
+  auto smooth = [](double t) { return t * t * (3.0 - 2.0 * t); };
+  const double tx = smooth(q.x() - fx), ty = smooth(q.y() - fy), tz = smooth(q.z() - fz);
+  const auto ix = static_cast<std::int64_t>(fx), iy = static_cast<std::int64_t>(fy), iz = static_cast<std::int64_t>(fz);
+  double v = 0.0;
+  for (int c = 0; c < 8; ++c) {
+    const int a = c & 1, b = (c >> 1) & 1, e = (c >> 2) & 1;
+    const double w = (a ? tx : 1 - tx) * (b ? ty : 1 - ty) * (e ? tz : 1 - tz);
+    v += w * lattice(ix + a, iy + b, iz + e, seed);
+  }
+  return v;
+}
+
+// The first true surface along a ray (the same scene as render_cloud's first pass).
+SceneHit first_surface(const Phantom& phantom, const Scene& scene, const StereoCameraOptions& o,
+                       const Eigen::Vector3d& cam, const Eigen::Vector3d& d) {
+  SceneHit best = scene.intersect(cam, d);
+  const double tmax = std::isfinite(best.t) ? best.t : o.max_range_m * 2.0;
+  const double half_length = phantom.options().half_length;
+  if (const double te = end_face_entry(phantom, cam, d); te < best.t) {
+    best.t = te;
+    best.normal = Eigen::Vector3d(0.0, 0.0, d.z() > 0.0 ? -1.0 : 1.0);
+    best.label = SurfaceLabel::kPhantomEndFace;
+    best.color = kSkin;
+  } else if (auto h = phantom.raycast(cam, d, tmax); h && h->t < best.t) {
+    best.t = h->t;
+    best.normal = h->normal;
+    const bool end_face = std::abs(h->normal.z()) > 0.999 && std::abs(h->point.z()) > half_length - 1e-3;
+    best.label = end_face ? SurfaceLabel::kPhantomEndFace : SurfaceLabel::kPhantomSkin;
+    best.color = kSkin;
+  }
+  return best;
+}
+
+}  // namespace
+
+StereoImages render_stereo_images(const Phantom& phantom, const StereoCameraOptions& o, const StereoImageOptions& io_) {
+  check_options(o);
+  if (!(io_.pixel_noise >= 0.0) || !(io_.texture_scale_m > 0.0)) throw UsageError("stereo images: bad noise or texture scale");
+  const int W = o.width, H = o.height;
+  const double f = focal_length_px(o), cx = 0.5 * W, cy = 0.5 * H;
+  const Eigen::Matrix3d R = camera_rotation(o);
+  const Scene scene = build_scene(o);
+  StereoImages out;
+  out.K << f, 0, cx, 0, f, cy, 0, 0, 1;
+  out.left_to_phantom.linear() = R;
+  out.left_to_phantom.translation() = o.position;
+  out.baseline_m = o.baseline_m;
+  out.k1 = io_.k1;
+  out.k2 = io_.k2;
+  // The undistorted normalised coordinates of every (distorted) pixel centre.
+  std::vector<cv::Point2f> pix(static_cast<std::size_t>(W) * H), und;
+  for (int v = 0; v < H; ++v)
+    for (int u = 0; u < W; ++u) pix[static_cast<std::size_t>(v) * W + u] = cv::Point2f(u + 0.5f, v + 0.5f);
+  const cv::Mat Kcv = (cv::Mat_<double>(3, 3) << f, 0, cx, 0, f, cy, 0, 0, 1);
+  const cv::Mat Dcv = (cv::Mat_<double>(1, 5) << io_.k1, io_.k2, 0, 0, 0);
+  cv::undistortPoints(pix, und, Kcv, Dcv, cv::noArray(), cv::noArray(),
+                      cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 50, 1e-9));
+  const Eigen::Vector3d light = o.position + R * Eigen::Vector3d(0.0, -0.25, 0.0);  // a lamp above the rig
+  int threads = o.threads > 0 ? o.threads : static_cast<int>(std::thread::hardware_concurrency());
+  threads = std::clamp(threads, 1, 64);
+  for (int cam_index = 0; cam_index < 2; ++cam_index) {
+    const Eigen::Vector3d cam = o.position + (cam_index == 0 ? 0.0 : o.baseline_m) * R.col(0);
+    cv::Mat img(H, W, CV_8UC3);
+    parallel_rows(H, threads, [&](int v) {
+      for (int u = 0; u < W; ++u) {
+        const std::size_t idx = static_cast<std::size_t>(v) * W + u;
+        const Eigen::Vector3d d = (R * Eigen::Vector3d(und[idx].x, und[idx].y, 1.0)).normalized();
+        const SceneHit hit = first_surface(phantom, scene, o, cam, d);
+        PixelRng rng(o.seed * 2 + static_cast<std::uint64_t>(cam_index) + 0x5151, idx);
+        Rgb c{20, 20, 24};  // nothing within range: a dark room
+        if (std::isfinite(hit.t)) {
+          const Eigen::Vector3d p = cam + hit.t * d;
+          const double tex = 0.5 * value_noise(p, io_.texture_scale_m, o.seed) +
+                             0.3 * value_noise(p, 2.5 * io_.texture_scale_m, o.seed + 1) +
+                             0.2 * value_noise(p, 7.0 * io_.texture_scale_m, o.seed + 2);
+          const double shade = 0.35 + 0.65 * std::max(0.0, (light - p).normalized().dot(hit.normal));
+          for (int k = 0; k < 3; ++k) c[static_cast<std::size_t>(k)] = hit.color[static_cast<std::size_t>(k)] * shade * (0.35 + 0.9 * tex);
+        }
+        cv::Vec3b& px = img.at<cv::Vec3b>(v, u);
+        for (int k = 0; k < 3; ++k) {
+          const double val = c[static_cast<std::size_t>(k)] + io_.pixel_noise * rng.normal();
+          px[2 - k] = static_cast<std::uint8_t>(std::clamp(std::lround(val), 0L, 255L));  // BGR
+        }
+      }
+    });
+    (cam_index == 0 ? out.left : out.right) = img;
+  }
+  return out;
+}
+
+nlohmann::json stereo_rig_json(const StereoImages& rig, int width, int height) {
+  auto mat = [](const Eigen::MatrixXd& m) {
+    auto rows = nlohmann::json::array();
+    for (int r = 0; r < m.rows(); ++r) {
+      auto row = nlohmann::json::array();
+      for (int c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
+      rows.push_back(row);
+    }
+    return rows;
+  };
+  const nlohmann::json cam{{"camera_matrix", mat(rig.K)}, {"distortion", {rig.k1, rig.k2, 0.0, 0.0, 0.0}}};
+  nlohmann::json j;
+  j["format"] = "robus-stereo-rig";
+  j["image_size"] = {width, height};
+  j["left"] = cam;
+  j["right"] = cam;
+  j["R"] = mat(Eigen::Matrix3d::Identity());
+  j["T_m"] = {-rig.baseline_m, 0.0, 0.0};
+  j["baseline_m"] = rig.baseline_m;
+  j["left_camera_to_phantom"] = mat(rig.left_to_phantom.matrix());
+  return j;
+}
+
+StereoCloudError stereo_cloud_error(const Phantom& phantom, const io::PointCloud& cloud,
+                                    const Eigen::Isometry3d& left_to_phantom, const StereoCameraOptions& o) {
+  const Scene scene = build_scene(o);
+  const Eigen::Vector3d cam = left_to_phantom.translation();
+  StereoCloudError e;
+  std::vector<double> err;
+  for (const auto& pf : cloud.points) {
+    ++e.points;
+    const Eigen::Vector3d p = pf.cast<double>();
+    const double range = p.norm();
+    if (!(range > 0.0)) continue;
+    const Eigen::Vector3d d = left_to_phantom.linear() * (p / range);
+    const SceneHit hit = first_surface(phantom, scene, o, cam, d);
+    if (!std::isfinite(hit.t)) {
+      ++e.no_surface;
+      continue;
+    }
+    if (hit.label != SurfaceLabel::kPhantomSkin) {
+      ++e.on_other;
+      continue;
+    }
+    ++e.on_skin;
+    err.push_back(range - hit.t);
+  }
+  if (err.empty()) return e;
+  std::vector<double> a(err.size());
+  double sum = 0.0, sum_abs = 0.0;
+  for (std::size_t i = 0; i < err.size(); ++i) {
+    a[i] = std::abs(err[i]);
+    sum += err[i];
+    sum_abs += a[i];
+  }
+  std::sort(a.begin(), a.end());
+  e.mean_abs_m = sum_abs / a.size();
+  e.mean_signed_m = sum / a.size();
+  e.median_abs_m = a[a.size() / 2];
+  e.p95_abs_m = a[std::min(a.size() - 1, a.size() * 95 / 100)];
+  e.max_abs_m = a.back();
+  return e;
 }
 
 }  // namespace robus::sim

@@ -23,6 +23,9 @@
 #include <cstdint>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
 #include "io/point_cloud.h"
 #include "sim/phantom.h"
 
@@ -101,5 +104,48 @@ double depth_sigma_m(const StereoCameraOptions& o, double z);
 // normals, the camera viewpoint recorded. Throws UsageError for nonsensical options.
 io::PointCloud render_cloud(const Phantom& phantom, const StereoCameraOptions& options = {},
                             StereoRenderInfo* info = nullptr);
+
+// ---------------------------------------------------------------------------------------------
+// What a passive stereo rig sees: a left/right pair of 8-bit colour images of the same scene
+// (phantom, table, floor, clutter), ray cast per pixel through a pinhole camera with radial
+// distortion (OpenCV's k1, k2; the image pixel is distorted, its ray the undistorted one), a
+// procedural texture fixed to the surfaces (value noise of the 3D point, as a painted or
+// pattern-projected phantom: a matcher needs texture), Lambertian shading from one light above
+// the rig, and Gaussian pixel noise per camera. The LEFT camera is StereoCameraOptions' camera
+// (pose, size, focal length); the right one sits `baseline_m` along the left's x axis with the
+// same orientation and intrinsics. In OpenCV's convention R = I and T = (-baseline, 0, 0).
+struct StereoImageOptions {
+  double k1 = -0.05, k2 = 0.01;      // radial distortion of both cameras
+  double pixel_noise = 1.5;          // grey levels (standard deviation, per channel)
+  double texture_scale_m = 0.004;    // finest texture cell
+};
+
+struct StereoImages {
+  cv::Mat left, right;               // CV_8UC3 BGR
+  Eigen::Matrix3d K = Eigen::Matrix3d::Identity();
+  Eigen::Isometry3d left_to_phantom = Eigen::Isometry3d::Identity();  // left optical frame -> phantom
+  double baseline_m = 0.0;
+  double k1 = 0.0, k2 = 0.0;
+};
+
+// `camera.baseline_m` is the rig's baseline; the depth-camera error model of render_cloud is not
+// used. Deterministic for a seed.
+StereoImages render_stereo_images(const Phantom& phantom, const StereoCameraOptions& camera = {},
+                                  const StereoImageOptions& images = {});
+
+// The rig's truth as JSON (schemas/stereo-rig.schema.json without provenance): image_size, left and
+// right camera_matrix and distortion (k1 k2 p1 p2 k3), R, T_m, baseline_m (the keys of a
+// stereo-calibrate JSON, which stereo-cloud reads), and left_camera_to_phantom (4x4).
+nlohmann::json stereo_rig_json(const StereoImages& rig, int width, int height);
+
+// Error of a stereo cloud (points in the left camera's optical frame, m) against the true scene
+// seen from `left_to_phantom`: each point's range along its pixel ray minus the true range of the
+// first surface on that ray. Only rays whose first true surface is the phantom's skin count.
+struct StereoCloudError {
+  std::size_t points = 0, on_skin = 0, on_other = 0, no_surface = 0;
+  double mean_abs_m = 0.0, median_abs_m = 0.0, p95_abs_m = 0.0, max_abs_m = 0.0, mean_signed_m = 0.0;
+};
+StereoCloudError stereo_cloud_error(const Phantom& phantom, const io::PointCloud& cloud,
+                                    const Eigen::Isometry3d& left_to_phantom, const StereoCameraOptions& scene = {});
 
 }  // namespace robus::sim

@@ -388,19 +388,23 @@ StereoCalibration read_stereo_calibration(const std::string& path) {
     return c;
   }
   const nlohmann::json j = io::read_json_file(path);
-  io::validate_input_json(j, "stereo-calibration", path);
+  // A simulated rig's truth (phantom-sim stereo-pair) has the same camera keys, and no board.
+  const bool rig = j.is_object() && j.value("format", "") == "robus-stereo-rig";
+  io::validate_input_json(j, rig ? "stereo-rig" : "stereo-calibration", path);
   c.image_size = cv::Size(j["image_size"][0].get<int>(), j["image_size"][1].get<int>());
-  c.board.pattern = parse_board_pattern(j["board"]["pattern"].get<std::string>());
-  c.board.cols = j["board"]["cols"].get<int>();
-  c.board.rows = j["board"]["rows"].get<int>();
-  c.board.square_m = j["board"]["square_m"].get<double>();
+  if (!rig) {
+    c.board.pattern = parse_board_pattern(j["board"]["pattern"].get<std::string>());
+    c.board.cols = j["board"]["cols"].get<int>();
+    c.board.rows = j["board"]["rows"].get<int>();
+    c.board.square_m = j["board"]["square_m"].get<double>();
+    c.rms_reprojection_px = j["rms_reprojection_px"].get<double>();
+  }
   c.left.K = json_mat(j["left"]["camera_matrix"], 3, 3, path, "left.camera_matrix");
   c.left.D = json_vec(j["left"]["distortion"], path, "left.distortion");
   c.right.K = json_mat(j["right"]["camera_matrix"], 3, 3, path, "right.camera_matrix");
   c.right.D = json_vec(j["right"]["distortion"], path, "right.distortion");
   c.R = json_mat(j["R"], 3, 3, path, "R");
   c.T = json_vec(j["T_m"], path, "T_m").reshape(1, 3);
-  c.rms_reprojection_px = j["rms_reprojection_px"].get<double>();
   // The rectification is recomputed from the calibration rather than trusted (same numbers for a
   // file this tool wrote; consistent ones for a file edited by hand).
   rectify(c);

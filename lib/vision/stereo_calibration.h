@@ -89,7 +89,8 @@ nlohmann::json to_json(const StereoCalibration& c);
 // P2 Q, image_width, image_height, rms, baseline. Atomic; refuses to overwrite without `force`.
 void write_opencv_yaml(const std::string& path, const StereoCalibration& c, bool force);
 
-// Reads a calibration written by stereo-calibrate (JSON) or an OpenCV FileStorage file (YAML /
+// Reads a calibration written by stereo-calibrate (JSON), a simulated rig's truth (phantom-sim
+// stereo-pair's robus-stereo-rig JSON), or an OpenCV FileStorage file (YAML /
 // XML with at least K1 D1 K2 D2 R T and the image size; the rectification is computed when it is
 // absent). InputError naming the file on any problem.
 StereoCalibration read_stereo_calibration(const std::string& path);
