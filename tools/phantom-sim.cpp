@@ -112,6 +112,26 @@ int main(int argc, char** argv) {
   pair->add_option("--k2", k2, "Radial distortion k2 of both cameras")->capture_default_str();
   pair->add_option("--noise", pixel_noise, "Pixel noise, grey levels (std)")->capture_default_str()->check(CLI::Range(0.0, 50.0));
 
+  // stereo-boards
+  auto* boards = cli.add_subcommand("stereo-boards",
+      "Chessboard images for stereo-calibrate from known board poses, seen by the stereo-pair rig: "
+      "PREFIX_left_NN.png, PREFIX_right_NN.png, and -o the rig's truth with the board poses (JSON)");
+  std::string prefix;
+  int board_cols = 9, board_rows = 6, board_count = 12;
+  double board_square = 0.04;
+  boards->add_option("--prefix", prefix, "Image path prefix")->required();
+  boards->add_option("--count", board_count, "Views")->capture_default_str()->check(CLI::Range(1, 200));
+  boards->add_option("--cols", board_cols, "Inner corners per row")->capture_default_str()->check(CLI::Range(2, 40));
+  boards->add_option("--rows", board_rows, "Inner corners per column")->capture_default_str()->check(CLI::Range(2, 40));
+  boards->add_option("--square", board_square, "Square side, m")->capture_default_str()->check(CLI::Range(0.002, 0.2));
+  boards->add_option("--width", cam_w, "Image width in pixels")->capture_default_str()->check(CLI::Range(16, 4096));
+  boards->add_option("--height", cam_h, "Image height in pixels")->capture_default_str()->check(CLI::Range(16, 4096));
+  boards->add_option("--focal", focal, "Focal length, px (default: from a 69 deg horizontal field of view)");
+  boards->add_option("--baseline", baseline, "Baseline, m")->capture_default_str()->check(CLI::Range(0.005, 1.0));
+  boards->add_option("--k1", k1, "Radial distortion k1 of both cameras")->capture_default_str();
+  boards->add_option("--k2", k2, "Radial distortion k2 of both cameras")->capture_default_str();
+  boards->add_option("--noise", pixel_noise, "Pixel noise, grey levels (std)")->capture_default_str()->check(CLI::Range(0.0, 50.0));
+
   // stereo-error
   auto* serr = cli.add_subcommand("stereo-error",
       "Error of a stereo cloud (left camera frame; a dense PCD/PLY, e.g. stereo-cloud --dense) against the true skin "
@@ -211,6 +231,56 @@ int main(int argc, char** argv) {
       write_png(right_path, rig.right, cmd.force());
       write_png(cmd.output(), rig.left, cmd.force());
       io::write_json_output(rig_path, j, "stereo-rig", cmd.force());
+    } else if (boards->parsed()) {
+      if (file_extension(cmd.output()) != "json") throw UsageError(cmd.output() + ": stereo-boards writes .json");
+      sim::StereoCameraOptions co;
+      co.width = cam_w;
+      co.height = cam_h;
+      co.focal_px = focal;
+      co.baseline_m = baseline;
+      co.seed = seed;
+      sim::StereoImageOptions so;
+      so.k1 = k1;
+      so.k2 = k2;
+      so.pixel_noise = pixel_noise;
+      auto name = [&](const char* side, int i) {
+        char b[32];
+        std::snprintf(b, sizeof b, "_%s_%02d.png", side, i);
+        return prefix + b;
+      };
+      for (int i = 0; i < board_count; ++i) {
+        check_output_writable(name("left", i), cmd.force());
+        check_output_writable(name("right", i), cmd.force());
+      }
+      log::info("rendering ", board_count, " board views (", board_cols, "x", board_rows, " inner corners, ",
+                board_square, " m squares)");
+      const auto views = sim::render_board_views(co, so, board_cols, board_rows, board_square, board_count);
+      sim::StereoImages rig;
+      const double f = sim::focal_length_px(co);
+      rig.K << f, 0, 0.5 * cam_w, 0, f, 0.5 * cam_h, 0, 0, 1;
+      rig.baseline_m = baseline;
+      rig.k1 = k1;
+      rig.k2 = k2;
+      nlohmann::json j = sim::stereo_rig_json(rig, cam_w, cam_h);
+      j["pixel_noise"] = pixel_noise;
+      j["seed"] = seed;
+      j["board"] = {{"pattern", "chessboard"}, {"cols", board_cols}, {"rows", board_rows}, {"square_m", board_square}};
+      auto list = nlohmann::json::array();
+      for (int i = 0; i < board_count; ++i) {
+        const auto& v = views[static_cast<std::size_t>(i)];
+        write_png(name("left", i), v.left, cmd.force());
+        write_png(name("right", i), v.right, cmd.force());
+        auto m = nlohmann::json::array();
+        for (int r = 0; r < 4; ++r) {
+          auto row = nlohmann::json::array();
+          for (int c = 0; c < 4; ++c) row.push_back(v.board_to_left.matrix()(r, c));
+          m.push_back(row);
+        }
+        list.push_back({{"left", name("left", i)}, {"right", name("right", i)}, {"board_to_left_camera", m}});
+      }
+      j["boards"] = list;
+      j["provenance"] = provenance().to_json();
+      io::write_json_output(cmd.output(), j, "stereo-rig", cmd.force());
     } else if (serr->parsed()) {
       const nlohmann::json rig = io::read_json_file(rig_path);
       io::validate_input_json(rig, "stereo-rig", rig_path);

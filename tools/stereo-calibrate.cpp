@@ -30,6 +30,9 @@ int main(int argc, char** argv) {
   cmd.cli().add_option("--left", left, "Left images L1 L2 ...")->required()->expected(1, -1);
   cmd.cli().add_option("--right", right, "Right images R1 R2 ..., paired with --left in order")->required()->expected(1, -1);
   cmd.cli().add_option("--min-pairs", options.min_pairs, "Good pairs needed")->capture_default_str();
+  cmd.cli().add_option("--subpix-window", options.subpix_half_window,
+                       "Chessboard: cornerSubPix half window, px (0: from the corner spacing, at most 11)")
+      ->capture_default_str()->check(CLI::Range(0, 50));
   cmd.cli().add_flag("--strict", options.strict, "Refuse (exit 2) any pair where the board is not found");
   cmd.cli().add_option("--yaml", yaml_path, "Also write OpenCV FileStorage (.yaml/.yml/.xml: K1 D1 K2 D2 R T E F R1 R2 P1 P2 Q)");
 

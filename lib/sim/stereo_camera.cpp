@@ -623,3 +623,95 @@ StereoCloudError stereo_cloud_error(const Phantom& phantom, const io::PointCloud
 }
 
 }  // namespace robus::sim
+
+namespace robus::sim {
+
+std::vector<BoardView> render_board_views(const StereoCameraOptions& o, const StereoImageOptions& io_, int cols,
+                                          int rows, double square_m, int count) {
+  check_options(o);
+  if (cols < 2 || rows < 2 || !(square_m > 0.0) || count < 1 || count > 200)
+    throw UsageError("board: need cols, rows >= 2, square > 0 and 1..200 views");
+  const int W = o.width, H = o.height, S = 4;  // S x S samples per pixel
+  const double f = focal_length_px(o), cx = 0.5 * W, cy = 0.5 * H;
+  const cv::Mat Kcv = (cv::Mat_<double>(3, 3) << f, 0, cx, 0, f, cy, 0, 0, 1);
+  const cv::Mat Dcv = (cv::Mat_<double>(1, 5) << io_.k1, io_.k2, 0, 0, 0);
+  std::vector<cv::Point2f> sub(static_cast<std::size_t>(W) * H * S * S), und;
+  for (int v = 0; v < H; ++v)
+    for (int u = 0; u < W; ++u)
+      for (int a = 0; a < S; ++a)
+        for (int b = 0; b < S; ++b)
+          sub[((static_cast<std::size_t>(v) * W + u) * S + a) * S + b] =
+              cv::Point2f(u + (b + 0.5f) / S, v + (a + 0.5f) / S);
+  cv::undistortPoints(sub, und, Kcv, Dcv, cv::noArray(), cv::noArray(),
+                      cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 50, 1e-9));
+  const double bw = (cols - 1) * square_m, bh = (rows - 1) * square_m;  // inner-corner extent
+  std::vector<BoardView> views;
+  PixelRng pose_rng(o.seed ^ 0xb0a4dULL, 0);
+  int attempts = 0;
+  while (static_cast<int>(views.size()) < count) {
+    if (++attempts > 100 * count) throw RuntimeFailure("board: no pose keeps the board inside both views");
+    // A pose: centre on the axis between the cameras, at a random depth, tilted, turned.
+    const double depth = 0.30 + 0.35 * pose_rng.uniform();
+    const double ax = (pose_rng.uniform() - 0.5) * 1.2, ay = (pose_rng.uniform() - 0.5) * 1.2;
+    const double az = (pose_rng.uniform() - 0.5) * 0.6;
+    const Eigen::Matrix3d Rb = (Eigen::AngleAxisd(az, Eigen::Vector3d::UnitZ()) *
+                                Eigen::AngleAxisd(ax, Eigen::Vector3d::UnitX()) *
+                                Eigen::AngleAxisd(ay, Eigen::Vector3d::UnitY())).toRotationMatrix();
+    const Eigen::Vector3d centre(0.5 * o.baseline_m + (pose_rng.uniform() - 0.5) * 0.3 * depth,
+                                 (pose_rng.uniform() - 0.5) * 0.25 * depth, depth);
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = Rb;
+    T.translation() = centre - Rb * Eigen::Vector3d(0.5 * bw, 0.5 * bh, 0.0);
+    // Inside both views (with a margin) and facing the cameras.
+    bool inside = Rb.col(2).z() < -0.5 || Rb.col(2).z() > 0.5;
+    std::vector<cv::Point3f> outline;
+    for (double bx : {-square_m, bw + square_m})
+      for (double by : {-square_m, bh + square_m}) {
+        const Eigen::Vector3d p = T * Eigen::Vector3d(bx, by, 0.0);
+        for (double shift : {0.0, -o.baseline_m}) outline.emplace_back(float(p.x() + shift), float(p.y()), float(p.z()));
+      }
+    std::vector<cv::Point2f> proj;
+    cv::projectPoints(outline, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), Kcv, Dcv, proj);
+    for (const auto& q : proj) inside = inside && q.x > 10 && q.y > 10 && q.x < W - 10 && q.y < H - 10;
+    if (!inside) continue;
+    BoardView view;
+    view.board_to_left = T;
+    const Eigen::Vector3d n = Rb.col(2);
+    for (int cam_index = 0; cam_index < 2; ++cam_index) {
+      const Eigen::Vector3d cam(cam_index == 0 ? 0.0 : o.baseline_m, 0.0, 0.0);  // the left camera's frame
+      cv::Mat img(H, W, CV_8UC1);
+      const double plane_d = n.dot(T.translation() - cam);
+      for (int v = 0; v < H; ++v)
+        for (int u = 0; u < W; ++u) {
+          double acc = 0.0;
+          for (int s = 0; s < S * S; ++s) {
+            const cv::Point2f& q = und[(static_cast<std::size_t>(v) * W + u) * S * S + s];
+            const Eigen::Vector3d d(q.x, q.y, 1.0);
+            const double dn = n.dot(d);
+            double val = 55.0;  // the room behind
+            if (std::abs(dn) > 1e-9 && plane_d / dn > 0.0) {
+              const Eigen::Vector3d local = T.inverse() * (cam + d * (plane_d / dn));
+              const double gx = local.x() / square_m, gy = local.y() / square_m;
+              if (gx >= -2.0 && gx <= cols + 1.0 && gy >= -2.0 && gy <= rows + 1.0) {
+                val = 225.0;  // the white margin
+                if (gx >= -1.0 && gx < cols && gy >= -1.0 && gy < rows) {
+                  const auto ix = static_cast<long>(std::floor(gx)), iy = static_cast<long>(std::floor(gy));
+                  if (((ix + iy) & 1L) == 0) val = 30.0;
+                }
+              }
+            }
+            acc += val;
+          }
+          PixelRng rng(o.seed * 31 + static_cast<std::uint64_t>(views.size() * 2 + cam_index) + 7,
+                       static_cast<std::uint64_t>(v) * W + u);
+          const double g = acc / (S * S) + io_.pixel_noise * rng.normal();
+          img.at<std::uint8_t>(v, u) = static_cast<std::uint8_t>(std::clamp(std::lround(g), 0L, 255L));
+        }
+      (cam_index == 0 ? view.left : view.right) = img;
+    }
+    views.push_back(std::move(view));
+  }
+  return views;
+}
+
+}  // namespace robus::sim

@@ -138,6 +138,18 @@ StereoImages render_stereo_images(const Phantom& phantom, const StereoCameraOpti
 // stereo-calibrate JSON, which stereo-cloud reads), and left_camera_to_phantom (4x4).
 nlohmann::json stereo_rig_json(const StereoImages& rig, int width, int height);
 
+// Calibration board images from known poses: a chessboard of cols x rows INNER corners (squares of
+// `square_m`, a one-square white margin) at `count` poses in front of the rig (0.3..0.65 m from the
+// left camera, tilted up to about 35 degrees, inside both views), seen by both cameras of the rig
+// (4x4 supersampled, the same distortion and pixel noise as render_stereo_images). The board frame:
+// origin at the first inner corner, x along a row, y along a column (stereo-calibrate's corner order).
+struct BoardView {
+  cv::Mat left, right;                               // CV_8UC1
+  Eigen::Isometry3d board_to_left = Eigen::Isometry3d::Identity();
+};
+std::vector<BoardView> render_board_views(const StereoCameraOptions& camera, const StereoImageOptions& images,
+                                          int cols, int rows, double square_m, int count);
+
 // Error of a stereo cloud (points in the left camera's optical frame, m) against the true scene
 // seen from `left_to_phantom`: each point's range along its pixel ray minus the true range of the
 // first surface on that ray. Only rays whose first true surface is the phantom's skin count.

@@ -54,13 +54,20 @@ struct Detection {
   std::vector<int> ids;
 };
 
-Detection detect_chessboard(const cv::Mat& gray, const BoardSpec& b) {
+Detection detect_chessboard(const cv::Mat& gray, const BoardSpec& b, int subpix_half_window) {
   Detection d;
   const cv::Size size(b.cols, b.rows);
   d.found = cv::findChessboardCorners(gray, size, d.corners,
                                       cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
   if (!d.found) return d;
-  cv::cornerSubPix(gray, d.corners, cv::Size(11, 11), cv::Size(-1, -1),
+  // The refinement window must not reach the neighbouring corners: at most ~0.45 of the smallest
+  // corner spacing in the image (a board far away), at most OpenCV's usual 11 px half-size.
+  double spacing = 1e9;
+  for (int r = 0; r < b.rows; ++r)
+    for (int c = 0; c + 1 < b.cols; ++c)
+      spacing = std::min(spacing, static_cast<double>(cv::norm(d.corners[r * b.cols + c + 1] - d.corners[r * b.cols + c])));
+  const int half = subpix_half_window > 0 ? subpix_half_window : std::clamp(static_cast<int>(0.45 * spacing), 2, 11);
+  cv::cornerSubPix(gray, d.corners, cv::Size(half, half), cv::Size(-1, -1),
                    cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 30, 0.01));
   d.ids.resize(d.corners.size());
   for (std::size_t i = 0; i < d.ids.size(); ++i) d.ids[i] = static_cast<int>(i);
@@ -201,8 +208,8 @@ StereoCalibration calibrate_stereo(const std::vector<std::string>& left, const s
     if (gr.size() != out.image_size)
       throw InputError(right[i], "image is " + std::to_string(gr.cols) + "x" + std::to_string(gr.rows) + ", the first is " +
                                      std::to_string(out.image_size.width) + "x" + std::to_string(out.image_size.height));
-    const Detection dl = charuco ? detect_charuco(gl, charuco) : detect_chessboard(gl, b);
-    const Detection dr = charuco ? detect_charuco(gr, charuco) : detect_chessboard(gr, b);
+    const Detection dl = charuco ? detect_charuco(gl, charuco) : detect_chessboard(gl, b, o.subpix_half_window);
+    const Detection dr = charuco ? detect_charuco(gr, charuco) : detect_chessboard(gr, b, o.subpix_half_window);
     if (!dl.found || !dr.found) {
       pair.reason = !dl.found && !dr.found ? "board not found in either image"
                     : !dl.found            ? "board not found in the left image"
@@ -212,8 +219,15 @@ StereoCalibration calibrate_stereo(const std::vector<std::string>& left, const s
     std::vector<cv::Point2f> pl, pr;
     if (pair.reason.empty()) {
       // Corners seen in both images (all of them for a chessboard).
+      // A chessboard's corners may come in reversed order (the board turned by 180 degrees looks the
+      // same): put the right image's in the left's order (both run the same way across the board).
+      Detection drr = dr;
+      if (!charuco) {
+        const cv::Point2f al = dl.corners.back() - dl.corners.front(), ar = dr.corners.back() - dr.corners.front();
+        if (al.dot(ar) < 0.0f) std::reverse(drr.corners.begin(), drr.corners.end());
+      }
       std::map<int, cv::Point2f> right_by_id;
-      for (std::size_t k = 0; k < dr.ids.size(); ++k) right_by_id[dr.ids[k]] = dr.corners[k];
+      for (std::size_t k = 0; k < drr.ids.size(); ++k) right_by_id[drr.ids[k]] = drr.corners[k];
       for (std::size_t k = 0; k < dl.ids.size(); ++k) {
         const auto it = right_by_id.find(dl.ids[k]);
         if (it == right_by_id.end() || dl.ids[k] < 0 || dl.ids[k] >= static_cast<int>(board_points.size())) continue;

@@ -38,6 +38,9 @@ struct StereoCalibrationOptions {
   BoardSpec board;
   int min_pairs = 5;     // good pairs needed
   bool strict = false;   // a pair without the board is an error instead of a skipped pair
+  // cornerSubPix's half window, px; 0: 0.45 of the smallest corner spacing, at most 11 (OpenCV's
+  // samples use 11 always, which reaches the neighbouring corners of a small or distant board).
+  int subpix_half_window = 0;
 };
 
 struct CalibrationPair {
