@@ -1,5 +1,7 @@
 // phantom-sim: the digital abdominal phantom and its simulated sensors — stereo point
 // clouds, ground truth, a synthetic expert's freehand exam, single B-mode frames and pictures.
+#include <filesystem>
+
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/atomic_output.h"
@@ -131,6 +133,19 @@ int main(int argc, char** argv) {
   boards->add_option("--k1", k1, "Radial distortion k1 of both cameras")->capture_default_str();
   boards->add_option("--k2", k2, "Radial distortion k2 of both cameras")->capture_default_str();
   boards->add_option("--noise", pixel_noise, "Pixel noise, grey levels (std)")->capture_default_str()->check(CLI::Range(0.0, 50.0));
+
+  // hand-eye-views
+  auto* hev = cli.add_subcommand("hand-eye-views",
+      "Chessboard images of the rig's left camera at robot poses, for hand-eye: PREFIX_NN.png and -o the views JSON "
+      "(image, gripper_to_base) with the truth (camera_to_gripper or camera_to_base)");
+  std::string he_setup = "eye-in-hand";
+  hev->add_option("--prefix", prefix, "Image path prefix")->required();
+  hev->add_option("--setup", he_setup, "eye-in-hand (camera on the flange) or eye-to-hand (fixed camera)")->capture_default_str();
+  hev->add_option("--count", board_count, "Views")->capture_default_str()->check(CLI::Range(3, 200));
+  hev->add_option("--cols", board_cols, "Inner corners per row")->capture_default_str()->check(CLI::Range(2, 40));
+  hev->add_option("--rows", board_rows, "Inner corners per column")->capture_default_str()->check(CLI::Range(2, 40));
+  hev->add_option("--square", board_square, "Square side, m")->capture_default_str()->check(CLI::Range(0.002, 0.2));
+  hev->add_option("--noise", pixel_noise, "Pixel noise, grey levels (std)")->capture_default_str()->check(CLI::Range(0.0, 50.0));
 
   // stereo-error
   auto* serr = cli.add_subcommand("stereo-error",
@@ -281,6 +296,45 @@ int main(int argc, char** argv) {
       j["boards"] = list;
       j["provenance"] = provenance().to_json();
       io::write_json_output(cmd.output(), j, "stereo-rig", cmd.force());
+    } else if (hev->parsed()) {
+      if (file_extension(cmd.output()) != "json") throw UsageError(cmd.output() + ": hand-eye-views writes .json");
+      if (he_setup != "eye-in-hand" && he_setup != "eye-to-hand") throw UsageError("--setup: eye-in-hand or eye-to-hand");
+      sim::StereoCameraOptions co;
+      co.seed = seed;
+      sim::StereoImageOptions so;
+      so.pixel_noise = pixel_noise;
+      auto name = [&](int i) {
+        char b[16];
+        std::snprintf(b, sizeof b, "_%02d.png", i);
+        return prefix + b;
+      };
+      for (int i = 0; i < board_count; ++i) check_output_writable(name(i), cmd.force());
+      const auto hv = sim::render_hand_eye_views(co, so, he_setup == "eye-in-hand", board_cols, board_rows,
+                                                 board_square, board_count);
+      auto mat = [](const Eigen::Isometry3d& T) {
+        auto m = nlohmann::json::array();
+        for (int r = 0; r < 4; ++r) {
+          auto row = nlohmann::json::array();
+          for (int c = 0; c < 4; ++c) row.push_back(T.matrix()(r, c));
+          m.push_back(row);
+        }
+        return m;
+      };
+      const std::string dir = std::filesystem::path(cmd.output()).parent_path().string();
+      auto list = nlohmann::json::array();
+      for (int i = 0; i < board_count; ++i) {
+        write_png(name(i), hv.images[static_cast<std::size_t>(i)], cmd.force());
+        list.push_back({{"image", std::filesystem::relative(std::filesystem::absolute(name(i)),
+                                                            std::filesystem::absolute(dir.empty() ? "." : dir)).string()},
+                        {"gripper_to_base", mat(hv.gripper_to_base[static_cast<std::size_t>(i)])}});
+      }
+      nlohmann::json truth;
+      if (hv.truth.eye_in_hand)
+        truth = {{"camera_to_gripper", mat(hv.truth.camera_to_gripper)}, {"board_to_base", mat(hv.truth.board_to_base)}};
+      else
+        truth = {{"camera_to_base", mat(hv.truth.camera_to_base)}, {"board_to_gripper", mat(hv.truth.board_to_gripper)}};
+      nlohmann::json j{{"setup", he_setup}, {"views", list}, {"truth", truth}, {"provenance", provenance().to_json()}};
+      io::write_json_output(cmd.output(), j, "hand-eye-views", cmd.force());
     } else if (serr->parsed()) {
       const nlohmann::json rig = io::read_json_file(rig_path);
       io::validate_input_json(rig, "stereo-rig", rig_path);

@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
                      "no depth) unless --dense.");
   std::string left, right, calibration_path;
   bool dense = false;
+  std::string transform_path;
   robus::vision::StereoMatchOptions o;
   cmd.cli().add_option("LEFT", left, "Left image")->required();
   cmd.cli().add_option("RIGHT", right, "Right image")->required();
@@ -24,6 +25,9 @@ int main(int argc, char** argv) {
   cmd.cli().add_option("--calibration", calibration_path,
                        "stereo-calibrate's JSON, or an OpenCV FileStorage .yaml/.yml/.xml with K1 D1 K2 D2 R T "
                        "image_width image_height")->required();
+  cmd.cli().add_option("--transform", transform_path,
+                       "Put the cloud in another frame: hand-eye's eye-to-hand JSON (camera_to_base) or "
+                       "{\"camera_to_frame\": 4x4}; the viewpoint becomes the camera's pose there");
   cmd.cli().add_flag("--dense", dense, "Write only the points with depth (an unorganized cloud)");
   cmd.cli().add_option("--num-disparities", o.num_disparities, "SGBM disparity range, a multiple of 16")->capture_default_str();
   cmd.cli().add_option("--min-disparity", o.min_disparity, "SGBM smallest disparity, px")->capture_default_str();
@@ -41,8 +45,13 @@ int main(int argc, char** argv) {
       throw robus::UsageError(cmd.output() + ": output must end in .pcd" + std::string(dense ? " or .ply" : ""));
     robus::check_output_writable(cmd.output(), cmd.force());
     const auto calib = robus::vision::read_stereo_calibration(calibration_path);
-    const auto cloud = robus::vision::stereo_cloud_from_files(left, right, calib, o);
-    const std::string comment = "robus stereo-cloud: left camera optical frame (x right, y down, z forward), m\n" +
+    const Eigen::Isometry3d to_frame = transform_path.empty() ? Eigen::Isometry3d::Identity()
+                                                             : robus::vision::read_camera_transform(transform_path);
+    auto cloud = robus::vision::stereo_cloud_from_files(left, right, calib, o);
+    if (!transform_path.empty()) robus::vision::transform_cloud(cloud, to_frame);
+    const std::string frame = transform_path.empty() ? "left camera optical frame (x right, y down, z forward), m"
+                                                     : "the frame of " + transform_path + " (camera_to_base), m";
+    const std::string comment = "robus stereo-cloud: " + frame + "\n" +
                                 robus::provenance().to_json().dump();
     if (dense) {
       auto pc = robus::vision::dense_cloud(cloud);

@@ -626,24 +626,94 @@ StereoCloudError stereo_cloud_error(const Phantom& phantom, const io::PointCloud
 
 namespace robus::sim {
 
+namespace {
+
+struct BoardRaster {
+  int W = 0, H = 0, S = 4;
+  cv::Mat K, D;
+  std::vector<cv::Point2f> und;  // undistorted normalised coordinates of the S x S samples of every pixel
+};
+
+BoardRaster board_raster(const StereoCameraOptions& o, const StereoImageOptions& io_) {
+  BoardRaster r;
+  r.W = o.width;
+  r.H = o.height;
+  const double f = focal_length_px(o), cx = 0.5 * r.W, cy = 0.5 * r.H;
+  r.K = (cv::Mat_<double>(3, 3) << f, 0, cx, 0, f, cy, 0, 0, 1);
+  r.D = (cv::Mat_<double>(1, 5) << io_.k1, io_.k2, 0, 0, 0);
+  const int S = r.S;
+  std::vector<cv::Point2f> sub(static_cast<std::size_t>(r.W) * r.H * S * S);
+  for (int v = 0; v < r.H; ++v)
+    for (int u = 0; u < r.W; ++u)
+      for (int a = 0; a < S; ++a)
+        for (int b = 0; b < S; ++b)
+          sub[((static_cast<std::size_t>(v) * r.W + u) * S + a) * S + b] = cv::Point2f(u + (b + 0.5f) / S, v + (a + 0.5f) / S);
+  cv::undistortPoints(sub, r.und, r.K, r.D, cv::noArray(), cv::noArray(),
+                      cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 50, 1e-9));
+  return r;
+}
+
+// One camera's image of the board at `board_to_cam` (the camera at its own origin).
+cv::Mat board_image(const BoardRaster& r, const Eigen::Isometry3d& T, int cols, int rows, double square_m,
+                    double noise, std::uint64_t stream) {
+  const int W = r.W, H = r.H, S = r.S;
+  cv::Mat img(H, W, CV_8UC1);
+  const Eigen::Vector3d n = T.linear().col(2);
+  const double plane_d = n.dot(T.translation());
+  const Eigen::Isometry3d Ti = T.inverse();
+  for (int v = 0; v < H; ++v)
+    for (int u = 0; u < W; ++u) {
+      double acc = 0.0;
+      for (int s = 0; s < S * S; ++s) {
+        const cv::Point2f& q = r.und[(static_cast<std::size_t>(v) * W + u) * S * S + s];
+        const Eigen::Vector3d d(q.x, q.y, 1.0);
+        const double dn = n.dot(d);
+        double val = 55.0;  // the room behind
+        if (std::abs(dn) > 1e-9 && plane_d / dn > 0.0) {
+          const Eigen::Vector3d local = Ti * (d * (plane_d / dn));
+          const double gx = local.x() / square_m, gy = local.y() / square_m;
+          if (gx >= -2.0 && gx <= cols + 1.0 && gy >= -2.0 && gy <= rows + 1.0) {
+            val = 225.0;  // the white margin
+            if (gx >= -1.0 && gx < cols && gy >= -1.0 && gy < rows) {
+              const auto ix = static_cast<long>(std::floor(gx)), iy = static_cast<long>(std::floor(gy));
+              if (((ix + iy) & 1L) == 0) val = 30.0;
+            }
+          }
+        }
+        acc += val;
+      }
+      PixelRng rng(stream, static_cast<std::uint64_t>(v) * W + u);
+      const double g = acc / (S * S) + noise * rng.normal();
+      img.at<std::uint8_t>(v, u) = static_cast<std::uint8_t>(std::clamp(std::lround(g), 0L, 255L));
+    }
+  return img;
+}
+
+bool board_in_view(const BoardRaster& r, const Eigen::Isometry3d& T, int cols, int rows, double square_m) {
+  if (std::abs(T.linear().col(2).z()) < 0.5 || T.translation().z() <= 0.05) return false;
+  std::vector<cv::Point3f> outline;
+  const double bw = (cols - 1) * square_m, bh = (rows - 1) * square_m;
+  for (double bx : {-square_m, bw + square_m})
+    for (double by : {-square_m, bh + square_m}) {
+      const Eigen::Vector3d p = T * Eigen::Vector3d(bx, by, 0.0);
+      if (p.z() <= 0.05) return false;
+      outline.emplace_back(float(p.x()), float(p.y()), float(p.z()));
+    }
+  std::vector<cv::Point2f> proj;
+  cv::projectPoints(outline, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), r.K, r.D, proj);
+  for (const auto& q : proj)
+    if (!(q.x > 10 && q.y > 10 && q.x < r.W - 10 && q.y < r.H - 10)) return false;
+  return true;
+}
+
+}  // namespace
+
 std::vector<BoardView> render_board_views(const StereoCameraOptions& o, const StereoImageOptions& io_, int cols,
                                           int rows, double square_m, int count) {
   check_options(o);
   if (cols < 2 || rows < 2 || !(square_m > 0.0) || count < 1 || count > 200)
     throw UsageError("board: need cols, rows >= 2, square > 0 and 1..200 views");
-  const int W = o.width, H = o.height, S = 4;  // S x S samples per pixel
-  const double f = focal_length_px(o), cx = 0.5 * W, cy = 0.5 * H;
-  const cv::Mat Kcv = (cv::Mat_<double>(3, 3) << f, 0, cx, 0, f, cy, 0, 0, 1);
-  const cv::Mat Dcv = (cv::Mat_<double>(1, 5) << io_.k1, io_.k2, 0, 0, 0);
-  std::vector<cv::Point2f> sub(static_cast<std::size_t>(W) * H * S * S), und;
-  for (int v = 0; v < H; ++v)
-    for (int u = 0; u < W; ++u)
-      for (int a = 0; a < S; ++a)
-        for (int b = 0; b < S; ++b)
-          sub[((static_cast<std::size_t>(v) * W + u) * S + a) * S + b] =
-              cv::Point2f(u + (b + 0.5f) / S, v + (a + 0.5f) / S);
-  cv::undistortPoints(sub, und, Kcv, Dcv, cv::noArray(), cv::noArray(),
-                      cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 50, 1e-9));
+  const BoardRaster raster = board_raster(o, io_);
   const double bw = (cols - 1) * square_m, bh = (rows - 1) * square_m;  // inner-corner extent
   std::vector<BoardView> views;
   PixelRng pose_rng(o.seed ^ 0xb0a4dULL, 0);
@@ -662,56 +732,93 @@ std::vector<BoardView> render_board_views(const StereoCameraOptions& o, const St
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     T.linear() = Rb;
     T.translation() = centre - Rb * Eigen::Vector3d(0.5 * bw, 0.5 * bh, 0.0);
-    // Inside both views (with a margin) and facing the cameras.
-    bool inside = Rb.col(2).z() < -0.5 || Rb.col(2).z() > 0.5;
+    Eigen::Isometry3d T_right = T;
+    T_right.translation().x() -= o.baseline_m;  // the right camera sits +baseline along the left's x
+    if (!board_in_view(raster, T, cols, rows, square_m) || !board_in_view(raster, T_right, cols, rows, square_m)) continue;
+    BoardView view;
+    view.board_to_left = T;
+    const std::uint64_t k = views.size();
+    view.left = board_image(raster, T, cols, rows, square_m, io_.pixel_noise, o.seed * 31 + k * 2 + 7);
+    view.right = board_image(raster, T_right, cols, rows, square_m, io_.pixel_noise, o.seed * 31 + k * 2 + 8);
+    views.push_back(std::move(view));
+  }
+  return views;
+}
+
+std::vector<cv::Mat> render_board_images(const StereoCameraOptions& o, const StereoImageOptions& io_, int cols,
+                                         int rows, double square_m, const std::vector<Eigen::Isometry3d>& board_to_camera) {
+  check_options(o);
+  const BoardRaster raster = board_raster(o, io_);
+  std::vector<cv::Mat> out;
+  for (std::size_t k = 0; k < board_to_camera.size(); ++k)
+    out.push_back(board_image(raster, board_to_camera[k], cols, rows, square_m, io_.pixel_noise, o.seed * 131 + k));
+  return out;
+}
+
+}  // namespace robus::sim
+
+namespace robus::sim {
+
+HandEyeViews render_hand_eye_views(const StereoCameraOptions& o, const StereoImageOptions& io_, bool eye_in_hand,
+                                   int cols, int rows, double square_m, int count) {
+  check_options(o);
+  if (cols < 2 || rows < 2 || !(square_m > 0.0) || count < 3 || count > 200)
+    throw UsageError("hand-eye views: need cols, rows >= 2, square > 0 and 3..200 views");
+  HandEyeViews out;
+  HandEyeTruth& t = out.truth;
+  t.eye_in_hand = eye_in_hand;
+  // The camera 9 cm along the flange's z and 4 cm to its side, turned a little (a wrist mount).
+  t.camera_to_gripper.linear() = (Eigen::AngleAxisd(0.12, Eigen::Vector3d::UnitZ()) *
+                                  Eigen::AngleAxisd(-0.2, Eigen::Vector3d::UnitX())).toRotationMatrix();
+  t.camera_to_gripper.translation() = Eigen::Vector3d(0.04, -0.02, 0.09);
+  // The board on the table in front of the robot, 0.55 m out, printed side up (its z down into the table).
+  t.board_to_base.linear() = Eigen::AngleAxisd(3.14159265358979323846, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  t.board_to_base.translation() = Eigen::Vector3d(0.55, -0.1, 0.0);
+  // The fixed camera above the bench, looking down at the workspace; the board plate on the flange.
+  t.camera_to_base.linear() = (Eigen::AngleAxisd(3.14159265358979323846, Eigen::Vector3d::UnitX()) *
+                               Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY())).toRotationMatrix();
+  t.camera_to_base.translation() = Eigen::Vector3d(0.5, 0.0, 1.1);
+  t.board_to_gripper.linear() = Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  t.board_to_gripper.translation() = Eigen::Vector3d(-0.1, -0.07, 0.03);
+
+  const double bw = (cols - 1) * square_m, bh = (rows - 1) * square_m;
+  PixelRng rng(o.seed ^ 0x4a4deULL, 0);
+  std::vector<Eigen::Isometry3d> board_to_cam;
+  int attempts = 0;
+  StereoImageOptions no_noise = io_;
+  while (static_cast<int>(board_to_cam.size()) < count) {
+    if (++attempts > 200 * count) throw RuntimeFailure("hand-eye views: no pose keeps the board in view");
+    const double depth = 0.30 + 0.30 * rng.uniform();
+    const Eigen::Matrix3d Rb = (Eigen::AngleAxisd((rng.uniform() - 0.5) * 1.2, Eigen::Vector3d::UnitZ()) *
+                                Eigen::AngleAxisd((rng.uniform() - 0.5) * 1.0, Eigen::Vector3d::UnitX()) *
+                                Eigen::AngleAxisd((rng.uniform() - 0.5) * 1.0, Eigen::Vector3d::UnitY())).toRotationMatrix();
+    const Eigen::Vector3d centre((rng.uniform() - 0.5) * 0.2 * depth, (rng.uniform() - 0.5) * 0.15 * depth, depth);
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = Rb;
+    T.translation() = centre - Rb * Eigen::Vector3d(0.5 * bw, 0.5 * bh, 0.0);
+    // In view (the same test as the stereo boards, with the left camera only).
     std::vector<cv::Point3f> outline;
     for (double bx : {-square_m, bw + square_m})
       for (double by : {-square_m, bh + square_m}) {
         const Eigen::Vector3d p = T * Eigen::Vector3d(bx, by, 0.0);
-        for (double shift : {0.0, -o.baseline_m}) outline.emplace_back(float(p.x() + shift), float(p.y()), float(p.z()));
+        outline.emplace_back(float(p.x()), float(p.y()), float(p.z()));
       }
+    const double f = focal_length_px(o);
+    const cv::Mat K = (cv::Mat_<double>(3, 3) << f, 0, 0.5 * o.width, 0, f, 0.5 * o.height, 0, 0, 1);
+    const cv::Mat D = (cv::Mat_<double>(1, 5) << io_.k1, io_.k2, 0, 0, 0);
     std::vector<cv::Point2f> proj;
-    cv::projectPoints(outline, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), Kcv, Dcv, proj);
-    for (const auto& q : proj) inside = inside && q.x > 10 && q.y > 10 && q.x < W - 10 && q.y < H - 10;
+    cv::projectPoints(outline, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K, D, proj);
+    bool inside = std::abs(Rb.col(2).z()) > 0.5;
+    for (const auto& q : proj) inside = inside && q.x > 10 && q.y > 10 && q.x < o.width - 10 && q.y < o.height - 10;
     if (!inside) continue;
-    BoardView view;
-    view.board_to_left = T;
-    const Eigen::Vector3d n = Rb.col(2);
-    for (int cam_index = 0; cam_index < 2; ++cam_index) {
-      const Eigen::Vector3d cam(cam_index == 0 ? 0.0 : o.baseline_m, 0.0, 0.0);  // the left camera's frame
-      cv::Mat img(H, W, CV_8UC1);
-      const double plane_d = n.dot(T.translation() - cam);
-      for (int v = 0; v < H; ++v)
-        for (int u = 0; u < W; ++u) {
-          double acc = 0.0;
-          for (int s = 0; s < S * S; ++s) {
-            const cv::Point2f& q = und[(static_cast<std::size_t>(v) * W + u) * S * S + s];
-            const Eigen::Vector3d d(q.x, q.y, 1.0);
-            const double dn = n.dot(d);
-            double val = 55.0;  // the room behind
-            if (std::abs(dn) > 1e-9 && plane_d / dn > 0.0) {
-              const Eigen::Vector3d local = T.inverse() * (cam + d * (plane_d / dn));
-              const double gx = local.x() / square_m, gy = local.y() / square_m;
-              if (gx >= -2.0 && gx <= cols + 1.0 && gy >= -2.0 && gy <= rows + 1.0) {
-                val = 225.0;  // the white margin
-                if (gx >= -1.0 && gx < cols && gy >= -1.0 && gy < rows) {
-                  const auto ix = static_cast<long>(std::floor(gx)), iy = static_cast<long>(std::floor(gy));
-                  if (((ix + iy) & 1L) == 0) val = 30.0;
-                }
-              }
-            }
-            acc += val;
-          }
-          PixelRng rng(o.seed * 31 + static_cast<std::uint64_t>(views.size() * 2 + cam_index) + 7,
-                       static_cast<std::uint64_t>(v) * W + u);
-          const double g = acc / (S * S) + io_.pixel_noise * rng.normal();
-          img.at<std::uint8_t>(v, u) = static_cast<std::uint8_t>(std::clamp(std::lround(g), 0L, 255L));
-        }
-      (cam_index == 0 ? view.left : view.right) = img;
-    }
-    views.push_back(std::move(view));
+    board_to_cam.push_back(T);
+    if (eye_in_hand)  // camera_to_base = board_to_base * T^-1; gripper = camera_to_base * camera_to_gripper^-1
+      out.gripper_to_base.push_back(t.board_to_base * T.inverse() * t.camera_to_gripper.inverse());
+    else  // board_to_base = camera_to_base * T; gripper = board_to_base * board_to_gripper^-1
+      out.gripper_to_base.push_back(t.camera_to_base * T * t.board_to_gripper.inverse());
   }
-  return views;
+  out.images = render_board_images(o, no_noise, cols, rows, square_m, board_to_cam);
+  return out;
 }
 
 }  // namespace robus::sim

@@ -150,6 +150,30 @@ struct BoardView {
 std::vector<BoardView> render_board_views(const StereoCameraOptions& camera, const StereoImageOptions& images,
                                           int cols, int rows, double square_m, int count);
 
+// One camera's (the left one's model) images of the board at given poses (board frame -> camera
+// optical frame), e.g. the views of a camera on the robot's flange at several arm poses.
+std::vector<cv::Mat> render_board_images(const StereoCameraOptions& camera, const StereoImageOptions& images, int cols,
+                                         int rows, double square_m, const std::vector<Eigen::Isometry3d>& board_to_camera);
+
+// Board views for hand-eye calibration with a known truth. eye_in_hand: the left camera of the rig
+// on the flange at `camera_to_gripper`, the board fixed at `board_to_base`; eye_to_hand: the camera
+// fixed at `camera_to_base`, the board on the flange at `board_to_gripper`. `count` robot poses are
+// drawn so that the camera sees the whole board (0.3..0.6 m, tilted); images from render_board_images.
+struct HandEyeTruth {
+  bool eye_in_hand = true;
+  Eigen::Isometry3d camera_to_gripper = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d board_to_base = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d camera_to_base = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d board_to_gripper = Eigen::Isometry3d::Identity();
+};
+struct HandEyeViews {
+  HandEyeTruth truth;
+  std::vector<Eigen::Isometry3d> gripper_to_base;
+  std::vector<cv::Mat> images;
+};
+HandEyeViews render_hand_eye_views(const StereoCameraOptions& camera, const StereoImageOptions& images, bool eye_in_hand,
+                                   int cols, int rows, double square_m, int count);
+
 // Error of a stereo cloud (points in the left camera's optical frame, m) against the true scene
 // seen from `left_to_phantom`: each point's range along its pixel ray minus the true range of the
 // first surface on that ray. Only rays whose first true surface is the phantom's skin count.

@@ -13,6 +13,7 @@
 
 #include "core/atomic_output.h"
 #include "core/errors.h"
+#include "io/json_schema.h"
 #include "io/text_util.h"
 
 namespace robus::vision {
@@ -184,8 +185,45 @@ io::PointCloud dense_cloud(const StereoCloud& c) {
     out.points.push_back(c.points[i]);
     out.colors.push_back(c.colors[i]);
   }
-  out.has_viewpoint = true;  // the left camera, at the origin
+  out.has_viewpoint = true;  // the left camera
+  out.viewpoint_position = c.camera_to_frame.translation();
+  out.viewpoint_orientation = Eigen::Quaterniond(c.camera_to_frame.linear()).normalized();
   return out;
+}
+
+void transform_cloud(StereoCloud& c, const Eigen::Isometry3d& T) {
+  const Eigen::Isometry3f Tf = T.cast<float>();
+  for (auto& p : c.points)
+    if (std::isfinite(p.x())) p = Tf * p;
+  c.camera_to_frame = T * c.camera_to_frame;
+}
+
+Eigen::Isometry3d read_camera_transform(const std::string& path) {
+  const nlohmann::json j = io::read_json_file(path);
+  const char* key = j.is_object() && j.contains("camera_to_base") ? "camera_to_base" : "camera_to_frame";
+  if (!j.is_object() || !j.contains(key)) {
+    if (j.is_object() && j.contains("camera_to_gripper"))
+      throw InputError(path, "an eye-in-hand result (camera_to_gripper) needs the arm's pose at capture: "
+                             "give {\"camera_to_frame\": 4x4} = gripper_to_base * camera_to_gripper");
+    throw InputError(path, "has no camera_to_base or camera_to_frame (4x4)");
+  }
+  const auto& m = j[key];
+  Eigen::Matrix4d M;
+  if (!m.is_array() || m.size() != 4) throw InputError(path, std::string(key) + ": not a 4x4 matrix");
+  for (int r = 0; r < 4; ++r) {
+    if (!m[r].is_array() || m[r].size() != 4) throw InputError(path, std::string(key) + ": not a 4x4 matrix");
+    for (int k = 0; k < 4; ++k) {
+      if (!m[r][k].is_number()) throw InputError(path, std::string(key) + ": not a number");
+      M(r, k) = m[r][k].get<double>();
+    }
+  }
+  const Eigen::Matrix3d R = M.topLeftCorner<3, 3>();
+  if (!M.allFinite() || (R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-4 || R.determinant() < 0)
+    throw InputError(path, std::string(key) + ": not a rigid transform");
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = R;
+  T.translation() = M.topRightCorner<3, 1>();
+  return T;
 }
 
 void write_organized_pcd(const std::string& path, const StereoCloud& c, const std::string& comment, bool force) {
@@ -197,7 +235,15 @@ void write_organized_pcd(const std::string& path, const StereoCloud& c, const st
   for (const auto& line : io::text::split_lines(comment)) out += line.empty() ? "#\n" : "# " + line + "\n";
   out += "VERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\n";
   out += "WIDTH " + std::to_string(c.width) + "\nHEIGHT " + std::to_string(c.height) + "\n";
-  out += "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + std::to_string(n) + "\nDATA binary\n";
+  const Eigen::Quaterniond q(c.camera_to_frame.linear());
+  const Eigen::Vector3d t = c.camera_to_frame.translation();
+  std::string vp;
+  for (double v : {t.x(), t.y(), t.z(), q.w(), q.x(), q.y(), q.z()}) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.9g", v);
+    vp += (vp.empty() ? "" : " ") + std::string(b);
+  }
+  out += "VIEWPOINT " + vp + "\nPOINTS " + std::to_string(n) + "\nDATA binary\n";
   out.reserve(out.size() + n * 16);
   for (std::size_t i = 0; i < n; ++i) {
     io::text::append_binary(out, c.points[i].x());

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
 #include "io/point_cloud.h"
@@ -42,6 +43,9 @@ struct StereoCloud {
   std::vector<Eigen::Vector3f> points;              // width * height, NaN where no depth
   std::vector<std::array<std::uint8_t, 3>> colors;  // width * height
   cv::Mat disparity;                                // CV_32F, px; NaN where rejected
+  // The frame of the points: the left camera's (identity) or, after transform_cloud, another one;
+  // the viewpoint is the left camera's pose in that frame.
+  Eigen::Isometry3d camera_to_frame = Eigen::Isometry3d::Identity();
   // How many pixels each stage removed (a pixel counts at the first stage that rejects it).
   std::size_t valid = 0, no_match = 0, left_right = 0, low_texture = 0, out_of_range = 0;
 };
@@ -55,11 +59,18 @@ StereoCloud compute_stereo_cloud(const cv::Mat& left, const cv::Mat& right, cons
 StereoCloud stereo_cloud_from_files(const std::string& left_path, const std::string& right_path,
                                     const StereoCalibration& calibration, const StereoMatchOptions& options = {});
 
+// Puts the cloud into another frame (e.g. the robot's base, from hand-eye's camera_to_base).
+void transform_cloud(StereoCloud& cloud, const Eigen::Isometry3d& camera_to_frame);
+
+// camera_to_base from a hand-eye JSON (eye-to-hand) or a JSON object {"camera_to_frame": 4x4}.
+// InputError naming the file otherwise (an eye-in-hand result needs the arm's pose at capture).
+Eigen::Isometry3d read_camera_transform(const std::string& path);
+
 // The valid points only, as an io::PointCloud with colours and the left camera as viewpoint.
 io::PointCloud dense_cloud(const StereoCloud& cloud);
 
 // PCD v0.7, DATA binary, FIELDS x y z rgb, WIDTH x HEIGHT organized, NaN points where no depth,
-// VIEWPOINT the left camera (0 0 0 1 0 0 0), `comment` as '#' lines. Atomic, refuses to overwrite
+// VIEWPOINT the left camera (0 0 0 1 0 0 0 in its own frame, its pose after transform_cloud), `comment` as '#' lines. Atomic, refuses to overwrite
 // without `force`. (io::write_pcd writes unorganized clouds of finite points only.)
 void write_organized_pcd(const std::string& path, const StereoCloud& cloud, const std::string& comment, bool force);
 

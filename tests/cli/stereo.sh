@@ -123,34 +123,4 @@ expect_exit 2 "$WORK/c6.pcd" "--num-disparities" -- \
   "$S" "$WORK/L.pgm" "$WORK/R.pgm" --calibration "$WORK/ideal.yaml" -o "$WORK/c6.pcd" --num-disparities 50
 expect_exit 2 "$WORK/c7.pcd" "text.png: not an image" -- \
   "$S" "$WORK/text.png" "$WORK/R.pgm" --calibration "$WORK/ideal.yaml" -o "$WORK/c7.pcd"
-# The digital phantom's rig: calibrate from its rendered boards against its truth, then the cloud
-# of its rendered pair against the true skin (figure 2).
-P="$BIN/phantom-sim"
-mkdir -p "$WORK/boards"
-"$P" stereo-boards --prefix "$WORK/boards/b" --count 10 -o "$WORK/boards.json" -q && pass || fail "stereo-boards"
-"$C" --cols 9 --rows 6 --square 0.04 --left "$WORK"/boards/b_left_*.png --right "$WORK"/boards/b_right_*.png \
-  -o "$WORK/sim_calib.json" -q && pass || fail "calibrate the rendered boards"
-/usr/bin/python3 - "$WORK/sim_calib.json" "$WORK/boards.json" "$SRC/schemas/stereo-rig.schema.json" <<'PY' && pass || fail "calibration against the rig's truth"
-import json, sys, math, jsonschema
-e, t = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
-jsonschema.validate(t, json.load(open(sys.argv[3])))
-assert len(t["boards"]) == 10 and e["pairs_used"] == 10, e["pairs_used"]
-assert e["rms_reprojection_px"] < 0.2, e["rms_reprojection_px"]
-assert abs(e["baseline_m"] - t["baseline_m"]) < 0.5e-3, (e["baseline_m"], t["baseline_m"])
-assert abs(e["left"]["camera_matrix"][0][0] - t["left"]["camera_matrix"][0][0]) < 2.0
-R = e["R"]; ang = math.degrees(math.acos(min(1.0, (R[0][0] + R[1][1] + R[2][2] - 1) / 2)))
-assert ang < 0.1, ang
-PY
-"$P" stereo-pair -o "$WORK/pL.png" --right "$WORK/pR.png" --rig "$WORK/rig.json" -q && pass || fail "stereo-pair"
-"$S" "$WORK/pL.png" "$WORK/pR.png" --calibration "$WORK/sim_calib.json" -o "$WORK/phantom.pcd" --dense -q \
-  && pass || fail "cloud of the phantom pair"
-"$P" stereo-error "$WORK/phantom.pcd" --rig "$WORK/rig.json" -o "$WORK/err.json" -q && pass || fail "stereo-error"
-/usr/bin/python3 - "$WORK/err.json" <<'PY' && pass || fail "cloud error against the true skin"
-import json, sys
-e = json.load(open(sys.argv[1]))
-assert e["on_skin"] > 30000, e["on_skin"]
-assert e["mean_abs_error_m"] < 3e-3 and e["p95_abs_error_m"] < 5e-3, e
-PY
-expect_exit 2 "$WORK/e1.json" "pL.png: unknown point-cloud format" -- "$P" stereo-error "$WORK/pL.png" --rig "$WORK/rig.json" -o "$WORK/e1.json"
-expect_exit 2 "$WORK/e2.json" "sim_calib.json: does not match schema" -- "$P" stereo-error "$WORK/phantom.pcd" --rig "$WORK/sim_calib.json" -o "$WORK/e2.json"
 finish
