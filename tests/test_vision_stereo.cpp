@@ -225,6 +225,50 @@ TEST(VisionStereoMatching, FrontoParallelPlaneAtKnownDisparityHasItsDepthToAMill
   EXPECT_LT(static_cast<double>(patch_valid), 0.2 * in_patch);
   EXPECT_GT(cloud.left_right + cloud.no_match, static_cast<std::size_t>(0.8 * patch.area()));
   EXPECT_EQ(cloud.valid, err_mm.size() + patch_valid);
+
+}
+
+TEST(VisionStereoMatching, TheBandOccludedByAForegroundSquareHasNoDepthAndBothSurfacesTheirs) {
+  // Background at disparity 24, a square in front at disparity 56: the background band just left
+  // of the square (56 - 24 = 32 px wide) is seen by the left camera only.
+  const cv::Size size(320, 240);
+  const int dB = 24, dF = 56, x0 = 160, y0 = 70, w = 90, h = 100;
+  const auto cal = ideal_rig(400.0, 0.1, size);
+  const cv::Mat B = texture(cv::Size(size.width + 64, size.height), 11), F = texture(cv::Size(w, h), 12);
+  cv::Mat left(size, CV_8UC1), right(size, CV_8UC1);
+  for (int y = 0; y < size.height; ++y)
+    for (int x = 0; x < size.width; ++x) {
+      const bool rows = y >= y0 && y < y0 + h;
+      left.at<std::uint8_t>(y, x) = rows && x >= x0 && x < x0 + w ? F.at<std::uint8_t>(y - y0, x - x0) : B.at<std::uint8_t>(y, x);
+      const int xf = x + dF;  // the right pixel x sees the square where x + dF is on it
+      right.at<std::uint8_t>(y, x) = rows && xf >= x0 && xf < x0 + w ? F.at<std::uint8_t>(y - y0, xf - x0)
+                                                                     : B.at<std::uint8_t>(y, x + dB);
+    }
+  auto band_depths = [&](const StereoCloud& c) {
+    std::size_t n = 0;
+    for (int y = y0 + 5; y < y0 + h - 5; ++y)
+      for (int x = x0 - (dF - dB) + 3; x < x0 - 3; ++x)
+        n += std::isfinite(c.points[static_cast<std::size_t>(y) * size.width + x].z()) ? 1 : 0;
+    return n;
+  };
+  const std::size_t band = static_cast<std::size_t>((h - 10) * (dF - dB - 6));
+  StereoMatchOptions o;
+  o.num_disparities = 64;
+  o.uniqueness_ratio = 0;  // the left-right check alone
+  o.speckle_window = 0;
+  const auto with_lr = compute_stereo_cloud(left, right, cal, o);
+  o.lr_max_diff_px = -1.0;
+  const auto without_lr = compute_stereo_cloud(left, right, cal, o);
+  // (SGBM's own aggregation already leaves most of the band without a match here, so this does not
+  // isolate the left-right check: both must leave the band empty.)
+  EXPECT_LT(band_depths(with_lr), band / 10) << band_depths(with_lr) << " of " << band;
+  EXPECT_LT(band_depths(without_lr), band / 5) << band_depths(without_lr) << " of " << band;
+  EXPECT_GT(with_lr.valid, static_cast<std::size_t>(0.6 * size.area()));  // the first 64 columns cannot match
+  // The square and the background keep their depths: Z = f B / d.
+  const auto& sq = with_lr.points[static_cast<std::size_t>(y0 + h / 2) * size.width + x0 + w / 2];
+  const auto& bg = with_lr.points[static_cast<std::size_t>(20) * size.width + 250];
+  EXPECT_NEAR(sq.z(), 400.0 * 0.1 / dF, 2e-3);
+  EXPECT_NEAR(bg.z(), 400.0 * 0.1 / dB, 5e-3);
 }
 
 TEST(VisionStereoMatching, TexturelessImagesGiveNoDepth) {
