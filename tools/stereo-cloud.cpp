@@ -26,7 +26,8 @@ int main(int argc, char** argv) {
                        "stereo-calibrate's JSON, or an OpenCV FileStorage .yaml/.yml/.xml with K1 D1 K2 D2 R T "
                        "image_width image_height")->required();
   cmd.cli().add_option("--transform", transform_path,
-                       "Put the cloud in another frame: hand-eye's eye-to-hand JSON (camera_to_base) or "
+                       "Put the cloud in another frame: hand-eye's eye-to-hand JSON (camera_to_base), phantom-sim's rig "
+                       "truth (left_camera_to_phantom) or "
                        "{\"camera_to_frame\": 4x4}; the viewpoint becomes the camera's pose there");
   cmd.cli().add_flag("--dense", dense, "Write only the points with depth (an unorganized cloud)");
   cmd.cli().add_option("--num-disparities", o.num_disparities, "SGBM disparity range, a multiple of 16")->capture_default_str();
@@ -50,7 +51,7 @@ int main(int argc, char** argv) {
     auto cloud = robus::vision::stereo_cloud_from_files(left, right, calib, o);
     if (!transform_path.empty()) robus::vision::transform_cloud(cloud, to_frame);
     const std::string frame = transform_path.empty() ? "left camera optical frame (x right, y down, z forward), m"
-                                                     : "the frame of " + transform_path + " (camera_to_base), m";
+                                                     : "the frame " + transform_path + " maps the camera into, m";
     const std::string comment = "robus stereo-cloud: " + frame + "\n" +
                                 robus::provenance().to_json().dump();
     if (dense) {

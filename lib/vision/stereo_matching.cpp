@@ -200,7 +200,10 @@ void transform_cloud(StereoCloud& c, const Eigen::Isometry3d& T) {
 
 Eigen::Isometry3d read_camera_transform(const std::string& path) {
   const nlohmann::json j = io::read_json_file(path);
-  const char* key = j.is_object() && j.contains("camera_to_base") ? "camera_to_base" : "camera_to_frame";
+  const char* key = !j.is_object()                       ? "camera_to_frame"
+                    : j.contains("camera_to_base")         ? "camera_to_base"
+                    : j.contains("left_camera_to_phantom") ? "left_camera_to_phantom"  // a simulated rig's truth
+                                                           : "camera_to_frame";
   if (!j.is_object() || !j.contains(key)) {
     if (j.is_object() && j.contains("camera_to_gripper"))
       throw InputError(path, "an eye-in-hand result (camera_to_gripper) needs the arm's pose at capture: "

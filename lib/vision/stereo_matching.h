@@ -62,7 +62,8 @@ StereoCloud stereo_cloud_from_files(const std::string& left_path, const std::str
 // Puts the cloud into another frame (e.g. the robot's base, from hand-eye's camera_to_base).
 void transform_cloud(StereoCloud& cloud, const Eigen::Isometry3d& camera_to_frame);
 
-// camera_to_base from a hand-eye JSON (eye-to-hand) or a JSON object {"camera_to_frame": 4x4}.
+// camera_to_base from a hand-eye JSON (eye-to-hand), left_camera_to_phantom from phantom-sim's rig
+// truth, or a JSON object {"camera_to_frame": 4x4}.
 // InputError naming the file otherwise (an eye-in-hand result needs the arm's pose at capture).
 Eigen::Isometry3d read_camera_transform(const std::string& path);
 

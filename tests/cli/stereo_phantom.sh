@@ -74,6 +74,8 @@ import json, sys; r = json.load(open(sys.argv[1])); json.dump({'camera_to_frame'
   "$WORK/rig.json" "$WORK/cam2phantom.json"
 "$S" "$WORK/pL.png" "$WORK/pR.png" --calibration "$WORK/rig.json" --transform "$WORK/cam2phantom.json" -o "$WORK/inphantom.pcd" -q \
   && pass || fail "cloud in the phantom frame"
+"$S" "$WORK/pL.png" "$WORK/pR.png" --calibration "$WORK/rig.json" --transform "$WORK/rig.json" -o "$WORK/inphantom2.pcd" -q \
+  && cmp -s <(tail -c 4915200 "$WORK/inphantom.pcd") <(tail -c 4915200 "$WORK/inphantom2.pcd") && pass || fail "--transform RIG.json"
 /usr/bin/python3 - "$WORK" <<'PY' && pass || fail "cloud in the phantom frame: figures"
 import sys, numpy as np; sys.path.insert(0, sys.argv[1]); from readpcd import read
 h, p = read(sys.argv[1] + "/inphantom.pcd")
