@@ -9,6 +9,8 @@
 #include <sstream>
 #include <thread>
 
+#include <opencv2/calib3d.hpp>
+
 #include "core/errors.h"
 
 namespace robus::sim {
@@ -446,6 +448,377 @@ io::PointCloud render_cloud(const Phantom& phantom, const StereoCameraOptions& o
     info->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
   return cloud;
+}
+
+}  // namespace robus::sim
+
+// ---------------------------------------------------------------------------------------------
+// Stereo images (a passive rig): see stereo_camera.h.
+namespace robus::sim {
+namespace {
+
+// Value noise in 3D: a hashed value per lattice point, smoothly interpolated.
+double lattice(std::int64_t x, std::int64_t y, std::int64_t z, std::uint64_t seed) {
+  const std::uint64_t h = mix64(seed ^ mix64(static_cast<std::uint64_t>(x) * 0x9e3779b97f4a7c15ULL ^
+                                             mix64(static_cast<std::uint64_t>(y) * 0xc2b2ae3d27d4eb4fULL ^
+                                                   static_cast<std::uint64_t>(z) * 0x165667b19e3779f9ULL)));
+  return static_cast<double>(h >> 11) * 0x1.0p-53;
+}
+
+double value_noise(const Eigen::Vector3d& p, double cell, std::uint64_t seed) {
+  const Eigen::Vector3d q = p / cell;
+  const double fx = std::floor(q.x()), fy = std::floor(q.y()), fz = std::floor(q.z());
+  auto smooth = [](double t) { return t * t * (3.0 - 2.0 * t); };
+  const double tx = smooth(q.x() - fx), ty = smooth(q.y() - fy), tz = smooth(q.z() - fz);
+  const auto ix = static_cast<std::int64_t>(fx), iy = static_cast<std::int64_t>(fy), iz = static_cast<std::int64_t>(fz);
+  double v = 0.0;
+  for (int c = 0; c < 8; ++c) {
+    const int a = c & 1, b = (c >> 1) & 1, e = (c >> 2) & 1;
+    const double w = (a ? tx : 1 - tx) * (b ? ty : 1 - ty) * (e ? tz : 1 - tz);
+    v += w * lattice(ix + a, iy + b, iz + e, seed);
+  }
+  return v;
+}
+
+// The first true surface along a ray (the same scene as render_cloud's first pass).
+SceneHit first_surface(const Phantom& phantom, const Scene& scene, const StereoCameraOptions& o,
+                       const Eigen::Vector3d& cam, const Eigen::Vector3d& d) {
+  SceneHit best = scene.intersect(cam, d);
+  const double tmax = std::isfinite(best.t) ? best.t : o.max_range_m * 2.0;
+  const double half_length = phantom.options().half_length;
+  if (const double te = end_face_entry(phantom, cam, d); te < best.t) {
+    best.t = te;
+    best.normal = Eigen::Vector3d(0.0, 0.0, d.z() > 0.0 ? -1.0 : 1.0);
+    best.label = SurfaceLabel::kPhantomEndFace;
+    best.color = kSkin;
+  } else if (auto h = phantom.raycast(cam, d, tmax); h && h->t < best.t) {
+    best.t = h->t;
+    best.normal = h->normal;
+    const bool end_face = std::abs(h->normal.z()) > 0.999 && std::abs(h->point.z()) > half_length - 1e-3;
+    best.label = end_face ? SurfaceLabel::kPhantomEndFace : SurfaceLabel::kPhantomSkin;
+    best.color = kSkin;
+  }
+  return best;
+}
+
+}  // namespace
+
+StereoImages render_stereo_images(const Phantom& phantom, const StereoCameraOptions& o, const StereoImageOptions& io_) {
+  check_options(o);
+  if (!(io_.pixel_noise >= 0.0) || !(io_.texture_scale_m > 0.0)) throw UsageError("stereo images: bad noise or texture scale");
+  const int W = o.width, H = o.height;
+  const double f = focal_length_px(o), cx = 0.5 * W, cy = 0.5 * H;
+  const Eigen::Matrix3d R = camera_rotation(o);
+  const Scene scene = build_scene(o);
+  StereoImages out;
+  out.K << f, 0, cx, 0, f, cy, 0, 0, 1;
+  out.left_to_phantom.linear() = R;
+  out.left_to_phantom.translation() = o.position;
+  out.baseline_m = o.baseline_m;
+  out.k1 = io_.k1;
+  out.k2 = io_.k2;
+  // The undistorted normalised coordinates of every (distorted) pixel centre.
+  std::vector<cv::Point2f> pix(static_cast<std::size_t>(W) * H), und;
+  for (int v = 0; v < H; ++v)
+    for (int u = 0; u < W; ++u) pix[static_cast<std::size_t>(v) * W + u] = cv::Point2f(u + 0.5f, v + 0.5f);
+  const cv::Mat Kcv = (cv::Mat_<double>(3, 3) << f, 0, cx, 0, f, cy, 0, 0, 1);
+  const cv::Mat Dcv = (cv::Mat_<double>(1, 5) << io_.k1, io_.k2, 0, 0, 0);
+  cv::undistortPoints(pix, und, Kcv, Dcv, cv::noArray(), cv::noArray(),
+                      cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 50, 1e-9));
+  const Eigen::Vector3d light = o.position + R * Eigen::Vector3d(0.0, -0.25, 0.0);  // a lamp above the rig
+  int threads = o.threads > 0 ? o.threads : static_cast<int>(std::thread::hardware_concurrency());
+  threads = std::clamp(threads, 1, 64);
+  for (int cam_index = 0; cam_index < 2; ++cam_index) {
+    const Eigen::Vector3d cam = o.position + (cam_index == 0 ? 0.0 : o.baseline_m) * R.col(0);
+    cv::Mat img(H, W, CV_8UC3);
+    parallel_rows(H, threads, [&](int v) {
+      for (int u = 0; u < W; ++u) {
+        const std::size_t idx = static_cast<std::size_t>(v) * W + u;
+        const Eigen::Vector3d d = (R * Eigen::Vector3d(und[idx].x, und[idx].y, 1.0)).normalized();
+        const SceneHit hit = first_surface(phantom, scene, o, cam, d);
+        PixelRng rng(o.seed * 2 + static_cast<std::uint64_t>(cam_index) + 0x5151, idx);
+        Rgb c{20, 20, 24};  // nothing within range: a dark room
+        if (std::isfinite(hit.t)) {
+          const Eigen::Vector3d p = cam + hit.t * d;
+          const double tex = 0.5 * value_noise(p, io_.texture_scale_m, o.seed) +
+                             0.3 * value_noise(p, 2.5 * io_.texture_scale_m, o.seed + 1) +
+                             0.2 * value_noise(p, 7.0 * io_.texture_scale_m, o.seed + 2);
+          const double shade = 0.35 + 0.65 * std::max(0.0, (light - p).normalized().dot(hit.normal));
+          for (int k = 0; k < 3; ++k) c[static_cast<std::size_t>(k)] = hit.color[static_cast<std::size_t>(k)] * shade * (0.35 + 0.9 * tex);
+        }
+        cv::Vec3b& px = img.at<cv::Vec3b>(v, u);
+        for (int k = 0; k < 3; ++k) {
+          const double val = c[static_cast<std::size_t>(k)] + io_.pixel_noise * rng.normal();
+          px[2 - k] = static_cast<std::uint8_t>(std::clamp(std::lround(val), 0L, 255L));  // BGR
+        }
+      }
+    });
+    (cam_index == 0 ? out.left : out.right) = img;
+  }
+  return out;
+}
+
+nlohmann::json stereo_rig_json(const StereoImages& rig, int width, int height) {
+  auto mat = [](const Eigen::MatrixXd& m) {
+    auto rows = nlohmann::json::array();
+    for (int r = 0; r < m.rows(); ++r) {
+      auto row = nlohmann::json::array();
+      for (int c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
+      rows.push_back(row);
+    }
+    return rows;
+  };
+  const nlohmann::json cam{{"camera_matrix", mat(rig.K)}, {"distortion", {rig.k1, rig.k2, 0.0, 0.0, 0.0}}};
+  nlohmann::json j;
+  j["format"] = "robus-stereo-rig";
+  j["image_size"] = {width, height};
+  j["left"] = cam;
+  j["right"] = cam;
+  j["R"] = mat(Eigen::Matrix3d::Identity());
+  j["T_m"] = {-rig.baseline_m, 0.0, 0.0};
+  j["baseline_m"] = rig.baseline_m;
+  j["left_camera_to_phantom"] = mat(rig.left_to_phantom.matrix());
+  return j;
+}
+
+StereoCloudError stereo_cloud_error(const Phantom& phantom, const io::PointCloud& cloud,
+                                    const Eigen::Isometry3d& left_to_phantom, const StereoCameraOptions& o) {
+  const Scene scene = build_scene(o);
+  const Eigen::Vector3d cam = left_to_phantom.translation();
+  StereoCloudError e;
+  std::vector<double> err;
+  for (const auto& pf : cloud.points) {
+    ++e.points;
+    const Eigen::Vector3d p = pf.cast<double>();
+    const double range = p.norm();
+    if (!(range > 0.0)) continue;
+    const Eigen::Vector3d d = left_to_phantom.linear() * (p / range);
+    const SceneHit hit = first_surface(phantom, scene, o, cam, d);
+    if (!std::isfinite(hit.t)) {
+      ++e.no_surface;
+      continue;
+    }
+    if (hit.label != SurfaceLabel::kPhantomSkin) {
+      ++e.on_other;
+      continue;
+    }
+    ++e.on_skin;
+    err.push_back(range - hit.t);
+  }
+  if (err.empty()) return e;
+  std::vector<double> a(err.size());
+  double sum = 0.0, sum_abs = 0.0;
+  for (std::size_t i = 0; i < err.size(); ++i) {
+    a[i] = std::abs(err[i]);
+    sum += err[i];
+    sum_abs += a[i];
+  }
+  std::sort(a.begin(), a.end());
+  e.mean_abs_m = sum_abs / a.size();
+  e.mean_signed_m = sum / a.size();
+  e.median_abs_m = a[a.size() / 2];
+  e.p95_abs_m = a[std::min(a.size() - 1, a.size() * 95 / 100)];
+  e.max_abs_m = a.back();
+  return e;
+}
+
+}  // namespace robus::sim
+
+namespace robus::sim {
+
+namespace {
+
+struct BoardRaster {
+  int W = 0, H = 0, S = 4;
+  cv::Mat K, D;
+  std::vector<cv::Point2f> und;  // undistorted normalised coordinates of the S x S samples of every pixel
+};
+
+BoardRaster board_raster(const StereoCameraOptions& o, const StereoImageOptions& io_) {
+  BoardRaster r;
+  r.W = o.width;
+  r.H = o.height;
+  const double f = focal_length_px(o), cx = 0.5 * r.W, cy = 0.5 * r.H;
+  r.K = (cv::Mat_<double>(3, 3) << f, 0, cx, 0, f, cy, 0, 0, 1);
+  r.D = (cv::Mat_<double>(1, 5) << io_.k1, io_.k2, 0, 0, 0);
+  const int S = r.S;
+  std::vector<cv::Point2f> sub(static_cast<std::size_t>(r.W) * r.H * S * S);
+  for (int v = 0; v < r.H; ++v)
+    for (int u = 0; u < r.W; ++u)
+      for (int a = 0; a < S; ++a)
+        for (int b = 0; b < S; ++b)
+          sub[((static_cast<std::size_t>(v) * r.W + u) * S + a) * S + b] = cv::Point2f(u + (b + 0.5f) / S, v + (a + 0.5f) / S);
+  cv::undistortPoints(sub, r.und, r.K, r.D, cv::noArray(), cv::noArray(),
+                      cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 50, 1e-9));
+  return r;
+}
+
+// One camera's image of the board at `board_to_cam` (the camera at its own origin).
+cv::Mat board_image(const BoardRaster& r, const Eigen::Isometry3d& T, int cols, int rows, double square_m,
+                    double noise, std::uint64_t stream) {
+  const int W = r.W, H = r.H, S = r.S;
+  cv::Mat img(H, W, CV_8UC1);
+  const Eigen::Vector3d n = T.linear().col(2);
+  const double plane_d = n.dot(T.translation());
+  const Eigen::Isometry3d Ti = T.inverse();
+  for (int v = 0; v < H; ++v)
+    for (int u = 0; u < W; ++u) {
+      double acc = 0.0;
+      for (int s = 0; s < S * S; ++s) {
+        const cv::Point2f& q = r.und[(static_cast<std::size_t>(v) * W + u) * S * S + s];
+        const Eigen::Vector3d d(q.x, q.y, 1.0);
+        const double dn = n.dot(d);
+        double val = 55.0;  // the room behind
+        if (std::abs(dn) > 1e-9 && plane_d / dn > 0.0) {
+          const Eigen::Vector3d local = Ti * (d * (plane_d / dn));
+          const double gx = local.x() / square_m, gy = local.y() / square_m;
+          if (gx >= -2.0 && gx <= cols + 1.0 && gy >= -2.0 && gy <= rows + 1.0) {
+            val = 225.0;  // the white margin
+            if (gx >= -1.0 && gx < cols && gy >= -1.0 && gy < rows) {
+              const auto ix = static_cast<long>(std::floor(gx)), iy = static_cast<long>(std::floor(gy));
+              if (((ix + iy) & 1L) == 0) val = 30.0;
+            }
+          }
+        }
+        acc += val;
+      }
+      PixelRng rng(stream, static_cast<std::uint64_t>(v) * W + u);
+      const double g = acc / (S * S) + noise * rng.normal();
+      img.at<std::uint8_t>(v, u) = static_cast<std::uint8_t>(std::clamp(std::lround(g), 0L, 255L));
+    }
+  return img;
+}
+
+bool board_in_view(const BoardRaster& r, const Eigen::Isometry3d& T, int cols, int rows, double square_m) {
+  if (std::abs(T.linear().col(2).z()) < 0.5 || T.translation().z() <= 0.05) return false;
+  std::vector<cv::Point3f> outline;
+  const double bw = (cols - 1) * square_m, bh = (rows - 1) * square_m;
+  for (double bx : {-square_m, bw + square_m})
+    for (double by : {-square_m, bh + square_m}) {
+      const Eigen::Vector3d p = T * Eigen::Vector3d(bx, by, 0.0);
+      if (p.z() <= 0.05) return false;
+      outline.emplace_back(float(p.x()), float(p.y()), float(p.z()));
+    }
+  std::vector<cv::Point2f> proj;
+  cv::projectPoints(outline, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), r.K, r.D, proj);
+  for (const auto& q : proj)
+    if (!(q.x > 10 && q.y > 10 && q.x < r.W - 10 && q.y < r.H - 10)) return false;
+  return true;
+}
+
+}  // namespace
+
+std::vector<BoardView> render_board_views(const StereoCameraOptions& o, const StereoImageOptions& io_, int cols,
+                                          int rows, double square_m, int count) {
+  check_options(o);
+  if (cols < 2 || rows < 2 || !(square_m > 0.0) || count < 1 || count > 200)
+    throw UsageError("board: need cols, rows >= 2, square > 0 and 1..200 views");
+  const BoardRaster raster = board_raster(o, io_);
+  const double bw = (cols - 1) * square_m, bh = (rows - 1) * square_m;  // inner-corner extent
+  std::vector<BoardView> views;
+  PixelRng pose_rng(o.seed ^ 0xb0a4dULL, 0);
+  int attempts = 0;
+  while (static_cast<int>(views.size()) < count) {
+    if (++attempts > 100 * count) throw RuntimeFailure("board: no pose keeps the board inside both views");
+    // A pose: centre on the axis between the cameras, at a random depth, tilted, turned.
+    const double depth = 0.30 + 0.35 * pose_rng.uniform();
+    const double ax = (pose_rng.uniform() - 0.5) * 1.2, ay = (pose_rng.uniform() - 0.5) * 1.2;
+    const double az = (pose_rng.uniform() - 0.5) * 0.6;
+    const Eigen::Matrix3d Rb = (Eigen::AngleAxisd(az, Eigen::Vector3d::UnitZ()) *
+                                Eigen::AngleAxisd(ax, Eigen::Vector3d::UnitX()) *
+                                Eigen::AngleAxisd(ay, Eigen::Vector3d::UnitY())).toRotationMatrix();
+    const Eigen::Vector3d centre(0.5 * o.baseline_m + (pose_rng.uniform() - 0.5) * 0.3 * depth,
+                                 (pose_rng.uniform() - 0.5) * 0.25 * depth, depth);
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = Rb;
+    T.translation() = centre - Rb * Eigen::Vector3d(0.5 * bw, 0.5 * bh, 0.0);
+    Eigen::Isometry3d T_right = T;
+    T_right.translation().x() -= o.baseline_m;  // the right camera sits +baseline along the left's x
+    if (!board_in_view(raster, T, cols, rows, square_m) || !board_in_view(raster, T_right, cols, rows, square_m)) continue;
+    BoardView view;
+    view.board_to_left = T;
+    const std::uint64_t k = views.size();
+    view.left = board_image(raster, T, cols, rows, square_m, io_.pixel_noise, o.seed * 31 + k * 2 + 7);
+    view.right = board_image(raster, T_right, cols, rows, square_m, io_.pixel_noise, o.seed * 31 + k * 2 + 8);
+    views.push_back(std::move(view));
+  }
+  return views;
+}
+
+std::vector<cv::Mat> render_board_images(const StereoCameraOptions& o, const StereoImageOptions& io_, int cols,
+                                         int rows, double square_m, const std::vector<Eigen::Isometry3d>& board_to_camera) {
+  check_options(o);
+  const BoardRaster raster = board_raster(o, io_);
+  std::vector<cv::Mat> out;
+  for (std::size_t k = 0; k < board_to_camera.size(); ++k)
+    out.push_back(board_image(raster, board_to_camera[k], cols, rows, square_m, io_.pixel_noise, o.seed * 131 + k));
+  return out;
+}
+
+}  // namespace robus::sim
+
+namespace robus::sim {
+
+HandEyeViews render_hand_eye_views(const StereoCameraOptions& o, const StereoImageOptions& io_, bool eye_in_hand,
+                                   int cols, int rows, double square_m, int count) {
+  check_options(o);
+  if (cols < 2 || rows < 2 || !(square_m > 0.0) || count < 3 || count > 200)
+    throw UsageError("hand-eye views: need cols, rows >= 2, square > 0 and 3..200 views");
+  HandEyeViews out;
+  HandEyeTruth& t = out.truth;
+  t.eye_in_hand = eye_in_hand;
+  // The camera 9 cm along the flange's z and 4 cm to its side, turned a little (a wrist mount).
+  t.camera_to_gripper.linear() = (Eigen::AngleAxisd(0.12, Eigen::Vector3d::UnitZ()) *
+                                  Eigen::AngleAxisd(-0.2, Eigen::Vector3d::UnitX())).toRotationMatrix();
+  t.camera_to_gripper.translation() = Eigen::Vector3d(0.04, -0.02, 0.09);
+  // The board on the table in front of the robot, 0.55 m out, printed side up (its z down into the table).
+  t.board_to_base.linear() = Eigen::AngleAxisd(3.14159265358979323846, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  t.board_to_base.translation() = Eigen::Vector3d(0.55, -0.1, 0.0);
+  // The fixed camera above the bench, looking down at the workspace; the board plate on the flange.
+  t.camera_to_base.linear() = (Eigen::AngleAxisd(3.14159265358979323846, Eigen::Vector3d::UnitX()) *
+                               Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY())).toRotationMatrix();
+  t.camera_to_base.translation() = Eigen::Vector3d(0.5, 0.0, 1.1);
+  t.board_to_gripper.linear() = Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  t.board_to_gripper.translation() = Eigen::Vector3d(-0.1, -0.07, 0.03);
+
+  const double bw = (cols - 1) * square_m, bh = (rows - 1) * square_m;
+  PixelRng rng(o.seed ^ 0x4a4deULL, 0);
+  std::vector<Eigen::Isometry3d> board_to_cam;
+  int attempts = 0;
+  StereoImageOptions no_noise = io_;
+  while (static_cast<int>(board_to_cam.size()) < count) {
+    if (++attempts > 200 * count) throw RuntimeFailure("hand-eye views: no pose keeps the board in view");
+    const double depth = 0.30 + 0.30 * rng.uniform();
+    const Eigen::Matrix3d Rb = (Eigen::AngleAxisd((rng.uniform() - 0.5) * 1.2, Eigen::Vector3d::UnitZ()) *
+                                Eigen::AngleAxisd((rng.uniform() - 0.5) * 1.0, Eigen::Vector3d::UnitX()) *
+                                Eigen::AngleAxisd((rng.uniform() - 0.5) * 1.0, Eigen::Vector3d::UnitY())).toRotationMatrix();
+    const Eigen::Vector3d centre((rng.uniform() - 0.5) * 0.2 * depth, (rng.uniform() - 0.5) * 0.15 * depth, depth);
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = Rb;
+    T.translation() = centre - Rb * Eigen::Vector3d(0.5 * bw, 0.5 * bh, 0.0);
+    // In view (the same test as the stereo boards, with the left camera only).
+    std::vector<cv::Point3f> outline;
+    for (double bx : {-square_m, bw + square_m})
+      for (double by : {-square_m, bh + square_m}) {
+        const Eigen::Vector3d p = T * Eigen::Vector3d(bx, by, 0.0);
+        outline.emplace_back(float(p.x()), float(p.y()), float(p.z()));
+      }
+    const double f = focal_length_px(o);
+    const cv::Mat K = (cv::Mat_<double>(3, 3) << f, 0, 0.5 * o.width, 0, f, 0.5 * o.height, 0, 0, 1);
+    const cv::Mat D = (cv::Mat_<double>(1, 5) << io_.k1, io_.k2, 0, 0, 0);
+    std::vector<cv::Point2f> proj;
+    cv::projectPoints(outline, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K, D, proj);
+    bool inside = std::abs(Rb.col(2).z()) > 0.5;
+    for (const auto& q : proj) inside = inside && q.x > 10 && q.y > 10 && q.x < o.width - 10 && q.y < o.height - 10;
+    if (!inside) continue;
+    board_to_cam.push_back(T);
+    if (eye_in_hand)  // camera_to_base = board_to_base * T^-1; gripper = camera_to_base * camera_to_gripper^-1
+      out.gripper_to_base.push_back(t.board_to_base * T.inverse() * t.camera_to_gripper.inverse());
+    else  // board_to_base = camera_to_base * T; gripper = board_to_base * board_to_gripper^-1
+      out.gripper_to_base.push_back(t.camera_to_base * T * t.board_to_gripper.inverse());
+  }
+  out.images = render_board_images(o, no_noise, cols, rows, square_m, board_to_cam);
+  return out;
 }
 
 }  // namespace robus::sim

@@ -23,6 +23,9 @@
 #include <cstdint>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
 #include "io/point_cloud.h"
 #include "sim/phantom.h"
 
@@ -101,5 +104,84 @@ double depth_sigma_m(const StereoCameraOptions& o, double z);
 // normals, the camera viewpoint recorded. Throws UsageError for nonsensical options.
 io::PointCloud render_cloud(const Phantom& phantom, const StereoCameraOptions& options = {},
                             StereoRenderInfo* info = nullptr);
+
+// ---------------------------------------------------------------------------------------------
+// What a passive stereo rig sees: a left/right pair of 8-bit colour images of the same scene
+// (phantom, table, floor, clutter), ray cast per pixel through a pinhole camera with radial
+// distortion (OpenCV's k1, k2; the image pixel is distorted, its ray the undistorted one), a
+// procedural texture fixed to the surfaces (value noise of the 3D point, as a painted or
+// pattern-projected phantom: a matcher needs texture), Lambertian shading from one light above
+// the rig, and Gaussian pixel noise per camera. The LEFT camera is StereoCameraOptions' camera
+// (pose, size, focal length); the right one sits `baseline_m` along the left's x axis with the
+// same orientation and intrinsics. In OpenCV's convention R = I and T = (-baseline, 0, 0).
+struct StereoImageOptions {
+  double k1 = -0.05, k2 = 0.01;      // radial distortion of both cameras
+  double pixel_noise = 1.5;          // grey levels (standard deviation, per channel)
+  double texture_scale_m = 0.004;    // finest texture cell
+};
+
+struct StereoImages {
+  cv::Mat left, right;               // CV_8UC3 BGR
+  Eigen::Matrix3d K = Eigen::Matrix3d::Identity();
+  Eigen::Isometry3d left_to_phantom = Eigen::Isometry3d::Identity();  // left optical frame -> phantom
+  double baseline_m = 0.0;
+  double k1 = 0.0, k2 = 0.0;
+};
+
+// `camera.baseline_m` is the rig's baseline; the depth-camera error model of render_cloud is not
+// used. Deterministic for a seed.
+StereoImages render_stereo_images(const Phantom& phantom, const StereoCameraOptions& camera = {},
+                                  const StereoImageOptions& images = {});
+
+// The rig's truth as JSON (schemas/stereo-rig.schema.json without provenance): image_size, left and
+// right camera_matrix and distortion (k1 k2 p1 p2 k3), R, T_m, baseline_m (the keys of a
+// stereo-calibrate JSON, which stereo-cloud reads), and left_camera_to_phantom (4x4).
+nlohmann::json stereo_rig_json(const StereoImages& rig, int width, int height);
+
+// Calibration board images from known poses: a chessboard of cols x rows INNER corners (squares of
+// `square_m`, a one-square white margin) at `count` poses in front of the rig (0.3..0.65 m from the
+// left camera, tilted up to about 35 degrees, inside both views), seen by both cameras of the rig
+// (4x4 supersampled, the same distortion and pixel noise as render_stereo_images). The board frame:
+// origin at the first inner corner, x along a row, y along a column (stereo-calibrate's corner order).
+struct BoardView {
+  cv::Mat left, right;                               // CV_8UC1
+  Eigen::Isometry3d board_to_left = Eigen::Isometry3d::Identity();
+};
+std::vector<BoardView> render_board_views(const StereoCameraOptions& camera, const StereoImageOptions& images,
+                                          int cols, int rows, double square_m, int count);
+
+// One camera's (the left one's model) images of the board at given poses (board frame -> camera
+// optical frame), e.g. the views of a camera on the robot's flange at several arm poses.
+std::vector<cv::Mat> render_board_images(const StereoCameraOptions& camera, const StereoImageOptions& images, int cols,
+                                         int rows, double square_m, const std::vector<Eigen::Isometry3d>& board_to_camera);
+
+// Board views for hand-eye calibration with a known truth. eye_in_hand: the left camera of the rig
+// on the flange at `camera_to_gripper`, the board fixed at `board_to_base`; eye_to_hand: the camera
+// fixed at `camera_to_base`, the board on the flange at `board_to_gripper`. `count` robot poses are
+// drawn so that the camera sees the whole board (0.3..0.6 m, tilted); images from render_board_images.
+struct HandEyeTruth {
+  bool eye_in_hand = true;
+  Eigen::Isometry3d camera_to_gripper = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d board_to_base = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d camera_to_base = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d board_to_gripper = Eigen::Isometry3d::Identity();
+};
+struct HandEyeViews {
+  HandEyeTruth truth;
+  std::vector<Eigen::Isometry3d> gripper_to_base;
+  std::vector<cv::Mat> images;
+};
+HandEyeViews render_hand_eye_views(const StereoCameraOptions& camera, const StereoImageOptions& images, bool eye_in_hand,
+                                   int cols, int rows, double square_m, int count);
+
+// Error of a stereo cloud (points in the left camera's optical frame, m) against the true scene
+// seen from `left_to_phantom`: each point's range along its pixel ray minus the true range of the
+// first surface on that ray. Only rays whose first true surface is the phantom's skin count.
+struct StereoCloudError {
+  std::size_t points = 0, on_skin = 0, on_other = 0, no_surface = 0;
+  double mean_abs_m = 0.0, median_abs_m = 0.0, p95_abs_m = 0.0, max_abs_m = 0.0, mean_signed_m = 0.0;
+};
+StereoCloudError stereo_cloud_error(const Phantom& phantom, const io::PointCloud& cloud,
+                                    const Eigen::Isometry3d& left_to_phantom, const StereoCameraOptions& scene = {});
 
 }  // namespace robus::sim
