@@ -16,7 +16,8 @@ tool=$(basename "$0")
 seed=; prev=; outs=(); first=
 for a in "$@"; do
   case "$prev" in
-    -o|--summary|--report|--map|--preview|--mesh|--mpr|--heatmap|--picture|--figure) outs+=("$a") ;;
+    -o|--summary|--report|--map|--preview|--mesh|--mpr|--heatmap|--picture|--figure|--yaml) outs+=("$a") ;;
+    --right|--rig) [ "$tool" = phantom-sim ] && outs+=("$a") ;;   # outputs of stereo-pair only
     --seed) seed=$a ;;
   esac
   [ -z "$first" ] && [ "${a#-}" = "$a" ] && first=$a
@@ -35,7 +36,7 @@ EOF
 chmod +x "$FAKE/stand-in"
 for t in phantom-sim cloud2mesh plan-sweep probe-ribs execute-scan trim-scan pod-extract compare-sessions \
          sync-frames compound segment-lesion shadow-fraction rib-clearance scan-report dhash-compare \
-         record-freehand arm-sim; do
+         record-freehand arm-sim stereo-calibrate stereo-cloud hand-eye; do
   ln -s stand-in "$FAKE/$t"
 done
 
@@ -61,7 +62,9 @@ for f in replay/freehand.h5 replay/pod.h5 replay/pod.json replay/trimmed.h5 repl
          autonomous/shadow-soft-tissue.json autonomous/soft-tissue-clearance.json \
          autonomous/scan-under-rib-lesion.json autonomous/scan-soft-tissue-lesion.png \
          autonomous/scan-soft-tissue-volume.mha autonomous/report.json autonomous/report.html \
-         extras/rib-error-paper.json extras/scan-redis-transverse.json extras/freehand-lesion.json extras/nwire.mha; do
+         extras/rib-error-paper.json extras/scan-redis-transverse.json extras/freehand-lesion.json extras/nwire.mha \
+         extras/stereo/calibration.json extras/stereo/calibration.yaml extras/stereo/right.png \
+         extras/stereo/stereo-error.json extras/stereo/hand-eye.json extras/stereo/opencv-calibration.json; do
   [ -s "$D/$f" ] && pass || fail "demo did not make $f"
 done
 # The layout document lists every file the sessions hold.
