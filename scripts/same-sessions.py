@@ -18,7 +18,7 @@ import re
 import sys
 
 TIME_KEYS = {"wall_s", "seconds", "planning_seconds", "build_seconds", "real_time_factor", "created_utc",
-             "command_line", "provenance", "elapsed_s", "generation_s"}
+             "command_line", "provenance", "elapsed_s", "generation_s", "html_bytes"}
 TIME_KEY_RE = re.compile(r"(_s|_seconds)$")
 
 
@@ -68,7 +68,7 @@ def json_diff(a, b, path=""):
     return None if same_number(a, b) else f"{path}: {a!r} vs {b!r}"
 
 
-def h5_diff(pa, pb):
+def h5_diff(pa, pb, ra, rb):
     import h5py
     import numpy as np
     with h5py.File(pa, "r") as fa, h5py.File(pb, "r") as fb:
@@ -92,7 +92,7 @@ def h5_diff(pa, pb):
                     if n.startswith("metadata"):
                         try:
                             ja, jb = json.loads(va), json.loads(vb)
-                            d = json_diff(strip_json(ja, "", ""), strip_json(jb, "", ""))
+                            d = json_diff(strip_json(ja, ra, rb), strip_json(jb, rb, ra))
                             if d:
                                 return f"{n}: {d}"
                             continue
@@ -113,13 +113,14 @@ def h5_diff(pa, pb):
     return None
 
 
-def header_stripped(path):
+def header_stripped(path, root):
     data = open(path, "rb").read()
     lines = data.split(b"\n")
     # Provenance lives in the header: PLY comments, PCD '#' lines, MetaImage Robus* fields.
     keep = [l for l in lines[:200] if b"provenance" not in l.lower() and not l.startswith(b"Robus")
             and b'"created_utc"' not in l]
-    return b"\n".join(keep + lines[200:])
+    head = b"\n".join(keep).replace(root.encode(), b"ROOT")
+    return head + b"\n" + b"\n".join(lines[200:])
 
 
 def png_diff(pa, pb):
@@ -148,11 +149,11 @@ def main():
         if ext == "json":
             d = json_diff(strip_json(json.load(open(pa)), ra, rb), strip_json(json.load(open(pb)), rb, ra))
         elif ext == "h5":
-            d = h5_diff(pa, pb)
+            d = h5_diff(pa, pb, ra, rb)
         elif ext == "png":
             d = png_diff(pa, pb)
         else:
-            d = None if header_stripped(pa) == header_stripped(pb) else "bytes differ"
+            d = None if header_stripped(pa, ra) == header_stripped(pb, rb) else "bytes differ"
         if d:
             print(f"{rel}: {d}")
             differ += 1
