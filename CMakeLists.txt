@@ -22,6 +22,9 @@ find_package(HDF5 REQUIRED COMPONENTS C CXX)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_package(ZLIB REQUIRED)
 find_package(Open3D REQUIRED)
+# PCL: PCD reading and writing (io) and the cloud stages of cloud2mesh (mesh). Its config pulls in
+# VTK, whose MPI target needs the C language (enabled above).
+find_package(PCL 1.10 REQUIRED COMPONENTS common io filters sample_consensus segmentation features search kdtree)
 # Debian's mujoco::mujoco target names a missing include directory (/usr/include/libqhull_r):
 # link the library directly; its headers are in /usr/include/mujoco.
 find_library(MUJOCO_LIBRARY mujoco REQUIRED)
@@ -94,6 +97,10 @@ add_library(robus_hdf5 INTERFACE)  # HDF5's C++ API as a target (its CMake varia
 target_include_directories(robus_hdf5 SYSTEM INTERFACE ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(robus_hdf5 INTERFACE ${HDF5_DEFINITIONS})
 target_link_libraries(robus_hdf5 INTERFACE ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES})
+add_library(robus_pcl INTERFACE)  # PCL as a target, its headers as system headers (no warnings)
+target_include_directories(robus_pcl SYSTEM INTERFACE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(robus_pcl INTERFACE ${PCL_DEFINITIONS})
+target_link_libraries(robus_pcl INTERFACE ${PCL_LIBRARIES})
 add_library(robus_opencv INTERFACE)
 target_include_directories(robus_opencv SYSTEM INTERFACE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(robus_opencv INTERFACE ${OpenCV_LIBS})
@@ -104,10 +111,10 @@ endif()
 
 robus_layer(core PUBLIC nlohmann_json::nlohmann_json Eigen3::Eigen ${ROBUS_CLI11} PRIVATE robus_hdf5 Threads::Threads)
 target_include_directories(robus_core PRIVATE ${CMAKE_BINARY_DIR}/generated)  # robus_version.h
-robus_layer(io SOURCES ${ROBUS_SCHEMA_CPP} PUBLIC core robus_hdf5 Eigen3::Eigen PRIVATE ZLIB::ZLIB)
+robus_layer(io SOURCES ${ROBUS_SCHEMA_CPP} PUBLIC core robus_hdf5 Eigen3::Eigen PRIVATE ZLIB::ZLIB robus_pcl)
 robus_layer(image PUBLIC robus_opencv nlohmann_json::nlohmann_json PRIVATE core io)
 robus_layer(force PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE core io)
-robus_layer(mesh PUBLIC io PRIVATE core Open3D::Open3D)
+robus_layer(mesh PUBLIC io PRIVATE core Open3D::Open3D robus_pcl)
 robus_layer(robot SOURCES ${ROBUS_ROBOT_CPP} PUBLIC Eigen3::Eigen PRIVATE core ${MUJOCO_LIBRARY} ${URDFDOM_MODEL_LIBRARY})
 robus_layer(plan PUBLIC io mesh robus_opencv PRIVATE core)
 robus_layer(control PUBLIC robot PRIVATE core ${MUJOCO_LIBRARY})

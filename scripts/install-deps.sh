@@ -13,6 +13,8 @@ PACKAGES=(
   libhdf5-dev hdf5-tools zlib1g-dev libopencv-dev
   # meshing (screened Poisson with densities) and exact geodesics for the tests
   libopen3d-dev libcgal-dev libgmp-dev libmpfr-dev
+  # PCD reading and writing, and the cloud stages (crop, voxel grid, outliers, normals, RANSAC, clusters)
+  libpcl-dev
   # the arm: MuJoCo plant and model functions, KDL as the second dynamics implementation
   libmujoco-dev libqhull-dev liborocos-kdl-dev libkdl-parser-dev liburdfdom-dev
   # recording: OpenIGTLink (PLUS / Slicer), hiredis (SAI keys), a Redis server for the tests
@@ -23,6 +25,8 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   # reference implementations and fixture scripts (Debian's python3, not a virtualenv's)
   python3 python3-numpy python3-pil python3-h5py
+  # Open3D's own Python pipeline, the reference of bench/cloud2mesh_bench.sh
+  python3-open3d
 )
 
 missing=()

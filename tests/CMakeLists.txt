@@ -3,6 +3,9 @@ include(GoogleTest)
 
 # Every tests/**/test_*.cpp is one GoogleTest suite linked into robus_tests.
 file(GLOB_RECURSE ROBUS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+# The PCL-written PCD fixtures (tests/test_io_pcd_pcl.cpp) are written and read back with PCL itself:
+# a program of their own, so that PCL's heavy headers and flags stay out of the other suites.
+list(FILTER ROBUS_TEST_SOURCES EXCLUDE REGEX "/test_io_pcd_pcl\\.cpp$")
 add_executable(robus_tests ${ROBUS_TEST_SOURCES})
 target_link_libraries(robus_tests PRIVATE robus GTest::gtest GTest::gtest_main)
 # CGAL (header-only) is the exact-geodesic reference of the geodesic tests; it needs GMP/MPFR.
@@ -23,6 +26,9 @@ target_compile_definitions(robus_tests PRIVATE
 # The OpenIGTLink tests read the live server with libopenigtlink itself (tests/igtl_test_client.h).
 target_link_libraries(robus_tests PRIVATE ${OPENIGTLINK_LIBRARY})
 gtest_discover_tests(robus_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+add_executable(robus_pcd_pcl_tests ${CMAKE_CURRENT_SOURCE_DIR}/test_io_pcd_pcl.cpp)
+target_link_libraries(robus_pcd_pcl_tests PRIVATE robus_io robus_pcl GTest::gtest GTest::gtest_main)
+gtest_discover_tests(robus_pcd_pcl_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
 # igtl-test-client: the same libopenigtlink client as a program, for the CLI tests (not installed).
 add_executable(igtl-test-client ${CMAKE_CURRENT_SOURCE_DIR}/igtl_test_client_main.cpp)

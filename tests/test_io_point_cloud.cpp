@@ -113,7 +113,9 @@ TEST_P(PointCloudRoundTrip, PreservesEverything) {
   EXPECT_EQ(r.colors, c.colors);
   ASSERT_EQ(r.normals.size(), c.normals.size());
   for (std::size_t i = 0; i < c.normals.size(); ++i) ASSERT_EQ(r.normals[i], c.normals[i]) << i;
-  EXPECT_EQ(r.has_viewpoint, c.has_viewpoint);
+  // A PCD without a viewpoint states PCL's default, which reads back as the sensor at the origin.
+  EXPECT_EQ(r.has_viewpoint, c.has_viewpoint || k.ext == std::string("pcd"));
+  if (!c.has_viewpoint && r.has_viewpoint) EXPECT_EQ(r.viewpoint_position, Eigen::Vector3d::Zero());
   if (c.has_viewpoint) {
     EXPECT_LT((r.viewpoint_position - c.viewpoint_position).norm(), 1e-12);
     EXPECT_LT(r.viewpoint_orientation.angularDistance(c.viewpoint_orientation), 1e-9);
@@ -214,7 +216,8 @@ TEST(PointCloudRead, PclStyleAsciiWithPaddingAndExtraFields) {
   EXPECT_EQ(c.points[1], Eigen::Vector3f(-1e-3f, 2.0f, 3.5f));
   EXPECT_EQ(c.colors[0], (std::array<std::uint8_t, 3>{255, 0, 1}));
   EXPECT_EQ(c.colors[1], (std::array<std::uint8_t, 3>{0, 0, 255}));  // alpha byte ignored
-  EXPECT_FALSE(c.has_viewpoint);
+  EXPECT_TRUE(c.has_viewpoint);  // PCL's default: the sensor at the origin
+  EXPECT_EQ(c.viewpoint_position, Eigen::Vector3d::Zero());
   EXPECT_TRUE(c.normals.empty());
 }
 
@@ -302,7 +305,7 @@ TEST(PointCloudRead, MalformedPcdHeaders) {
   expect_rejected("vp.pcd", kPcdHead + "VIEWPOINT 0 0 0 0 0 0 0\n" + tail, "quaternion is zero");
   expect_rejected("vp2.pcd", kPcdHead + "VIEWPOINT 0 0 nan 1 0 0 0\n" + tail, "bad VIEWPOINT");
   expect_rejected("compressed.pcd", kPcdHead + "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA binary_compressed\n",
-                  "binary_compressed is not supported");
+                  "binary_compressed data truncated");
   expect_rejected("datakind.pcd", kPcdHead + "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA text\n", "unknown DATA format");
   expect_rejected("nul.pcd", kPcdHead + std::string("WIDTH 1\0\n", 9) + tail, "binary data");
   expect_rejected("rgbsize.pcd",

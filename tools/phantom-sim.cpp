@@ -87,12 +87,14 @@ int main(int argc, char** argv) {
   auto* cloud = cli.add_subcommand("cloud", "Stereo-camera point cloud of the phantom on its table (.pcd or .ply)");
   std::vector<double> camera, look_at;
   int cam_w = 640, cam_h = 480;
-  bool ascii = false;
+  bool ascii = false, compressed = false;
   cloud->add_option("--camera", camera, "Camera position X,Y,Z (m, phantom frame)")->delimiter(',');
   cloud->add_option("--look-at", look_at, "Point the camera looks at X,Y,Z (m)")->delimiter(',');
   cloud->add_option("--width", cam_w, "Camera width in pixels")->capture_default_str()->check(CLI::Range(16, 4096));
   cloud->add_option("--height", cam_h, "Camera height in pixels")->capture_default_str()->check(CLI::Range(16, 4096));
   cloud->add_flag("--ascii", ascii, "Write ASCII instead of binary");
+  cloud->add_flag("--compressed", compressed, "PCD: write DATA binary_compressed (PCL's LZF, as PCL and ROS tools do)")
+      ->excludes("--ascii");
 
   // truth
   auto* truth = cli.add_subcommand("truth", "Ground truth JSON: rib boundary, lesions, organs, stiffness field");
@@ -154,7 +156,12 @@ int main(int argc, char** argv) {
       log::info("rendering a ", cam_w, "x", cam_h, " stereo cloud");
       io::PointCloud pc = sim::render_cloud(phantom, co);
       pc.comment = "robus phantom-sim cloud; " + provenance().to_json().dump();
-      io::write_point_cloud(cmd.output(), pc, !ascii, cmd.force());
+      if (compressed) {
+        if (file_extension(cmd.output()) != "pcd") throw UsageError("--compressed needs a .pcd output");
+        io::write_pcd(cmd.output(), pc, io::PcdData::kBinaryCompressed, cmd.force());
+      } else {
+        io::write_point_cloud(cmd.output(), pc, !ascii, cmd.force());
+      }
       log::info("wrote ", pc.size(), " points to ", cmd.output());
     } else if (truth->parsed()) {
       if (!mesh_path.empty()) check_output_writable(mesh_path, cmd.force());

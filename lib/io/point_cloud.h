@@ -35,9 +35,12 @@ struct PointCloud {
   bool has_normals() const { return !normals.empty(); }
 };
 
-// PCD v0.7: FIELDS x y z [rgb] [normal_x normal_y normal_z], all float32 (rgb is the 0x00RRGGBB
-// word stored in a float, as PCL does), WIDTH = POINTS, HEIGHT 1, VIEWPOINT tx ty tz qw qx qy qz
-// (identity at the origin when the cloud has no viewpoint), DATA binary or ascii.
+// PCD v0.7, written through PCL: FIELDS x y z [rgb] [normal_x normal_y normal_z], all float32 (rgb
+// is the 0x00RRGGBB word stored in a float, as PCL does; an unsigned integer in ascii files),
+// WIDTH = POINTS, HEIGHT 1, VIEWPOINT tx ty tz qw qx qy qz (identity at the origin when the cloud
+// has no viewpoint), DATA binary, ascii or binary_compressed (PCL's LZF).
+enum class PcdData { kAscii, kBinary, kBinaryCompressed };
+void write_pcd(const std::string& path, const PointCloud& cloud, PcdData data, bool force = false);
 void write_pcd(const std::string& path, const PointCloud& cloud, bool binary = true, bool force = false);
 
 // PLY 1.0, binary_little_endian or ascii: element vertex with x y z float, [nx ny nz float],
@@ -49,10 +52,13 @@ void write_ply(const std::string& path, const PointCloud& cloud, bool binary = t
 void write_point_cloud(const std::string& path, const PointCloud& cloud, bool binary = true,
                        bool force = false);
 
-// Reads a PCD (ascii or binary; binary_compressed is refused) or PLY (ascii,
-// binary_little_endian, binary_big_endian) point cloud, recognised by its content. PCD fields
-// other than x y z, rgb/rgba and normal_x/y/z are skipped, as are PLY vertex properties other
-// than x y z, nx ny nz and red green blue, and PLY elements other than vertex.
+// Reads a PCD (through PCL: ascii, binary or binary_compressed, VERSION .5 to 0.7, organized or
+// not) or PLY (ascii, binary_little_endian, binary_big_endian) point cloud, recognised by its
+// content. PCD fields other than x y z, rgb/rgba and normal_x/y/z are skipped, as are PLY vertex
+// properties other than x y z, nx ny nz and red green blue, and PLY elements other than vertex.
+// PCD points whose x, y and z are all NaN (no depth) are dropped. A PCD whose VIEWPOINT is PCL's
+// default (0 0 0 1 0 0 0), or that has none, has the sensor at the cloud's origin (has_viewpoint
+// true, and a log line says so).
 PointCloud read_point_cloud(const std::string& path);
 
 // Validation used by the writers and the reader: throws InputError(path, problem) when the

@@ -1,6 +1,18 @@
-// PCD v0.7 (PCL's format): the reader and the writer. Self-contained so that reading PCD can move
-// to PCL without touching the PLY part: besides the text helpers (io/text_util.h) it uses only the
-// shared core (validate_point_cloud, and the viewpoint and output helpers of point_cloud_detail.h).
+// PCD (PCL's format) through PCL itself: the reader and the writer.
+//
+// Reading: robus parses and checks the header and the body's size first (every field, WIDTH x
+// HEIGHT against POINTS and against the bytes in the file, the compressed block's lengths), and
+// only then lets PCL's PCDReader decode the body from memory, so a malformed file is an InputError
+// naming the file and PCL never sees sizes that could make it allocate, read out of bounds or
+// hang. What PCL decoded is cross-checked against the header before it is used. Points whose x, y
+// and z are all NaN (PCL's "no depth", e.g. in organized clouds) are dropped; a point with only
+// some coordinates NaN, or an infinite one, is a corrupt file.
+//
+// Writing: PCL generates the header (and the whole binary_compressed file); robus adds its comment
+// lines, states the viewpoint with exact decimals, writes ascii numbers as shortest exact decimals
+// and writes the file atomically.
+//
+// PCL's headers stay in this file (they are heavy): the public interface is io/point_cloud.h.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
@@ -8,11 +20,17 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <sstream>
 #include <string>
 #include <vector>
 
+#include <pcl/PCLPointCloud2.h>
+#include <pcl/console/print.h>
+#include <pcl/io/pcd_io.h>
+
 #include "core/atomic_output.h"
 #include "core/errors.h"
+#include "core/log.h"
 #include "io/point_cloud.h"
 #include "io/point_cloud_detail.h"
 #include "io/text_util.h"
@@ -115,8 +133,9 @@ PointCloud read_pcd(const std::string& path, const std::string& bytes) {
     };
     switch (k) {
       case 0:
-        if (nv != 1 || (tok[1] != "0.7" && tok[1] != ".7" && tok[1] != "0.6" && tok[1] != ".6"))
-          fail(where + "unsupported PCD VERSION " + text::quote(nv ? tok[1] : "") + " (expected 0.7)");
+        if (nv != 1 || (tok[1] != "0.7" && tok[1] != ".7" && tok[1] != "0.6" && tok[1] != ".6" &&
+                        tok[1] != "0.5" && tok[1] != ".5"))
+          fail(where + "unsupported PCD VERSION " + text::quote(nv ? tok[1] : "") + " (expected .5, .6 or 0.7)");
         break;
       case 1:
         if (nv == 0) fail(where + "FIELDS lists no fields");
@@ -136,11 +155,9 @@ PointCloud read_pcd(const std::string& path, const std::string& bytes) {
       case 9:
         if (nv != 1) fail(where + "DATA must be ascii, binary or binary_compressed");
         data_kind = tok[1];
-        if (data_kind == "binary_compressed")
-          fail("PCD DATA binary_compressed is not supported (convert it first, e.g. "
-               "pcl_convert_pcd_ascii_binary IN OUT 1)");
-        if (data_kind != "ascii" && data_kind != "binary")
-          fail(where + "unknown DATA format " + text::quote(data_kind) + " (expected ascii or binary)");
+        if (data_kind != "ascii" && data_kind != "binary" && data_kind != "binary_compressed")
+          fail(where + "unknown DATA format " + text::quote(data_kind) +
+               " (expected ascii, binary or binary_compressed)");
         break;
     }
   }
@@ -217,96 +234,156 @@ PointCloud read_pcd(const std::string& path, const std::string& bytes) {
       if (bytes[k] != '\0')
         fail("PCD binary data size mismatch: expected " + std::to_string(expected) + " bytes for " +
              std::to_string(points) + " points, found " + std::to_string(remaining));
-  } else if (n > (remaining + 1) / (2 * values_per_point)) {
-    fail("PCD ascii data truncated: " + std::to_string(points) + " points cannot fit in " +
-         std::to_string(remaining) + " bytes");
-  }
-
-  cloud.points.resize(n);
-  if (irgb >= 0) cloud.colors.resize(n);
-  if (has_normals) cloud.normals.resize(n);
-
-  if (data_kind == "binary") {
-    const char* base = bytes.data() + pos;
-    for (std::size_t i = 0; i < n; ++i) {
-      const char* rec = base + i * stride;
-      auto get = [&](int f) {
-        return static_cast<float>(read_scalar(rec + fields[f].offset, fields[f].size, fields[f].type));
-      };
-      cloud.points[i] = Eigen::Vector3f(get(ix), get(iy), get(iz));
-      if (has_normals) cloud.normals[i] = Eigen::Vector3f(get(inx), get(iny), get(inz));
-      if (irgb >= 0) {
-        std::uint32_t w;
-        std::memcpy(&w, rec + fields[irgb].offset, 4);
-        cloud.colors[i] = word_to_rgb(w);
-      }
-    }
+  } else if (data_kind == "binary_compressed") {
+    // Two uint32 (compressed and uncompressed size), then the LZF block of the fields stored one
+    // after the other (PCL's layout).
+    if (remaining < 8) fail("PCD binary_compressed data truncated: no compressed-size words after the header");
+    std::uint32_t csize = 0, usize = 0;
+    std::memcpy(&csize, bytes.data() + pos, 4);
+    std::memcpy(&usize, bytes.data() + pos + 4, 4);
+    if (stride != 0 && n > std::numeric_limits<std::uint32_t>::max() / stride)
+      fail("PCD binary_compressed: " + std::to_string(points) + " points of " + std::to_string(stride) +
+           " bytes exceed the format's 4 GiB limit");
+    if (usize != n * stride)
+      fail("PCD binary_compressed size mismatch: the header's " + std::to_string(points) + " points of " +
+           std::to_string(stride) + " bytes need " + std::to_string(n * stride) +
+           " uncompressed bytes, the data says " + std::to_string(usize));
+    if (csize == 0 || csize > remaining - 8)
+      fail("PCD binary_compressed data truncated or corrupt: compressed length " + std::to_string(csize) +
+           ", the file has " + std::to_string(remaining - 8) + " bytes after the size words");
+    // LZF expands at most about 100-fold (a back reference of 264 bytes costs 3 bytes).
+    if (usize / 120 > csize)
+      fail("PCD binary_compressed data corrupt: " + std::to_string(csize) + " compressed bytes cannot hold " +
+           std::to_string(usize) + " bytes");
+    for (std::size_t k = pos + 8 + csize; k < bytes.size(); ++k)
+      if (bytes[k] != '\0')
+        fail("PCD binary_compressed size mismatch: data after the compressed block of " + std::to_string(csize) +
+             " bytes");
   } else {
-    // One point per line, values separated by spaces.
+    if (n > (remaining + 1) / (2 * values_per_point))
+      fail("PCD ascii data truncated: " + std::to_string(points) + " points cannot fit in " +
+           std::to_string(remaining) + " bytes");
+    // Lines and values are counted here, and the values robus uses must be numbers: PCL would skip
+    // a short line or read a word as NaN.
     const char* p = bytes.data() + pos;
     const char* end = bytes.data() + bytes.size();
-    std::vector<const char*> tb(values_per_point), te(values_per_point);
     std::size_t i = 0;
     int data_line = line_no;
+    std::vector<const char*> tb(values_per_point), te(values_per_point);
     while (p < end) {
       const char* le = static_cast<const char*>(std::memchr(p, '\n', static_cast<std::size_t>(end - p)));
       if (!le) le = end;
       ++data_line;
-      // Tokenise [p, le).
       std::size_t nt = 0;
       const char* q = p;
-      bool blank = true;
       while (q < le) {
         while (q < le && (*q == ' ' || *q == '\t' || *q == '\r')) ++q;
         if (q >= le) break;
-        blank = false;
         const char* b = q;
         while (q < le && *q != ' ' && *q != '\t' && *q != '\r') ++q;
         if (nt < values_per_point) { tb[nt] = b; te[nt] = q; }
         ++nt;
       }
       p = le + (le < end ? 1 : 0);
-      if (blank) continue;
+      if (nt == 0) continue;
       auto where = [&]() { return "PCD line " + std::to_string(data_line) + ": "; };
       if (i >= n) fail(where() + "more data than POINTS " + std::to_string(points) + " (size mismatch)");
       if (nt != values_per_point)
         fail(where() + "expected " + std::to_string(values_per_point) + " values, found " + std::to_string(nt));
-      auto num = [&](int f) {
-        double v;
+      for (int f : {ix, iy, iz, irgb, inx, iny, inz}) {
+        if (f < 0) continue;
         const std::size_t t = fields[f].first;
+        double v;
         if (!text::parse_double(tb[t], te[t], v))
           fail(where() + text::quote(std::string(tb[t], te[t])) + " is not a number (field " + fields[f].name + ")");
-        return static_cast<float>(v);
-      };
-      cloud.points[i] = Eigen::Vector3f(num(ix), num(iy), num(iz));
-      if (has_normals) cloud.normals[i] = Eigen::Vector3f(num(inx), num(iny), num(inz));
-      if (irgb >= 0) {
-        const std::size_t t = fields[irgb].first;
-        const std::string s(tb[t], te[t]);
-        std::uint64_t w = 0;
-        double d = 0.0;
-        if (text::parse_u64(s, w) && w <= 0xffffffffULL) {
-          // PCL writes the packed word as an unsigned integer.
-        } else if (fields[irgb].type == 'F' && text::parse_double(s, d)) {
-          const float f = static_cast<float>(d);
-          std::uint32_t u;
-          std::memcpy(&u, &f, 4);
-          w = u;
-        } else {
-          fail(where() + text::quote(s) + " is not a packed colour (field " + fields[irgb].name + ")");
-        }
-        cloud.colors[i] = word_to_rgb(static_cast<std::uint32_t>(w));
       }
       ++i;
     }
     if (i < n)
       fail("PCD ascii data truncated: found " + std::to_string(i) + " of " + std::to_string(points) + " points");
   }
+
+  // The header and sizes are sound: PCL decodes the body.
+  pcl::PCLPointCloud2 blob;
+  try {
+    pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);  // robus reports the problems itself
+    pcl::PCDReader reader;
+    Eigen::Vector4f origin;
+    Eigen::Quaternionf orientation;
+    int version = 0, data_type = 0;
+    unsigned int data_idx = 0;
+    std::istringstream in(bytes);
+    if (reader.readHeader(in, blob, origin, orientation, version, data_type, data_idx) != 0)
+      fail("PCL could not read the PCD header");
+    const int expected_type = data_kind == "ascii" ? 0 : data_kind == "binary" ? 1 : 2;
+    if (data_type != expected_type || blob.width != width || blob.height != height ||
+        blob.point_step != stride || blob.data.size() != n * stride)
+      fail("PCL reads the PCD header differently (WIDTH, HEIGHT, fields or DATA)");
+    if (data_idx != pos) fail("PCL reads the PCD header differently (where the data starts)");
+    int rc = 0;
+    if (data_type == 0) {
+      in.clear();
+      in.seekg(static_cast<std::streamoff>(data_idx));  // as PCL's own file reader does
+      rc = reader.readBodyASCII(in, blob, version);
+    } else {
+      rc = reader.readBodyBinary(reinterpret_cast<const unsigned char*>(bytes.data()), blob, version,
+                                 data_type == 2, data_idx);
+    }
+    if (rc != 0) fail("PCL could not decode the PCD " + data_kind + " data (corrupt file)");
+    if (blob.data.size() != n * stride || blob.point_step != stride)
+      fail("PCL decoded " + std::to_string(blob.data.size()) + " bytes of PCD data, the header needs " +
+           std::to_string(n * stride));
+  } catch (const pcl::PCLException& e) {
+    fail(std::string("PCL could not read the PCD file: ") + e.what());
+  }
+
+  // PCL's fields (the same order and offsets as the header's).
+  std::vector<std::size_t> offset(nf);
+  for (std::size_t k = 0; k < nf; ++k) {
+    if (k >= blob.fields.size() || blob.fields[k].name != fields[k].name || blob.fields[k].offset != fields[k].offset)
+      fail("PCL reads the PCD fields differently from the header");
+    offset[k] = blob.fields[k].offset;
+  }
+  cloud.points.reserve(n);
+  if (irgb >= 0) cloud.colors.reserve(n);
+  if (has_normals) cloud.normals.reserve(n);
+  std::size_t no_depth = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const char* rec = reinterpret_cast<const char*>(blob.data.data()) + i * stride;
+    auto get = [&](int f) { return static_cast<float>(read_scalar(rec + offset[f], fields[f].size, fields[f].type)); };
+    const Eigen::Vector3f p(get(ix), get(iy), get(iz));
+    if (!p.allFinite()) {
+      if (std::isnan(p.x()) && std::isnan(p.y()) && std::isnan(p.z())) {
+        ++no_depth;  // PCL's invalid point (no depth)
+        continue;
+      }
+      fail("point " + std::to_string(i) + " is not finite (NaN or inf coordinates)");
+    }
+    cloud.points.push_back(p);
+    if (has_normals) cloud.normals.emplace_back(get(inx), get(iny), get(inz));
+    if (irgb >= 0) {
+      std::uint32_t w;
+      std::memcpy(&w, rec + offset[irgb], 4);
+      cloud.colors.push_back(word_to_rgb(w));
+    }
+  }
+  if (cloud.points.empty()) fail("empty point cloud (all " + std::to_string(points) + " points are NaN: no depth)");
+  if (no_depth > 0 || height > 1)
+    log::info(path, ": ", cloud.points.size(), " of ", points, " points (", width, " x ", height, ") have depth, ",
+              no_depth, " are NaN and dropped");
   cloud.comment = text::join_lines(comments);
   if (have[7] && !is_default_viewpoint(vp_t, vp_q)) {
     cloud.has_viewpoint = true;
     cloud.viewpoint_position = vp_t;
     cloud.viewpoint_orientation = vp_q;
+  } else {
+    // PCL's convention: the default VIEWPOINT (or none, as in old VERSION .5 files) is the sensor at
+    // the cloud's origin, looking along +z.
+    log::info(path, have[7] ? ": VIEWPOINT is PCL's default (0 0 0 1 0 0 0)" : ": no VIEWPOINT in the header",
+              ": taking the sensor to be at the cloud's origin");
+    cloud.has_viewpoint = true;
+    cloud.viewpoint_position = Eigen::Vector3d::Zero();
+    cloud.viewpoint_orientation = Eigen::Quaterniond::Identity();
   }
   validate_point_cloud(path, cloud);
   return cloud;
@@ -315,45 +392,78 @@ PointCloud read_pcd(const std::string& path, const std::string& bytes) {
 }  // namespace detail
 
 void write_pcd(const std::string& path, const PointCloud& cloud, bool binary, bool force) {
+  write_pcd(path, cloud, binary ? PcdData::kBinary : PcdData::kAscii, force);
+}
+
+void write_pcd(const std::string& path, const PointCloud& cloud, PcdData data, bool force) {
   validate_point_cloud(path, cloud);
   check_output_writable(path, force);
   const bool rgb = cloud.has_colors(), nrm = cloud.has_normals();
   const std::size_t n = cloud.size();
-  const int nf = 3 + (rgb ? 1 : 0) + (nrm ? 3 : 0);
-  auto repeat = [&](const char* v) {
-    std::string s;
-    for (int i = 0; i < nf; ++i) s += std::string(" ") + v;
-    return s;
-  };
-  std::string out = "# .PCD v0.7 - Point Cloud Data file format\n";
-  for (const auto& line : text::split_lines(cloud.comment)) out += line.empty() ? "#\n" : "# " + line + "\n";
-  out += "VERSION 0.7\nFIELDS x y z";
-  if (rgb) out += " rgb";
-  if (nrm) out += " normal_x normal_y normal_z";
-  // The packed colour is a float in binary files (as PCL's PointXYZRGB) and an unsigned
-  // integer in ascii files (as PCL writes it: the float bit patterns are denormals).
-  std::string type_line = "\nTYPE F F F";
-  if (rgb) type_line += binary ? " F" : " U";
-  if (nrm) type_line += " F F F";
-  out += "\nSIZE" + repeat("4") + type_line + "\nCOUNT" + repeat("1") + "\n";
-  out += "WIDTH " + std::to_string(n) + "\nHEIGHT 1\nVIEWPOINT " + detail::viewpoint_numbers(cloud) + "\n";
-  out += "POINTS " + std::to_string(n) + "\nDATA " + (binary ? "binary" : "ascii") + "\n";
-  if (binary) {
-    out.reserve(out.size() + n * 4 * static_cast<std::size_t>(nf));
+  if (n > std::numeric_limits<std::uint32_t>::max() / 28)
+    throw InputError(path, "too many points for a PCD file (" + std::to_string(n) + ")");
+
+  // The cloud as PCL's blob: x y z [rgb] [normal_x normal_y normal_z], packed float32 (rgb is the
+  // 0x00RRGGBB word: a float in binary files as PCL's PointXYZRGB, an unsigned integer in ascii
+  // files as PCL writes it there).
+  pcl::PCLPointCloud2 blob;
+  std::vector<std::string> names = {"x", "y", "z"};
+  if (rgb) names.push_back("rgb");
+  if (nrm) names.insert(names.end(), {"normal_x", "normal_y", "normal_z"});
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    pcl::PCLPointField f;
+    f.name = names[k];
+    f.offset = static_cast<std::uint32_t>(4 * k);
+    f.datatype = (names[k] == "rgb" && data == PcdData::kAscii) ? pcl::PCLPointField::UINT32
+                                                                : pcl::PCLPointField::FLOAT32;
+    f.count = 1;
+    blob.fields.push_back(f);
+  }
+  blob.width = static_cast<std::uint32_t>(n);
+  blob.height = 1;
+  blob.is_dense = true;
+  blob.point_step = static_cast<std::uint32_t>(4 * names.size());
+  blob.row_step = blob.point_step * blob.width;
+  blob.data.resize(static_cast<std::size_t>(blob.row_step));
+  {
+    unsigned char* d = blob.data.data();
+    auto put = [&](float v) {
+      std::memcpy(d, &v, 4);
+      d += 4;
+    };
     for (std::size_t i = 0; i < n; ++i) {
       const auto& p = cloud.points[i];
-      text::append_binary(out, p.x());
-      text::append_binary(out, p.y());
-      text::append_binary(out, p.z());
-      if (rgb) text::append_binary(out, rgb_to_float(cloud.colors[i]));
+      put(p.x());
+      put(p.y());
+      put(p.z());
+      if (rgb) put(rgb_to_float(cloud.colors[i]));
       if (nrm) {
-        text::append_binary(out, cloud.normals[i].x());
-        text::append_binary(out, cloud.normals[i].y());
-        text::append_binary(out, cloud.normals[i].z());
+        put(cloud.normals[i].x());
+        put(cloud.normals[i].y());
+        put(cloud.normals[i].z());
       }
     }
+  }
+  Eigen::Vector4f origin = Eigen::Vector4f::Zero();
+  Eigen::Quaternionf orientation = Eigen::Quaternionf::Identity();
+  if (cloud.has_viewpoint) {
+    origin.head<3>() = cloud.viewpoint_position.cast<float>();
+    orientation = cloud.viewpoint_orientation.normalized().cast<float>();
+  }
+
+  pcl::PCDWriter writer;
+  std::string out;
+  if (data == PcdData::kBinaryCompressed) {
+    std::ostringstream os;
+    if (writer.writeBinaryCompressed(os, blob, origin, orientation) != 0)
+      throw RuntimeFailure(path + ": PCL could not compress the cloud");
+    out = os.str();
+  } else if (data == PcdData::kBinary) {
+    out = writer.generateHeaderBinary(blob, origin, orientation) + "DATA binary\n";  // PCL's writeBinary adds it
+    out.append(reinterpret_cast<const char*>(blob.data.data()), blob.data.size());
   } else {
-    out.reserve(out.size() + n * 12 * static_cast<std::size_t>(nf));
+    out = writer.generateHeaderASCII(blob, origin, orientation) + "DATA ascii\n";
+    out.reserve(out.size() + n * 12 * names.size());
     for (std::size_t i = 0; i < n; ++i) {
       const auto& p = cloud.points[i];
       for (int k = 0; k < 3; ++k) {
@@ -373,6 +483,18 @@ void write_pcd(const std::string& path, const PointCloud& cloud, bool binary, bo
       out += '\n';
     }
   }
+  // robus's part of the header: the comment lines after PCL's banner, the viewpoint in exact
+  // decimals (PCL states it in float precision).
+  const std::size_t banner = out.find('\n');
+  const std::size_t vp = out.find("\nVIEWPOINT ");
+  const std::size_t body = out.find("\nDATA ");
+  if (banner == std::string::npos || vp == std::string::npos || body == std::string::npos || vp > body)
+    throw RuntimeFailure(path + ": unexpected PCD header from PCL");
+  const std::size_t vp_end = out.find('\n', vp + 1);
+  out.replace(vp + 1, vp_end - (vp + 1), "VIEWPOINT " + detail::viewpoint_numbers(cloud));
+  std::string comments;
+  for (const auto& line : text::split_lines(cloud.comment)) comments += line.empty() ? "#\n" : "# " + line + "\n";
+  out.insert(banner + 1, comments);
   detail::write_cloud_bytes(path, out, force);
 }
 
