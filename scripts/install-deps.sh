@@ -13,6 +13,8 @@ PACKAGES=(
   libhdf5-dev hdf5-tools zlib1g-dev libopencv-dev
   # meshing (screened Poisson with densities) and exact geodesics for the tests
   libopen3d-dev libcgal-dev libgmp-dev libmpfr-dev
+  # PCD reading and writing, and the cloud stages (crop, voxel grid, outliers, normals, RANSAC, clusters)
+  libpcl-dev
   # the arm: MuJoCo plant and model functions, KDL as the second dynamics implementation
   libmujoco-dev libqhull-dev liborocos-kdl-dev libkdl-parser-dev liburdfdom-dev
   # recording: OpenIGTLink (PLUS / Slicer), hiredis (SAI keys), a Redis server for the tests
@@ -25,6 +27,8 @@ PACKAGES=(
   python3 python3-numpy python3-pil python3-h5py
   # scan-report's page test and screenshots (headless)
   chromium
+  # Open3D's own Python pipeline, the reference of bench/cloud2mesh_bench.sh
+  python3-open3d
 )
 
 missing=()
