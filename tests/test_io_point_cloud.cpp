@@ -115,7 +115,9 @@ TEST_P(PointCloudRoundTrip, PreservesEverything) {
   for (std::size_t i = 0; i < c.normals.size(); ++i) ASSERT_EQ(r.normals[i], c.normals[i]) << i;
   // A PCD without a viewpoint states PCL's default, which reads back as the sensor at the origin.
   EXPECT_EQ(r.has_viewpoint, c.has_viewpoint || k.ext == std::string("pcd"));
-  if (!c.has_viewpoint && r.has_viewpoint) EXPECT_EQ(r.viewpoint_position, Eigen::Vector3d::Zero());
+  if (!c.has_viewpoint && r.has_viewpoint) {
+    EXPECT_EQ(r.viewpoint_position, Eigen::Vector3d::Zero());
+  }
   if (c.has_viewpoint) {
     EXPECT_LT((r.viewpoint_position - c.viewpoint_position).norm(), 1e-12);
     EXPECT_LT(r.viewpoint_orientation.angularDistance(c.viewpoint_orientation), 1e-9);
