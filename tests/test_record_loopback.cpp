@@ -229,7 +229,10 @@ TEST(RecordRedis, ReadsTheSaiForceAndMomentKeys) {
   done = true;
   writer.join();
   redisFree(w);
-  EXPECT_GT(j.wrenches.size(), 300u);
+  // About 1.4 s of updates at up to 500 Hz: on a loaded 2-core machine the writer's sleeps and
+  // round trips stretch (293 samples were seen), so the bound only says "the stream was recorded";
+  // the rate is not what this test is about (no timing in unit tests).
+  EXPECT_GT(j.wrenches.size(), 100u);
   EXPECT_EQ(c.garbage.load(), 1u);
   EXPECT_GE(c.silences.load(), 1u);
   const auto& s = j.wrenches[50];
