@@ -9,7 +9,6 @@
 #include <memory>
 #include <numeric>
 
-#include <omp.h>
 #include <open3d/geometry/PointCloud.h>
 #include <open3d/geometry/TriangleMesh.h>
 #include <open3d/utility/Logging.h>
@@ -134,14 +133,6 @@ MeshTopology mesh_topology(const io::TriangleMesh& m) {
 CloudToMeshResult cloud_to_mesh(const io::PointCloud& cloud, const CloudToMeshOptions& o, const std::string& path) {
   open3d::utility::SetVerbosityLevel(open3d::utility::VerbosityLevel::Error);
   pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
-  // Every OpenMP region of the stages (PCL's and FLANN's searches, Open3D's clean-up and the
-  // threads of its Poisson solver) gets `threads` threads: with one, no team waits spinning for a
-  // core that another process holds. Restored on return.
-  struct OmpThreads {
-    int saved = omp_get_max_threads();
-    explicit OmpThreads(int n) { if (n > 0) omp_set_num_threads(n); }
-    ~OmpThreads() { omp_set_num_threads(saved); }
-  } omp_threads(o.threads);
   const auto t_all = Clock::now();
   nlohmann::json stages;
   CloudToMeshResult result;
