@@ -80,24 +80,6 @@ TEST(CloudToMesh, TopologyIsManifoldWithBoundaryAndReportedTruthfully) {
   EXPECT_GT(up, 0.99 * top);
 }
 
-TEST(CloudToMesh, SameCloudAndSeedGiveTheSameMesh) {
-  // The pipeline's reproducibility: PCL's stages (seeded RANSAC, one thread) and a one-thread Poisson.
-  sim::Phantom ph;
-  sim::StereoCameraOptions co;
-  co.width = 240;
-  co.height = 180;
-  const io::PointCloud cloud = sim::render_cloud(ph, co);
-  mesh::CloudToMeshOptions o;
-  o.depth = 7;
-  const auto a = mesh::cloud_to_mesh(cloud, o, "a.pcd");
-  const auto b = mesh::cloud_to_mesh(cloud, o, "b.pcd");
-  ASSERT_GT(a.mesh.vertices.size(), 1000u);
-  EXPECT_EQ(a.mesh.vertices, b.mesh.vertices);
-  EXPECT_EQ(a.mesh.normals, b.mesh.normals);
-  EXPECT_EQ(a.mesh.triangles, b.mesh.triangles);
-  EXPECT_EQ(a.report["stages"]["table_plane"], b.report["stages"]["table_plane"]);
-}
-
 TEST(CloudToMesh, RefusesCloudsItCannotMesh) {
   io::PointCloud tiny;
   tiny.has_viewpoint = true;

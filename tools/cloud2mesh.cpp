@@ -1,6 +1,5 @@
-// cloud2mesh: a surface mesh of the phantom from a stereo point cloud (PCL: crop, downsample, table
-// plane and clusters, outliers, normals toward the camera; Open3D: screened Poisson, density
-// pruning, manifold clean-up).
+// cloud2mesh: a surface mesh of the phantom from a stereo point cloud (crop, downsample,
+// normals toward the camera, screened Poisson, density pruning, manifold clean-up).
 #include "core/atomic_output.h"
 #include "core/command.h"
 #include "core/errors.h"
@@ -25,7 +24,7 @@ Eigen::Vector3d vec3(const std::vector<double>& v, const std::string& what) {
 int main(int argc, char** argv) {
   Command cmd("cloud2mesh",
               "Surface mesh of the phantom from a stereo point cloud: crop (box, or automatic table removal), "
-              "voxel downsample, statistical outlier removal, kNN normals toward the camera (PCL), screened Poisson (Open3D), density pruning, manifold clean-up, "
+              "voxel downsample, kNN normals toward the camera, screened Poisson, density pruning, manifold clean-up, "
               "largest component. The mesh is manifold with boundary, not watertight.");
   auto& cli = cmd.cli();
   std::string input, report_path, crop_json;
@@ -37,12 +36,6 @@ int main(int argc, char** argv) {
   cli.add_option("--crop-json", crop_json, "Crop box from a JSON file {\"min\": [x,y,z], \"max\": [x,y,z]}");
   cli.add_option("--voxel", o.voxel_m, "Voxel size for downsampling (m, 0 = none)")->capture_default_str()
       ->check(CLI::Range(0.0, 0.05));
-  cli.add_option("--outliers", o.outlier_k,
-                 "Statistical outlier removal: neighbours per point (0 = none)")->capture_default_str()
-      ->check(CLI::Range(0, 500));
-  cli.add_option("--outlier-std", o.outlier_std,
-                 "Statistical outlier removal: threshold in standard deviations of the mean neighbour distance")
-      ->capture_default_str()->check(CLI::Range(0.1, 100.0));
   cli.add_option("--knn", o.knn, "Neighbours for normal estimation")->capture_default_str()->check(CLI::Range(3, 500));
   cli.add_option("--camera", camera, "Camera position X,Y,Z for orienting normals (default: the cloud's viewpoint)")
       ->delimiter(',');

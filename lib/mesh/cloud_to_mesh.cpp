@@ -3,27 +3,15 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <functional>
-#include <limits>
 #include <map>
-#include <memory>
 #include <numeric>
 
+#include <open3d/geometry/BoundingVolume.h>
+#include <open3d/geometry/KDTreeSearchParam.h>
 #include <open3d/geometry/PointCloud.h>
 #include <open3d/geometry/TriangleMesh.h>
 #include <open3d/utility/Logging.h>
-#include <pcl/common/io.h>
-#include <pcl/console/print.h>
-#include <pcl/features/normal_3d.h>
-#include <pcl/filters/crop_box.h>
-#include <pcl/filters/statistical_outlier_removal.h>
-#include <pcl/filters/voxel_grid.h>
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
-#include <pcl/sample_consensus/ransac.h>
-#include <pcl/sample_consensus/sac_model_plane.h>
-#include <pcl/search/kdtree.h>
-#include <pcl/segmentation/extract_clusters.h>
+#include <open3d/utility/Random.h>
 
 #include "core/errors.h"
 #include "core/log.h"
@@ -33,15 +21,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
-
-// PCL's plane model with the sampler seeded by --seed (PCL seeds it with a fixed 12345).
-class SeededPlaneModel : public pcl::SampleConsensusModelPlane<pcl::PointXYZ> {
- public:
-  SeededPlaneModel(const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& cloud, unsigned seed)
-      : pcl::SampleConsensusModelPlane<pcl::PointXYZ>(cloud, false) {
-    rng_alg_.seed(seed);
-  }
-};
 
 }  // namespace
 
@@ -132,10 +111,17 @@ MeshTopology mesh_topology(const io::TriangleMesh& m) {
 
 CloudToMeshResult cloud_to_mesh(const io::PointCloud& cloud, const CloudToMeshOptions& o, const std::string& path) {
   open3d::utility::SetVerbosityLevel(open3d::utility::VerbosityLevel::Error);
-  pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
+  open3d::utility::random::Seed(static_cast<int>(o.seed));
   const auto t_all = Clock::now();
   nlohmann::json stages;
   CloudToMeshResult result;
+
+  auto pcd = std::make_shared<open3d::geometry::PointCloud>();
+  pcd->points_.reserve(cloud.size());
+  for (const auto& p : cloud.points) pcd->points_.emplace_back(p.cast<double>());
+  if (cloud.has_colors())
+    for (const auto& c : cloud.colors) pcd->colors_.emplace_back(c[0] / 255.0, c[1] / 255.0, c[2] / 255.0);
+  const std::size_t n_input = pcd->points_.size();
 
   Eigen::Vector3d camera;
   if (o.camera) {
@@ -146,134 +132,58 @@ CloudToMeshResult cloud_to_mesh(const io::PointCloud& cloud, const CloudToMeshOp
     throw InputError(path, "the cloud records no camera viewpoint: give --camera X,Y,Z");
   }
 
-  // The cloud stages run on PCL's types (crop box, voxel grid, RANSAC plane, Euclidean clusters,
-  // statistical outliers, kNN normals toward the viewpoint); only the screened Poisson solve and
-  // its mesh clean-up are Open3D's.
-  using Cloud = pcl::PointCloud<pcl::PointXYZ>;
-  auto pc = std::make_shared<Cloud>();
-  pc->resize(cloud.size());
-  for (std::size_t i = 0; i < cloud.size(); ++i) (*pc)[i].getVector3fMap() = cloud.points[i];
-  pc->width = static_cast<std::uint32_t>(pc->size());
-  pc->height = 1;
-  pc->is_dense = true;
-  const std::size_t n_input = pc->size();
-
-  // 1. Crop box (before downsampling: it only removes points), then voxel grid.
+  // 1. Voxel downsample (first, so cropping and clustering work on fewer points).
   auto t0 = Clock::now();
-  const bool box = o.crop_min && o.crop_max;
-  if (box) {
-    pcl::CropBox<pcl::PointXYZ> crop;
-    crop.setMin(Eigen::Vector4f(float(o.crop_min->x()), float(o.crop_min->y()), float(o.crop_min->z()), 1.0f));
-    crop.setMax(Eigen::Vector4f(float(o.crop_max->x()), float(o.crop_max->y()), float(o.crop_max->z()), 1.0f));
-    crop.setInputCloud(pc);
-    auto out = std::make_shared<Cloud>();
-    crop.filter(*out);
-    pc = out;
-  }
-  stages["box_s"] = since(t0);
-  t0 = Clock::now();
-  if (o.voxel_m > 0.0 && !pc->empty()) {
-    pcl::VoxelGrid<pcl::PointXYZ> grid;
-    grid.setLeafSize(float(o.voxel_m), float(o.voxel_m), float(o.voxel_m));
-    grid.setInputCloud(pc);
-    auto out = std::make_shared<Cloud>();
-    grid.filter(*out);
-    if (out->empty()) throw InputError(path, "the voxel grid left no points (voxel too small for the cloud's extent?)");
-    pc = out;
-  }
+  if (o.voxel_m > 0.0) pcd = pcd->VoxelDownSample(o.voxel_m);
   stages["downsample_s"] = since(t0);
-  const std::size_t n_down = pc->size();
+  const std::size_t n_down = pcd->points_.size();
 
-  // 2. Automatic crop: the table plane (RANSAC), the points on the camera's side of it, the largest
-  // Euclidean cluster.
+  // 2. Crop.
   t0 = Clock::now();
-  if (!box && o.auto_crop) {
-    if (pc->size() < 100) throw InputError(path, "too few points to find the table plane");
-    auto model = std::make_shared<SeededPlaneModel>(pc, static_cast<unsigned>(o.seed));
-    pcl::RandomSampleConsensus<pcl::PointXYZ> ransac(model, o.plane_distance_m);
-    ransac.setMaxIterations(1000);
-    ransac.setNumberOfThreads(1);
-    if (!ransac.computeModel()) throw InputError(path, "no table plane found");
-    pcl::Indices inliers;
-    ransac.getInliers(inliers);
-    Eigen::VectorXf coeffs;
-    ransac.getModelCoefficients(coeffs);
-    Eigen::VectorXf refined = coeffs;
-    model->optimizeModelCoefficients(inliers, coeffs, refined);  // least squares on the inliers
-    Eigen::Vector3d n = refined.head<3>().cast<double>();
-    double d = refined[3];
+  if (o.crop_min && o.crop_max) {
+    pcd = pcd->Crop(open3d::geometry::AxisAlignedBoundingBox(*o.crop_min, *o.crop_max));
+  } else if (o.auto_crop) {
+    if (pcd->points_.size() < 100) throw InputError(path, "too few points to find the table plane");
+    auto [plane, inliers] = pcd->SegmentPlane(o.plane_distance_m, 3, 1000);
+    Eigen::Vector3d n = plane.head<3>();
+    double d = plane[3];
     const double len = n.norm();
-    if (!(len > 0.0)) throw InputError(path, "degenerate table plane");
     n /= len;
     d /= len;
     if (n.dot(camera) + d < 0) {  // the camera is on the positive side of the table
       n = -n;
       d = -d;
     }
-    auto above = std::make_shared<Cloud>();
-    above->reserve(pc->size());
-    for (const auto& p : *pc)
-      if (n.dot(p.getVector3fMap().cast<double>()) + d > o.plane_distance_m) above->push_back(p);
-    if (above->empty()) throw InputError(path, "no object found above the table plane");
-    auto tree = std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>();
-    tree->setInputCloud(above);
-    std::vector<pcl::PointIndices> clusters;
-    pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
-    ec.setClusterTolerance(o.cluster_eps_m);
-    ec.setMinClusterSize(10);
-    ec.setMaxClusterSize(std::numeric_limits<int>::max());
-    ec.setSearchMethod(tree);
-    ec.setInputCloud(above);
-    ec.extract(clusters);  // largest first
-    if (clusters.empty()) throw InputError(path, "no object found above the table plane");
-    auto body = std::make_shared<Cloud>();
-    pcl::copyPointCloud(*above, clusters.front(), *body);
-    pc = body;
+    std::vector<std::size_t> keep;
+    std::vector<bool> is_inlier(pcd->points_.size(), false);
+    for (auto i : inliers) is_inlier[i] = true;
+    for (std::size_t i = 0; i < pcd->points_.size(); ++i)
+      if (!is_inlier[i] && n.dot(pcd->points_[i]) + d > o.plane_distance_m) keep.push_back(i);
+    pcd = pcd->SelectByIndex(keep);
+    const auto labels = pcd->ClusterDBSCAN(o.cluster_eps_m, 10, false);
+    std::map<int, std::size_t> sizes;
+    for (int l : labels)
+      if (l >= 0) ++sizes[l];
+    if (sizes.empty()) throw InputError(path, "no object found above the table plane");
+    const int best = std::max_element(sizes.begin(), sizes.end(),
+                                      [](const auto& a, const auto& b) { return a.second < b.second; })->first;
+    std::vector<std::size_t> body;
+    for (std::size_t i = 0; i < labels.size(); ++i)
+      if (labels[i] == best) body.push_back(i);
+    pcd = pcd->SelectByIndex(body);
     stages["table_plane"] = {n.x(), n.y(), n.z(), d};
-    stages["clusters"] = clusters.size();
   }
   stages["crop_s"] = since(t0);
-  const std::size_t n_crop = pc->size();
+  const std::size_t n_crop = pcd->points_.size();
+  if (n_crop < 200) throw InputError(path, "only " + std::to_string(n_crop) + " points left after cropping");
 
-  // 3. Statistical outliers (stereo speckle): mean distance to the k nearest neighbours more than
-  // `outlier_std` standard deviations above the cloud's mean.
+  // 3. Normals toward the camera.
   t0 = Clock::now();
-  if (o.outlier_k > 0 && pc->size() > static_cast<std::size_t>(o.outlier_k)) {
-    pcl::StatisticalOutlierRemoval<pcl::PointXYZ> sor;
-    sor.setMeanK(o.outlier_k);
-    sor.setStddevMulThresh(o.outlier_std);
-    sor.setInputCloud(pc);
-    auto out = std::make_shared<Cloud>();
-    sor.filter(*out);
-    pc = out;
-  }
-  stages["outliers_s"] = since(t0);
-  const std::size_t n_inliers = pc->size();
-  if (n_inliers < 200) throw InputError(path, "only " + std::to_string(n_inliers) + " points left after cropping");
-
-  // 4. kNN normals, flipped toward the camera.
-  t0 = Clock::now();
-  pcl::PointCloud<pcl::Normal> normals;
-  {
-    pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
-    ne.setInputCloud(pc);
-    ne.setSearchMethod(std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
-    ne.setKSearch(o.knn);
-    ne.setViewPoint(float(camera.x()), float(camera.y()), float(camera.z()));
-    ne.compute(normals);
-  }
-  auto pcd = std::make_shared<open3d::geometry::PointCloud>();
-  pcd->points_.reserve(pc->size());
-  pcd->normals_.reserve(pc->size());
-  for (std::size_t i = 0; i < pc->size(); ++i) {
-    const Eigen::Vector3f nv = normals[i].getNormalVector3fMap();
-    if (!nv.allFinite()) continue;  // too few neighbours
-    pcd->points_.emplace_back((*pc)[i].getVector3fMap().cast<double>());
-    pcd->normals_.emplace_back(nv.cast<double>());
-  }
+  pcd->EstimateNormals(open3d::geometry::KDTreeSearchParamKNN(o.knn));
+  pcd->OrientNormalsTowardsCameraLocation(camera);
   stages["normals_s"] = since(t0);
 
-  // 5. Screened Poisson (Open3D: PCL's Poisson gives no per-vertex densities).
+  // 4. Screened Poisson.
   t0 = Clock::now();
   auto [poisson, densities] =
       open3d::geometry::TriangleMesh::CreateFromPointCloudPoisson(*pcd, static_cast<std::size_t>(o.depth), 0.0f, 1.1f,
@@ -281,7 +191,7 @@ CloudToMeshResult cloud_to_mesh(const io::PointCloud& cloud, const CloudToMeshOp
   stages["poisson_s"] = since(t0);
   const std::size_t n_poisson = poisson->vertices_.size();
 
-  // 6. Prune low-density vertices.
+  // 5. Prune low-density vertices.
   t0 = Clock::now();
   std::vector<double> sorted = densities;
   std::sort(sorted.begin(), sorted.end());
@@ -293,7 +203,7 @@ CloudToMeshResult cloud_to_mesh(const io::PointCloud& cloud, const CloudToMeshOp
   stages["prune_s"] = since(t0);
   stages["density_threshold"] = threshold;
 
-  // 7. Clean-up: duplicates, degenerates, non-manifold edges and vertices, largest component.
+  // 6. Clean-up: duplicates, degenerates, non-manifold edges and vertices, largest component.
   t0 = Clock::now();
   poisson->RemoveDuplicatedVertices();
   poisson->RemoveDuplicatedTriangles();
@@ -347,12 +257,10 @@ CloudToMeshResult cloud_to_mesh(const io::PointCloud& cloud, const CloudToMeshOp
   r["vertex_manifold"] = topo.vertex_manifold;
   r["watertight"] = topo.watertight;
   r["area_m2"] = area;
-  r["points"] = {{"input", n_input}, {"downsampled", n_down}, {"cropped", n_crop}, {"inliers", n_inliers},
-                 {"with_normals", pcd->points_.size()}};
+  r["points"] = {{"input", n_input}, {"downsampled", n_down}, {"cropped", n_crop}};
   r["poisson_vertices"] = n_poisson;
   r["camera_m"] = {camera.x(), camera.y(), camera.z()};
   r["options"] = {{"voxel_m", o.voxel_m}, {"knn", o.knn}, {"depth", o.depth}, {"density_quantile", o.density_quantile},
-                  {"outlier_k", o.outlier_k}, {"outlier_std", o.outlier_std},
                   {"auto_crop", o.auto_crop && !(o.crop_min && o.crop_max)}};
   r["stages"] = stages;
   r["seconds"] = since(t_all);

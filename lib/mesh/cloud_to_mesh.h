@@ -1,11 +1,9 @@
 #pragma once
 // From a stereo point cloud to a surface mesh of the phantom (the paper's "Vision for
-// Patient-Specific Ultrasound Path Planning"). The cloud stages are PCL's: crop box, voxel grid,
-// RANSAC table plane and Euclidean clustering (automatic crop), statistical outlier removal,
-// k-nearest-neighbour normals oriented toward the camera. Then screened Poisson reconstruction
-// (Open3D, which returns a density per vertex), pruning of low-density (extrapolated) vertices,
-// clean-up to a manifold mesh, largest connected component. Deterministic: the same cloud and
-// options (seed included) give the same mesh.
+// Patient-Specific Ultrasound Path Planning"): crop, voxel downsample, k-nearest-neighbour
+// normals oriented toward the camera, screened Poisson reconstruction (Open3D, which returns a
+// density per vertex), pruning of low-density (extrapolated) vertices, clean-up to a manifold
+// mesh, largest connected component.
 #include <Eigen/Core>
 #include <optional>
 #include <string>
@@ -24,10 +22,8 @@ struct CloudToMeshOptions {
   std::optional<Eigen::Vector3d> crop_min, crop_max;
   bool auto_crop = true;
   double plane_distance_m = 0.004;  // RANSAC inlier distance for the table plane
-  double cluster_eps_m = 0.008;     // Euclidean-cluster tolerance for the body cluster
+  double cluster_eps_m = 0.008;     // DBSCAN neighbourhood for the body cluster
   double voxel_m = 0.002;           // voxel downsampling (0 = none)
-  int outlier_k = 20;               // statistical outlier removal: neighbours (0 = none)
-  double outlier_std = 3.0;         // ... and the threshold in standard deviations
   int knn = 30;                     // neighbours for normals
   std::optional<Eigen::Vector3d> camera;  // default: the cloud's recorded viewpoint
   int depth = 9;                    // Poisson octree depth
@@ -35,7 +31,7 @@ struct CloudToMeshOptions {
   // Open3D threads of the Poisson solve: one gives the same mesh on every run (with more they
   // differ run to run, and on 2 cores they are no faster: ../shared/NOTES.md).
   int threads = 1;
-  std::uint64_t seed = 1;           // RANSAC sampler
+  std::uint64_t seed = 1;           // RANSAC
 };
 
 struct CloudToMeshResult {

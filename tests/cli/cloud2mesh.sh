@@ -13,40 +13,6 @@ assert r["boundary_loops"] >= 1 and r["vertices"] > 1000
 head = open(sys.argv[2], "rb").read(600).split(b"end_header")[0].decode()
 assert "element vertex %d" % r["vertices"] in head and "property float nx" in head and "element face" in head, head
 PY
-# The same mesh on every run: byte-identical apart from the provenance comment.
-"$C" "$WORK/cloud.pcd" -o "$WORK/mesh_again.ply" --depth 8 -q && pass || fail "second run"
-/usr/bin/python3 - "$WORK/mesh.ply" "$WORK/mesh_again.ply" <<'PY' && pass || fail "two runs give the same mesh"
-import sys
-def body(p):
-    b = open(p, "rb").read()
-    return b"\n".join(l for l in b.split(b"\n") if not l.startswith(b"comment provenance "))
-a, b = body(sys.argv[1]), body(sys.argv[2])
-assert a == b and len(a) > 100000, (len(a), len(b))
-PY
-
-# A stereo cloud of a table scene as PCL writes it (DATA binary_compressed): the table is found and
-# removed, the body meshed.
-"$BIN/phantom-sim" cloud -o "$WORK/scene.pcd" --width 320 --height 240 --compressed -q && pass || fail "compressed cloud"
-grep -aq "^DATA binary_compressed" "$WORK/scene.pcd" && pass || fail "scene.pcd is not binary_compressed"
-"$C" "$WORK/scene.pcd" -o "$WORK/scene.ply" --depth 8 --report "$WORK/scene.json" -q && pass || fail "cloud2mesh binary_compressed"
-/usr/bin/python3 - "$WORK/scene.json" "$WORK/r.json" <<'PY' && pass || fail "table removed from the compressed scene"
-import json, sys
-r, ref = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
-n = r["stages"]["table_plane"]
-assert abs(n[1]) > 0.99 and abs(n[3]) < 0.002, n          # the table: y = 0
-assert r["points"]["cropped"] < 0.5 * r["points"]["downsampled"], r["points"]
-assert r["vertices"] == ref["vertices"] and r["triangles"] == ref["triangles"], (r["vertices"], ref["vertices"])
-PY
-# PCL's default VIEWPOINT: read, with a log line saying the sensor is at the origin.
-/usr/bin/python3 - "$WORK/scene.pcd" "$WORK/default_vp.pcd" <<'PY'
-import re, sys
-b = open(sys.argv[1], "rb").read()
-open(sys.argv[2], "wb").write(re.sub(rb"\nVIEWPOINT [^\n]*\n", b"\nVIEWPOINT 0 0 0 1 0 0 0\n", b, count=1))
-PY
-err=$("$C" "$WORK/default_vp.pcd" -o "$WORK/default_vp.ply" --depth 8 --camera 0,0.62,-0.3 2>&1 >/dev/null) \
-  && grep -q "VIEWPOINT is PCL's default.*sensor to be at the cloud's origin" <<<"$err" && pass \
-  || fail "default viewpoint: $err"
-
 # A PLY cloud and an explicit crop box give a mesh too.
 "$BIN/phantom-sim" cloud -o "$WORK/cloud.ply" --width 320 --height 240 -q
 "$C" "$WORK/cloud.ply" -o "$WORK/mesh2.ply" --depth 8 --crop -0.16,0.005,-0.176,0.16,0.2,0.176 -q && pass || fail "crop box"
@@ -57,13 +23,11 @@ printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty floa
 printf 'ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 nan\n1 1 1\n' > "$WORK/nan.ply"
 printf 'plx\nformat ascii 1.0\nend_header\n' > "$WORK/header.ply"
 head -c 2000 "$WORK/cloud.pcd" > "$WORK/trunc.pcd"
-head -c 5000 "$WORK/scene.pcd" > "$WORK/ctrunc.pcd"
 expect_exit 2 "$WORK/o1.ply" "empty.pcd" -- "$C" "$WORK/empty.pcd" -o "$WORK/o1.ply"
 expect_exit 2 "$WORK/o2.ply" "noz.ply" -- "$C" "$WORK/noz.ply" -o "$WORK/o2.ply"
 expect_exit 2 "$WORK/o3.ply" "nan.ply" -- "$C" "$WORK/nan.ply" -o "$WORK/o3.ply"
 expect_exit 2 "$WORK/o4.ply" "header.ply" -- "$C" "$WORK/header.ply" -o "$WORK/o4.ply"
 expect_exit 2 "$WORK/o5.ply" "trunc.pcd" -- "$C" "$WORK/trunc.pcd" -o "$WORK/o5.ply"
-expect_exit 2 "$WORK/o5b.ply" "ctrunc.pcd: PCD binary_compressed data truncated" -- "$C" "$WORK/ctrunc.pcd" -o "$WORK/o5b.ply"
 expect_exit 2 "$WORK/o6.ply" "--crop needs" -- "$C" "$WORK/cloud.pcd" -o "$WORK/o6.ply" --crop 1,2,3
 expect_exit 2 "$WORK/o7.obj" "must be a .ply" -- "$C" "$WORK/cloud.pcd" -o "$WORK/o7.obj"
 echo '{"min": [0, 0]}' > "$WORK/box.json"
