@@ -13,7 +13,7 @@ PACKAGES=(
   libhdf5-dev hdf5-tools zlib1g-dev libopencv-dev
   # meshing (screened Poisson with densities) and exact geodesics for the tests
   libopen3d-dev libcgal-dev libgmp-dev libmpfr-dev
-  # PCD reading and writing, and the cloud stages (crop, voxel grid, outliers, normals, RANSAC, clusters)
+  # PCD reading and writing (every kind PCL reads)
   libpcl-dev
   # the arm: MuJoCo plant and model functions, KDL as the second dynamics implementation
   libmujoco-dev libqhull-dev liborocos-kdl-dev libkdl-parser-dev liburdfdom-dev
