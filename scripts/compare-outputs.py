@@ -5,8 +5,9 @@ times and real-time factors. JSON is compared value by value, HDF5 sessions data
 and attribute by attribute (h5py), anything else byte for byte (text files without their
 provenance/comment lines). Prints one line per file and a count; exit 1 if any file differs.
     scripts/compare-outputs.py out/before out/after [--only '*.json'] [--ignore KEY]...
-The two directories' own paths are read as the same place (a file naming out/before/x.h5 equals
-one naming out/after/x.h5). --ignore KEY leaves a JSON key out everywhere (also inside the
+The two directories' own paths (as given and absolute) are read as the same place (a file naming
+out/before/x.h5 equals one naming out/after/x.h5). Subfolders are compared too (the sessions of
+Makefile.pipeline: replay/, autonomous/, extras/); --only matches the file name. --ignore KEY leaves a JSON key out everywhere (also inside the
 JSON metadata of sessions), e.g. a configuration section that a change adds on purpose.
 """
 import argparse
@@ -31,12 +32,14 @@ def same_place(text):
     return text
 
 
-def strip(value):
+def strip(value, parent=""):
     if isinstance(value, dict):
-        return {k: strip(v) for k, v in value.items()
-                if k not in VOLATILE_KEYS and k not in IGNORED and not k.endswith(("_wall_s", "_seconds"))}
+        # cloud2mesh's "stages" are wall-clock times; a report's html_bytes counts the path strings.
+        return {k: strip(v, k) for k, v in value.items()
+                if k not in VOLATILE_KEYS and k not in IGNORED and not k.endswith(("_wall_s", "_seconds"))
+                and not (parent == "stages" and k.endswith("_s")) and k != "html_bytes"}
     if isinstance(value, list):
-        return [strip(v) for v in value]
+        return [strip(v, parent) for v in value]
     if isinstance(value, str):
         return same_place(value)
     return value
@@ -135,11 +138,14 @@ def main():
     ap.add_argument("--ignore", action="append", default=[], help="a JSON key to leave out (repeatable)")
     a = ap.parse_args()
     IGNORED.update(a.ignore)
-    PLACES.extend([(os.path.abspath(a.before), "<DIR>"), (os.path.abspath(a.after), "<DIR>")])
+    # Longest first: an absolute path holds the relative one.
+    places = {os.path.abspath(a.before), os.path.abspath(a.after), os.path.normpath(a.before), os.path.normpath(a.after)}
+    PLACES.extend((p, "<DIR>") for p in sorted(places, key=len, reverse=True))
     same = differ = missing = 0
-    for name in sorted(os.listdir(a.before)):
+    names = sorted(os.path.relpath(os.path.join(d, f), a.before) for d, _, fs in os.walk(a.before) for f in fs)
+    for name in names:
         pa, pb = os.path.join(a.before, name), os.path.join(a.after, name)
-        if not os.path.isfile(pa) or not fnmatch.fnmatch(name, a.only):
+        if not os.path.isfile(pa) or not fnmatch.fnmatch(os.path.basename(name), a.only):
             continue
         if not os.path.exists(pb):
             print(f"missing  {name}")

@@ -21,6 +21,7 @@
 #include "sim/preview.h"
 #include "sim/stereo_camera.h"
 #include "sim/truth.h"
+#include "vision/hand_eye.h"
 
 using namespace robus;
 
@@ -318,15 +319,7 @@ int main(int argc, char** argv) {
       for (int i = 0; i < board_count; ++i) check_output_writable(name(i), cmd.force());
       const auto hv = sim::render_hand_eye_views(co, so, he_setup == "eye-in-hand", board_cols, board_rows,
                                                  board_square, board_count);
-      auto mat = [](const Eigen::Isometry3d& T) {
-        auto m = nlohmann::json::array();
-        for (int r = 0; r < 4; ++r) {
-          auto row = nlohmann::json::array();
-          for (int c = 0; c < 4; ++c) row.push_back(T.matrix()(r, c));
-          m.push_back(row);
-        }
-        return m;
-      };
+      const auto mat = [](const Eigen::Isometry3d& T) { return robus::vision::matrix_json(T); };
       const std::string dir = std::filesystem::path(cmd.output()).parent_path().string();
       auto list = nlohmann::json::array();
       for (int i = 0; i < board_count; ++i) {
