@@ -109,13 +109,17 @@ int main(int argc, char** argv) {
   pair->add_option("--rig", rig_path, "The rig's truth (JSON, schemas/stereo-rig.schema.json)")->required();
   pair->add_option("--camera", camera, "Left camera position X,Y,Z (m, phantom frame)")->delimiter(',');
   pair->add_option("--look-at", look_at, "Point the left camera looks at X,Y,Z (m)")->delimiter(',');
-  pair->add_option("--width", cam_w, "Image width in pixels")->capture_default_str()->check(CLI::Range(16, 4096));
-  pair->add_option("--height", cam_h, "Image height in pixels")->capture_default_str()->check(CLI::Range(16, 4096));
-  pair->add_option("--focal", focal, "Focal length, px (default: from a 69 deg horizontal field of view)");
-  pair->add_option("--baseline", baseline, "Baseline, m")->capture_default_str()->check(CLI::Range(0.005, 1.0));
-  pair->add_option("--k1", k1, "Radial distortion k1 of both cameras")->capture_default_str();
-  pair->add_option("--k2", k2, "Radial distortion k2 of both cameras")->capture_default_str();
-  pair->add_option("--noise", pixel_noise, "Pixel noise, grey levels (std)")->capture_default_str()->check(CLI::Range(0.0, 50.0));
+  // The rig's camera model, shared by stereo-pair and stereo-boards.
+  const auto add_rig_options = [&](CLI::App* sub) {
+    sub->add_option("--width", cam_w, "Image width in pixels")->capture_default_str()->check(CLI::Range(16, 4096));
+    sub->add_option("--height", cam_h, "Image height in pixels")->capture_default_str()->check(CLI::Range(16, 4096));
+    sub->add_option("--focal", focal, "Focal length, px (default: from a 69 deg horizontal field of view)");
+    sub->add_option("--baseline", baseline, "Baseline, m")->capture_default_str()->check(CLI::Range(0.005, 1.0));
+    sub->add_option("--k1", k1, "Radial distortion k1 of both cameras")->capture_default_str();
+    sub->add_option("--k2", k2, "Radial distortion k2 of both cameras")->capture_default_str();
+    sub->add_option("--noise", pixel_noise, "Pixel noise, grey levels (std)")->capture_default_str()->check(CLI::Range(0.0, 50.0));
+  };
+  add_rig_options(pair);
 
   // stereo-boards
   auto* boards = cli.add_subcommand("stereo-boards",
@@ -129,13 +133,7 @@ int main(int argc, char** argv) {
   boards->add_option("--cols", board_cols, "Inner corners per row")->capture_default_str()->check(CLI::Range(2, 40));
   boards->add_option("--rows", board_rows, "Inner corners per column")->capture_default_str()->check(CLI::Range(2, 40));
   boards->add_option("--square", board_square, "Square side, m")->capture_default_str()->check(CLI::Range(0.002, 0.2));
-  boards->add_option("--width", cam_w, "Image width in pixels")->capture_default_str()->check(CLI::Range(16, 4096));
-  boards->add_option("--height", cam_h, "Image height in pixels")->capture_default_str()->check(CLI::Range(16, 4096));
-  boards->add_option("--focal", focal, "Focal length, px (default: from a 69 deg horizontal field of view)");
-  boards->add_option("--baseline", baseline, "Baseline, m")->capture_default_str()->check(CLI::Range(0.005, 1.0));
-  boards->add_option("--k1", k1, "Radial distortion k1 of both cameras")->capture_default_str();
-  boards->add_option("--k2", k2, "Radial distortion k2 of both cameras")->capture_default_str();
-  boards->add_option("--noise", pixel_noise, "Pixel noise, grey levels (std)")->capture_default_str()->check(CLI::Range(0.0, 50.0));
+  add_rig_options(boards);
 
   // hand-eye-views
   auto* hev = cli.add_subcommand("hand-eye-views",
