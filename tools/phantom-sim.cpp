@@ -120,6 +120,20 @@ int main(int argc, char** argv) {
     sub->add_option("--noise", pixel_noise, "Pixel noise, grey levels (std)")->capture_default_str()->check(CLI::Range(0.0, 50.0));
   };
   add_rig_options(pair);
+  // ... and the model they describe.
+  const auto rig_model = [&] {
+    sim::StereoCameraOptions co;
+    co.width = cam_w;
+    co.height = cam_h;
+    co.focal_px = focal;
+    co.baseline_m = baseline;
+    co.seed = seed;
+    sim::StereoImageOptions so;
+    so.k1 = k1;
+    so.k2 = k2;
+    so.pixel_noise = pixel_noise;
+    return std::make_pair(co, so);
+  };
 
   // stereo-boards
   auto* boards = cli.add_subcommand("stereo-boards",
@@ -229,18 +243,9 @@ int main(int argc, char** argv) {
       if (file_extension(rig_path) != "json") throw UsageError(rig_path + ": --rig must be .json");
       check_output_writable(right_path, cmd.force());
       check_output_writable(rig_path, cmd.force());
-      sim::StereoCameraOptions co;
+      auto [co, so] = rig_model();
       if (!camera.empty()) co.position = parse_vec3(camera, "--camera");
       if (!look_at.empty()) co.look_at = parse_vec3(look_at, "--look-at");
-      co.width = cam_w;
-      co.height = cam_h;
-      co.focal_px = focal;
-      co.baseline_m = baseline;
-      co.seed = seed;
-      sim::StereoImageOptions so;
-      so.k1 = k1;
-      so.k2 = k2;
-      so.pixel_noise = pixel_noise;
       log::info("rendering a ", cam_w, "x", cam_h, " stereo pair, baseline ", baseline, " m");
       const sim::StereoImages rig = sim::render_stereo_images(phantom, co, so);
       nlohmann::json j = sim::stereo_rig_json(rig, cam_w, cam_h);
@@ -254,16 +259,7 @@ int main(int argc, char** argv) {
       io::write_json_output(rig_path, j, "stereo-rig", cmd.force());
     } else if (boards->parsed()) {
       if (file_extension(cmd.output()) != "json") throw UsageError(cmd.output() + ": stereo-boards writes .json");
-      sim::StereoCameraOptions co;
-      co.width = cam_w;
-      co.height = cam_h;
-      co.focal_px = focal;
-      co.baseline_m = baseline;
-      co.seed = seed;
-      sim::StereoImageOptions so;
-      so.k1 = k1;
-      so.k2 = k2;
-      so.pixel_noise = pixel_noise;
+      const auto [co, so] = rig_model();
       auto name = [&](const char* side, int i) {
         char b[32];
         std::snprintf(b, sizeof b, "_%s_%02d.png", side, i);
@@ -291,13 +287,8 @@ int main(int argc, char** argv) {
         const auto& v = views[static_cast<std::size_t>(i)];
         write_png(name("left", i), v.left, cmd.force());
         write_png(name("right", i), v.right, cmd.force());
-        auto m = nlohmann::json::array();
-        for (int r = 0; r < 4; ++r) {
-          auto row = nlohmann::json::array();
-          for (int c = 0; c < 4; ++c) row.push_back(v.board_to_left.matrix()(r, c));
-          m.push_back(row);
-        }
-        list.push_back({{"left", name("left", i)}, {"right", name("right", i)}, {"board_to_left_camera", m}});
+        list.push_back({{"left", name("left", i)}, {"right", name("right", i)},
+                        {"board_to_left_camera", vision::matrix_json(v.board_to_left)}});
       }
       j["boards"] = list;
       j["provenance"] = provenance().to_json();
