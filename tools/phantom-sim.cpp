@@ -336,11 +336,13 @@ int main(int argc, char** argv) {
       nlohmann::json j{{"cloud", serr_cloud}, {"rig", rig_path}, {"points", e.points}, {"on_skin", e.on_skin},
                        {"on_other", e.on_other}, {"no_surface", e.no_surface}, {"mean_abs_error_m", e.mean_abs_m},
                        {"median_abs_error_m", e.median_abs_m}, {"p95_abs_error_m", e.p95_abs_m},
-                       {"max_abs_error_m", e.max_abs_m}, {"mean_signed_error_m", e.mean_signed_m}, {"seed", seed},
-                       {"provenance", provenance().to_json()}};
+                       {"max_abs_error_m", e.max_abs_m}, {"mean_signed_error_m", e.mean_signed_m},
+                       {"median_signed_error_m", e.median_signed_m}, {"gross_error_fraction", e.gross_fraction},
+                       {"gross_error_m", e.gross_m}, {"seed", seed}, {"provenance", provenance().to_json()}};
       if (e.on_skin == 0) throw InputError(serr_cloud, "no point of the cloud lies on a ray to the phantom's skin");
       log::info(serr_cloud, ": ", e.on_skin, " of ", e.points, " points on the skin; error mean ", 1e3 * e.mean_abs_m,
-                " mm, p95 ", 1e3 * e.p95_abs_m, " mm, signed mean ", 1e3 * e.mean_signed_m, " mm");
+                " mm, p95 ", 1e3 * e.p95_abs_m, " mm, signed mean ", 1e3 * e.mean_signed_m, " mm, signed median ",
+                1e3 * e.median_signed_m, " mm, ", 100.0 * e.gross_fraction, " % off by more than ", 1e3 * e.gross_m, " mm");
       io::write_json_output(cmd.output(), j, "stereo-error", cmd.force());
     } else if (truth->parsed()) {
       if (!mesh_path.empty()) check_output_writable(mesh_path, cmd.force());

@@ -614,6 +614,11 @@ StereoCloudError stereo_cloud_error(const Phantom& phantom, const io::PointCloud
     sum_abs += a[i];
   }
   std::sort(a.begin(), a.end());
+  std::size_t gross = 0;
+  for (double v : a) gross += v > e.gross_m;
+  e.gross_fraction = static_cast<double>(gross) / a.size();
+  std::nth_element(err.begin(), err.begin() + err.size() / 2, err.end());
+  e.median_signed_m = err[err.size() / 2];
   e.mean_abs_m = sum_abs / a.size();
   e.mean_signed_m = sum / a.size();
   e.median_abs_m = a[a.size() / 2];

@@ -180,6 +180,12 @@ HandEyeViews render_hand_eye_views(const StereoCameraOptions& camera, const Ster
 struct StereoCloudError {
   std::size_t points = 0, on_skin = 0, on_other = 0, no_surface = 0;
   double mean_abs_m = 0.0, median_abs_m = 0.0, p95_abs_m = 0.0, max_abs_m = 0.0, mean_signed_m = 0.0;
+  // The signed error's median, and the share of skin points more than `gross_m` off. On the
+  // phantom's pair the gross ones are 1.8 %, nine in ten of them farther than the skin (by 60 mm on
+  // average: the matcher took the depth of what lies behind); they, not a scale error of the
+  // calibration, make the signed mean +1.2 mm while the median is +0.3 mm.
+  double median_signed_m = 0.0, gross_fraction = 0.0;
+  double gross_m = 0.01;
 };
 StereoCloudError stereo_cloud_error(const Phantom& phantom, const io::PointCloud& cloud,
                                     const Eigen::Isometry3d& left_to_phantom, const StereoCameraOptions& scene = {});

@@ -39,6 +39,8 @@ import json, sys
 e = json.load(open(sys.argv[1]))
 assert e["on_skin"] > 30000, e["on_skin"]
 assert e["mean_abs_error_m"] < 3e-3 and e["p95_abs_error_m"] < 5e-3, e
+# No range bias beyond half a millimetre; the gross mismatches stay a few percent.
+assert abs(e["median_signed_error_m"]) < 0.5e-3 and e["gross_error_fraction"] < 0.04, e
 PY
 expect_exit 2 "$WORK/e1.json" "pL.png: unknown point-cloud format" -- "$P" stereo-error "$WORK/pL.png" --rig "$WORK/rig.json" -o "$WORK/e1.json"
 expect_exit 2 "$WORK/e2.json" "sim_calib.json: does not match schema" -- "$P" stereo-error "$WORK/phantom.pcd" --rig "$WORK/sim_calib.json" -o "$WORK/e2.json"
