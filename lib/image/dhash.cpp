@@ -36,11 +36,11 @@
 #include <fstream>
 #include <mutex>
 #include <stdexcept>
-#include <thread>
 
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/errors.h"
+#include "core/parallel_for.h"
 
 #if defined(__x86_64__) || defined(__i386__)
 #define ROBUS_DHASH_X86 1
@@ -633,45 +633,17 @@ std::vector<Hash64> hash_files(const std::vector<std::string>& paths, int thread
   const std::size_t n = paths.size();
   std::vector<Hash64> out(n, 0);
   if (n == 0) return out;
-  std::size_t nthreads = threads > 0 ? static_cast<std::size_t>(threads)
-                                     : std::max(1u, std::thread::hardware_concurrency());
-  nthreads = std::min(nthreads, n);
-
-  std::atomic<std::size_t> next{0};
-  std::atomic<std::size_t> first_failure{n};
-  std::vector<std::exception_ptr> errors(n);
-
-  auto worker = [&]() {
-    DHasher hasher;
-    for (;;) {
-      const std::size_t i = next.fetch_add(1, std::memory_order_relaxed);
-      if (i >= n || i > first_failure.load(std::memory_order_relaxed)) return;
-      try {
-        out[i] = hasher.hash(load_gray(paths[i]));
-      } catch (const InputError&) {
-        errors[i] = std::current_exception();
-      } catch (const std::exception& e) {
-        errors[i] = std::make_exception_ptr(InputError(paths[i], e.what()));
-      }
-      if (errors[i]) {
-        std::size_t cur = first_failure.load();
-        while (i < cur && !first_failure.compare_exchange_weak(cur, i)) {
-        }
-      }
+  // One hasher (its scratch buffers) per worker; a failure names its file.
+  std::vector<DHasher> hashers(static_cast<std::size_t>(resolve_threads(threads, n)));
+  parallel_for(n, static_cast<int>(hashers.size()), [&](std::size_t i, int worker) {
+    try {
+      out[i] = hashers[static_cast<std::size_t>(worker)].hash(load_gray(paths[i]));
+    } catch (const InputError&) {
+      throw;
+    } catch (const std::exception& e) {
+      throw InputError(paths[i], e.what());
     }
-  };
-
-  if (nthreads == 1) {
-    worker();
-  } else {
-    std::vector<std::thread> pool;
-    pool.reserve(nthreads);
-    for (std::size_t t = 0; t < nthreads; ++t) pool.emplace_back(worker);
-    for (auto& t : pool) t.join();
-  }
-  for (std::size_t i = 0; i < n; ++i) {
-    if (errors[i]) std::rethrow_exception(errors[i]);
-  }
+  });
   return out;
 }
 

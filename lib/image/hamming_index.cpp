@@ -1,10 +1,10 @@
 #include "image/hamming_index.h"
 
 #include <algorithm>
-#include <atomic>
 #include <limits>
 #include <stdexcept>
-#include <thread>
+
+#include "core/parallel_for.h"
 
 #if defined(__x86_64__) || defined(__i386__)
 #define ROBUS_HI_X86 1
@@ -231,28 +231,13 @@ std::vector<HammingIndex::Match> HammingIndex::nearest_all(const std::vector<Has
   std::vector<Match> out(queries.size(), Match{0, 0});
   if (queries.empty()) return out;
   if (hashes_.empty()) throw std::logic_error("HammingIndex::nearest_all: the index is empty");
-  std::size_t nthreads = threads > 0 ? static_cast<std::size_t>(threads)
-                                     : std::max(1u, std::thread::hardware_concurrency());
   constexpr std::size_t kChunk = 256;
   const std::size_t chunks = (queries.size() + kChunk - 1) / kChunk;
-  nthreads = std::min(nthreads, chunks);
   const SearchFn fn = search_fn();
-  std::atomic<std::size_t> next{0};
-  auto worker = [&]() {
-    for (;;) {
-      const std::size_t c = next.fetch_add(1, std::memory_order_relaxed);
-      if (c >= chunks) return;
-      const std::size_t e = std::min(queries.size(), (c + 1) * kChunk);
-      for (std::size_t i = c * kChunk; i < e; ++i) out[i] = fn(*this, queries[i], false);
-    }
-  };
-  if (nthreads <= 1) {
-    worker();
-  } else {
-    std::vector<std::thread> pool;
-    for (std::size_t t = 0; t < nthreads; ++t) pool.emplace_back(worker);
-    for (auto& t : pool) t.join();
-  }
+  parallel_for(chunks, threads, [&](std::size_t c) {
+    const std::size_t e = std::min(queries.size(), (c + 1) * kChunk);
+    for (std::size_t i = c * kChunk; i < e; ++i) out[i] = fn(*this, queries[i], false);
+  });
   return out;
 }
 

@@ -5,9 +5,9 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <thread>
 
 #include "core/errors.h"
+#include "core/parallel_for.h"
 
 namespace robus::volume {
 
@@ -524,26 +524,19 @@ void insert_frames(Volume* v, const std::vector<FrameToInsert>& frames, int widt
   c.reject_threshold = o.pixel_rejection_threshold;
   std::vector<Eigen::Matrix4d> m(frames.size());
   for (std::size_t i = 0; i < frames.size(); ++i) m[i] = index_from_image(*v, frames[i].image_to_reference);
-  const int threads = std::max(1, std::min(o.threads, v->size[2]));
-  auto work = [&](int t) {
-    const Slab slab{static_cast<int>(static_cast<long long>(v->size[2]) * t / threads),
-                    static_cast<int>(static_cast<long long>(v->size[2]) * (t + 1) / threads)};
-    for (std::size_t i = 0; i < frames.size(); ++i) {
-      Context cf = c;
-      if (frames[i].pixel_mask) cf.mask = frames[i].pixel_mask;
-      if (o.interpolation == Interpolation::kNearest) insert_nearest(cf, frames[i], m[i], slab);
-      else insert_linear(cf, frames[i], m[i], slab);
-      if (t == 0 && progress) progress(i + 1);
-    }
-  };
-  if (threads == 1) {
-    work(0);
-    return;
-  }
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
-  work(0);
-  for (auto& th : pool) th.join();
+  // Fixed z slabs, one per worker, each inserting every frame in order: the volume is the same at
+  // any thread count. Worker 0 is the calling thread and reports progress.
+  parallel_parts(static_cast<std::size_t>(v->size[2]), std::max(1, o.threads),
+                 [&](std::size_t z_begin, std::size_t z_end, int worker) {
+                   const Slab slab{static_cast<int>(z_begin), static_cast<int>(z_end)};
+                   for (std::size_t i = 0; i < frames.size(); ++i) {
+                     Context cf = c;
+                     if (frames[i].pixel_mask) cf.mask = frames[i].pixel_mask;
+                     if (o.interpolation == Interpolation::kNearest) insert_nearest(cf, frames[i], m[i], slab);
+                     else insert_linear(cf, frames[i], m[i], slab);
+                     if (worker == 0 && progress) progress(i + 1);
+                   }
+                 });
 }
 
 FrameSelection select_frames(const TrackedFrames& tracked, const std::string& image_frame,

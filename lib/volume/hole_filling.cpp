@@ -3,7 +3,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <thread>
+
+#include "core/parallel_for.h"
 
 namespace robus::volume {
 
@@ -21,17 +22,6 @@ struct Candidate {
   double length;
   double value;
 };
-
-template <typename Fn>
-void parallel_z(int nz, int threads, Fn fn) {
-  threads = std::max(1, std::min(threads, nz));
-  if (threads == 1) { fn(0, nz); return; }
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t)
-    pool.emplace_back(fn, static_cast<int>(static_cast<long long>(nz) * t / threads),
-                      static_cast<int>(static_cast<long long>(nz) * (t + 1) / threads));
-  for (auto& th : pool) th.join();
-}
 
 }  // namespace
 
@@ -68,7 +58,9 @@ HoleFillingResult fill_holes(Volume* v, const HoleFillingOptions& o) {
         gw.push_back(w);
         total_weight += w;
       }
-  parallel_z(nz, o.threads, [&](int z0, int z1) {
+  // Fixed z slabs, one per worker: the result does not depend on the thread count.
+  parallel_parts(static_cast<std::size_t>(nz), std::max(1, o.threads), [&](std::size_t z_begin, std::size_t z_end, int) {
+    const int z0 = static_cast<int>(z_begin), z1 = static_cast<int>(z_end);
     std::vector<Candidate> cands;
     for (int z = z0; z < z1; ++z)
       for (int y = 0; y < ny; ++y)

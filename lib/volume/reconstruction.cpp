@@ -2,11 +2,11 @@
 
 #include <cmath>
 #include <optional>
-#include <thread>
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/errors.h"
 #include "core/log.h"
+#include "core/parallel_for.h"
 #include "core/provenance.h"
 #include "volume/plus_config.h"
 
@@ -43,15 +43,9 @@ std::size_t mask_shadows(const ShadowDetector& detector, int width, int height, 
   const std::size_t frame_px = static_cast<std::size_t>(width) * height, n = frames->size();
   storage->assign(frame_px * n, 0);
   std::vector<std::size_t> left_out(n, 0);
-  threads = std::max(1, std::min<int>(threads, static_cast<int>(n)));
-  auto work = [&](int t) {
-    for (std::size_t i = static_cast<std::size_t>(t); i < n; i += static_cast<std::size_t>(threads))
-      left_out[i] = detector.mask_frame((*frames)[i].pixels, storage->data() + i * frame_px);
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
-  work(0);
-  for (auto& th : pool) th.join();
+  parallel_for(n, std::max(1, threads), [&](std::size_t i) {
+    left_out[i] = detector.mask_frame((*frames)[i].pixels, storage->data() + i * frame_px);
+  });
   std::size_t total = 0;
   for (std::size_t i = 0; i < n; ++i) {
     (*frames)[i].pixel_mask = storage->data() + i * frame_px;
