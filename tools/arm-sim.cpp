@@ -108,6 +108,7 @@ int main(int argc, char** argv) {
     log::info("serving ", o.endpoint.describe(), " (robot ", o.keys.robot, o.lockstep ? ", lock step" : ", 1 kHz real time",
               driver->igtl_port() >= 0 ? ", images on OpenIGTLink port " + std::to_string(driver->igtl_port()) : "", ")");
     if (!o.lockstep) {
+      mark_not_reproducible("the physics is stepped by the wall clock at 1 kHz (without --lockstep)");
       const std::string why = sai::use_realtime_priority(rt_priority);
       if (!why.empty()) log::warn("no real-time priority for the 1 kHz loop (", why, ")");
     }

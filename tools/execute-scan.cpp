@@ -11,6 +11,7 @@
 #include "core/errors.h"
 #include "core/log.h"
 #include "core/progress.h"
+#include "core/provenance.h"
 #include "io/json_schema.h"
 #include "io/session.h"
 #include "record/clock.h"
@@ -84,6 +85,9 @@ int main(int argc, char** argv) {
     bench::check_arm_spec(arm_spec);
     if (!arm_spec.simulated() && seed >= 0)
       throw UsageError("--seed is the simulated bench's (sim.seed); with --arm " + arm_spec.arm + " give it to arm-sim");
+    if (!arm_spec.simulated())
+      mark_not_reproducible("the arm is another process (" + arm_spec.arm +
+                            "): what it senses, and when, depends on it and on the machine");
     // Everything is validated before the arm moves.
     bench::ToolConfiguration tool_config = bench::read_tool_configuration(config_file, tip_link);
     scan::ScanConfig& config = tool_config.scan;

@@ -78,6 +78,7 @@ int main(int argc, char** argv) {
       if (!report_path.empty()) io::write_json_output(report_path, report_json(nullptr, c, cmd.output()), "record-freehand-report", cmd.force());
       return;
     }
+    mark_not_reproducible("a live recording: the samples and their arrival times come from the devices");
     record::RecorderOptions o;
     o.output = cmd.output();
     o.force = cmd.force();

@@ -7,12 +7,16 @@
 
 namespace robus {
 namespace {
-Provenance g_provenance{"robus", ROBUS_VERSION, "", ""};
+Provenance g_provenance{"robus", ROBUS_VERSION, "", "", ""};
 }
 
 nlohmann::json Provenance::to_json() const {
-  return {{"tool", tool}, {"version", version}, {"command_line", command_line},
-          {"created_utc", created_utc}};
+  nlohmann::json j{{"tool", tool}, {"version", version}, {"command_line", command_line}, {"created_utc", created_utc}};
+  if (!not_reproducible_because.empty()) {
+    j["reproducible"] = false;
+    j["not_reproducible_because"] = not_reproducible_because;
+  }
+  return j;
 }
 
 Provenance Provenance::from_json(const nlohmann::json& j) {
@@ -21,6 +25,7 @@ Provenance Provenance::from_json(const nlohmann::json& j) {
   p.version = j.value("version", "");
   p.command_line = j.value("command_line", "");
   p.created_utc = j.value("created_utc", "");
+  p.not_reproducible_because = j.value("not_reproducible_because", "");
   return p;
 }
 
@@ -39,6 +44,11 @@ void set_provenance(const std::string& tool, const std::vector<std::string>& arg
   }
   g_provenance.command_line = cmd;
   g_provenance.created_utc = utc_now_iso8601();
+}
+
+void mark_not_reproducible(const std::string& because) {
+  if (g_provenance.created_utc.empty()) g_provenance.created_utc = utc_now_iso8601();
+  g_provenance.not_reproducible_because = because;
 }
 
 std::string shell_quote(const std::string& arg) {

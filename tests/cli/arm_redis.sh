@@ -29,6 +29,11 @@ assert b["arm"]["driver"].startswith("robus arm-sim") and link["driver_counters"
 assert link["commands"] == b["cycles"] + 1 or abs(link["commands"] - b["cycles"]) < 500, (link["commands"], b["cycles"])
 assert sim["controller_sessions"] == 1 and sim["watchdog_trips"] == 0 and sim["final_status"] == "waiting", sim
 assert sim["peak_force_N"] < 20.0 and sim["cycles"] >= b["cycles"], sim
+# The run over Redis says it cannot be re-run to the same bytes; the in-process one says nothing.
+assert b["provenance"]["reproducible"] is False \
+    and b["provenance"]["not_reproducible_because"].startswith("the arm is another process"), b["provenance"]
+assert "reproducible" not in a["provenance"], a["provenance"]
+assert "reproducible" not in sim["provenance"], sim["provenance"]  # lock step
 print("in process", a["position_error_mean_m"], "over Redis", b["position_error_mean_m"])
 PY
 h5dump -a /metadata/arm "$WORK/redis.h5" >/dev/null 2>&1 || h5ls -r "$WORK/redis.h5" | grep -q metadata/arm \

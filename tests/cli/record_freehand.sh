@@ -13,6 +13,9 @@ $PY - "$WORK/sim.h5" "$WORK/exam.h5" "$WORK/sim.json" <<'PY' && pass || fail "si
 import h5py, json, sys, numpy as np
 s, e, rep = h5py.File(sys.argv[1]), h5py.File(sys.argv[2]), json.load(open(sys.argv[3]))
 assert rep["clean_stop"] and rep["counters"]["ft"]["dropped"] == 0 and rep["counters"]["ft"]["garbage"] == 0, rep
+assert rep["provenance"]["reproducible"] is False and "live recording" in rep["provenance"]["not_reproducible_because"]
+prov = s.attrs["provenance"]
+assert '"reproducible":false' in (prov.decode() if isinstance(prov, bytes) else prov), prov  # the session says so too
 assert s.attrs["format"] == b"robus-session" or s.attrs["format"] == "robus-session"
 assert s["streams/wrench"].attrs["frame"] in (b"phantom", "phantom")
 dur = e["streams/wrench/t"][-1]
