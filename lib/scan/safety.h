@@ -24,7 +24,8 @@ enum class SafetyEventKind : int {
   kNonFiniteSensor,        // NaN or infinite joint state or F/T
   kCommandRefused,         // the arm refused a command
   kNoContact,              // the approach found no contact
-  kPhaseTimeout,           // a phase did not complete in its time budget (the arm could not settle)
+  kPhaseTimeout,           // a phase did not complete in its time budget (the arm could not settle),
+                           // or the whole run not in its budget
   kArmFailure,             // the arm (its transport) failed: an exception other than a safety stop
   kImageLoss,              // the image source stopped delivering frames
   kArmStop,                // the arm refused to go on (SafetyStop): its driver holds it, commands

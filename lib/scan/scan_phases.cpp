@@ -143,10 +143,13 @@ std::optional<ScanStop> PhaseMachine::timeout(double t, const MotionStatus& m) {
                              " mm from its target, moving at " + std::to_string(1e3 * m.speed_m_per_s) + " mm/s)"};
 }
 
-std::optional<ScanStop> PhaseMachine::watchdog(double t) const {
+std::optional<ScanStop> PhaseMachine::watchdog(double t) {
   // A phase that never completes (a target the arm cannot settle on) must not run, and record,
-  // forever.
+  // forever. Noted as the stuck phase's timeout against the whole run's budget, so that the
+  // session says why it ended.
   if (!(t > run_budget_s_)) return std::nullopt;
+  const double t0 = phase_start_s_[static_cast<int>(ScanPhase::kBias)];
+  events_.note(SafetyEventKind::kPhaseTimeout, t, static_cast<int>(phase_), t - t0, run_budget_s_ - t0, true);
   return ScanStop{false, std::string("the scan did not finish within ") + std::to_string(run_budget_s_) +
                              " s (stuck in phase " + to_string(phase_) +
                              (phase_ == ScanPhase::kMoveToStart ? ", stage " + std::to_string(move_stage_)

@@ -126,8 +126,9 @@ class PhaseMachine {
   // this cycle's step, then its time budget. A stop (no contact, phase timeout) is returned.
   std::optional<ScanStop> complete(const PhaseSensing& s, const MotionStatus& m);
   // The whole run's budget (reference duration + runner.run_budget_margin_s): a runtime
-  // failure past it, whatever the phase.
-  std::optional<ScanStop> watchdog(double t) const;
+  // failure past it, whatever the phase, noted as kPhaseTimeout of the phase it is stuck in
+  // (value: the time since the start, limit: the run's budget, s).
+  std::optional<ScanStop> watchdog(double t);
 
   ScanPhase phase() const { return phase_; }
   // The null-space posture is commanded directly (bias: the posture at start; the joint-space

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <optional>
 
 #include "io/json_util.h"
@@ -296,8 +297,11 @@ bool ScanLoop::brake_if_trusted() {
 }
 
 double ScanLoop::retract_if_possible(SafetyEventKind kind, ScanPhase phase) {
-  const bool in_contact = phase == ScanPhase::kApproach || phase == ScanPhase::kForceRamp ||
-                          phase == ScanPhase::kFollow || phase == ScanPhase::kRelease;
+  // A force stop is in contact whatever the phase: e.g. a descent in free space that ran into a
+  // skin higher than the calibration said, which must not be left pressed at the stop threshold.
+  const bool in_contact = kind == SafetyEventKind::kForceStop || phase == ScanPhase::kApproach ||
+                          phase == ScanPhase::kForceRamp || phase == ScanPhase::kFollow ||
+                          phase == ScanPhase::kRelease;
   const bool arm_usable = kind == SafetyEventKind::kForceStop || kind == SafetyEventKind::kStaleSensor ||
                           kind == SafetyEventKind::kNonFiniteSensor || kind == SafetyEventKind::kImageLoss;
   if (!joint_state_trusted_ || !in_contact || !arm_usable || !(config_.contact.retract_m > 0.0)) return 0.0;
@@ -338,6 +342,28 @@ ScanResult ScanRunner::run(arm::Arm& arm, const arm::ImageSource* images,
   return run(arm, options);
 }
 
+namespace {
+
+// What an exception out of the arm ends the run with, noted as the stopping event at t (the
+// arm clock of the last joint state read).
+ScanStop stop_on_exception(const std::exception_ptr& error, double t, std::vector<SafetyEvent>& events) {
+  try {
+    std::rethrow_exception(error);
+  } catch (const SafetyStop& e) {  // the arm refuses to go on
+    events.push_back({t, SafetyEventKind::kArmStop, -1, 0.0, 0.0, true, 1});
+    return ScanStop{true, e.what()};
+  } catch (const RuntimeFailure& e) {
+    return ScanStop{false, e.what()};
+  } catch (const std::exception& e) {
+    // Anything else a transport throws (a lost connection, a protocol error): a safety stop, so
+    // that the arm is braked where it can be and the session up to here is written.
+    events.push_back({t, SafetyEventKind::kArmFailure, -1, 0.0, 0.0, true, 1});
+    return ScanStop{true, std::string("the arm failed: ") + e.what()};
+  }
+}
+
+}  // namespace
+
 ScanResult ScanRunner::run(arm::Arm& arm, const ScanRunOptions& options) {
   const std::function<void(const ScanProgress&)>& progress = options.progress;
   const auto wall0 = std::chrono::steady_clock::now();
@@ -349,34 +375,46 @@ ScanResult ScanRunner::run(arm::Arm& arm, const ScanRunOptions& options) {
     res.events.push_back({0.0, SafetyEventKind::kArmFailure, -1, 0.0, 0.0, true, 1});
     stop = ScanStop{true, std::string("the arm could not be started: ") + e.what()};
   }
-  ScanLoop loop(model_, config_, ref_, preflight_, arm, options, res.events);
-  try {
-    while (!stop && loop.phase() != ScanPhase::kDone) stop = loop.cycle(progress);
-  } catch (const SafetyStop& e) {  // from the arm
-    res.events.push_back({loop.last_time_s(), SafetyEventKind::kArmStop, -1, 0.0, 0.0, true, 1});
-    stop = ScanStop{true, e.what()};
-  } catch (const RuntimeFailure& e) {
-    stop = ScanStop{false, e.what()};
-  } catch (const std::exception& e) {
-    // Anything else a transport throws (a lost connection, a protocol error): a safety stop, so
-    // that the arm is braked where it can be and the session up to here is written.
-    res.events.push_back({loop.last_time_s(), SafetyEventKind::kArmFailure, -1, 0.0, 0.0, true, 1});
-    stop = ScanStop{true, std::string("the arm failed: ") + e.what()};
+  // An arm that was not taken over gets no command at all, not even the brake's: its driver
+  // still holds it. The loop reads the arm as it is set up, so a transport that failed right
+  // after the start ends the run here, with its event, instead of throwing out of run().
+  std::optional<ScanLoop> loop;
+  if (!stop) {
+    try {
+      loop.emplace(model_, config_, ref_, preflight_, arm, options, res.events);
+    } catch (...) {
+      stop = stop_on_exception(std::current_exception(), 0.0, res.events);
+    }
+  }
+  if (loop) {
+    try {
+      while (!stop && loop->phase() != ScanPhase::kDone) stop = loop->cycle(progress);
+    } catch (...) {
+      stop = stop_on_exception(std::current_exception(), loop->last_time_s(), res.events);
+    }
   }
   res.completed = !stop;
   if (stop) {
     res.safety_stop = stop->safety;
     res.stop_reason = stop->reason;
-    const ScanPhase stop_phase = loop.phase();
-    if (loop.brake_if_trusted() && stop->safety && !res.events.empty())
-      res.retracted_m = loop.retract_if_possible(res.events.back().kind, stop_phase);
+    if (loop) {
+      const ScanPhase stop_phase = loop->phase();
+      if (loop->brake_if_trusted() && stop->safety && !res.events.empty())
+        res.retracted_m = loop->retract_if_possible(res.events.back().kind, stop_phase);
+    }
   }
   // Released at once, before the session is built: a driver whose watchdog expects a command
   // every few ms holds the arm on its own from here on.
   arm.stop();
-  loop.finish(res);
+  if (loop) {
+    loop->finish(res);
+  } else {
+    for (double& t : res.phase_start_s) t = -1.0;  // no phase ever started
+  }
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  res.session = build_session(loop.recorder(), config_, ref_, res.events, res);
+  const Recorder nothing_recorded;
+  const Recorder& recorded = loop ? loop->recorder() : nothing_recorded;  // (both lvalues: no copy)
+  res.session = build_session(recorded, config_, ref_, res.events, res);
   return res;
 }
 

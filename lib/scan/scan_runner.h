@@ -89,7 +89,8 @@ class ScanRunner {
   ScanRunner(const control::RobotModel& model, const ScanConfig& config, const ReferenceTrajectory& reference,
              const PreflightResult& preflight);
   // Run until done, a safety stop or a runtime failure; never throws for those (the result says
-  // which), so the recording always survives. `progress` is called every
+  // which), so the recording always survives, nor for an arm that fails to start or right after
+  // it (kArmFailure, an empty session; an arm whose start() failed is never commanded). `progress` is called every
   // runner.progress_every_cycles cycles (by default 100: 10 times per arm second at 1 kHz).
   ScanResult run(arm::Arm& arm, const std::function<void(const ScanProgress&)>& progress = {});
   // The same, recording the frames of `images` as they come (null: no images).
