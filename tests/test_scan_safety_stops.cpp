@@ -135,14 +135,15 @@ class ScriptedImages : public arm::ImageSource {
 struct Provocation {
   scan::ScanConfig config = bench::default_bench_scan_config();
   double reference_cap_N = 20.0;   // the reference's forces are read (saturated) at this cap
-  Eigen::Vector3d phantom_offset_m = Eigen::Vector3d::Zero();  // where the phantom really is, base frame
-  sim::SimulatedArmOptions arm;    // faults of the simulated arm (fault_ft_*)
+  // The simulated bench as execute-scan builds it (bench::simulated_arm_options), with its
+  // faults: sim.fault_ft_freeze_at_s, fault_ft_nonfinite_at_s, fault_phantom_offset_m.
+  bench::SimulatedBenchConfig sim;
   Script script;
   bool images = false;
   double images_stop_at_s = 1e9;
   Provocation() {
     config.record_rate_hz = 200.0;  // the sessions stay small; 5 ms between samples
-    arm.images = false;
+    sim.images = false;
   }
 };
 
@@ -163,10 +164,8 @@ Outcome provoke(const Provocation& s, const std::string& name) {
   static const sim::Phantom phantom;
   const control::RobotModel model = scan::load_robot_model("", s.config);
   const auto ref = scan::read_path_reference(kExcerpt, s.reference_cap_N);
-  sim::SimulatedArmOptions o = s.arm;
-  o.base_from_phantom = s.config.base_from_phantom;
-  o.base_from_phantom.translation() += s.phantom_offset_m;
-  sim::SimulatedArm sim_arm(test::panda_urdf(), phantom, test::with_probe_of(o, model));
+  sim::SimulatedArm sim_arm(test::panda_urdf(), phantom,
+                            test::with_probe_of(bench::simulated_arm_options(s.config, s.sim), model));
   ScriptedArm arm(sim_arm, s.script);
   ScriptedImages images(arm, s.images_stop_at_s);
   const auto pre = scan::preflight(model, ref, s.config, arm.joint_state().q);
@@ -377,7 +376,7 @@ TEST(ScanSafetyStops, TorqueIsSaturatedAtItsFractionOfTheEffort) {
 // as after any force stop, lifts the probe off (a stop in the move is in contact too).
 TEST(ScanSafetyStops, ForceStopOnAPhantomHigherThanCalibratedLiftsTheProbeOff) {
   Provocation s;
-  s.phantom_offset_m.z() = 0.07;
+  s.sim.fault_phantom_offset_m.z() = 0.07;
   const Outcome o = provoke(s, "force-stop-move");
   const scan::SafetyEvent& e = expect_stop(o, SafetyEventKind::kForceStop, 3);
   EXPECT_GT(e.value, 35.0);
@@ -441,7 +440,7 @@ TEST(ScanSafetyStops, JointVelocityStopInTheMoveToTheStart) {
 // the arm brakes and lifts off.
 TEST(ScanSafetyStops, StaleForceSensorBrakesAndLiftsOff) {
   Provocation s;
-  s.arm.fault_ft_freeze_at_s = kInFollowS;
+  s.sim.fault_ft_freeze_at_s = kInFollowS;
   const Outcome o = provoke(s, "stale-ft");
   const scan::SafetyEvent& e = expect_stop(o, SafetyEventKind::kStaleSensor, 3);
   EXPECT_NEAR(e.t_s, kInFollowS + 0.005, 1.5e-3);
@@ -465,7 +464,7 @@ TEST(ScanSafetyStops, StuckJointStateStopsWithoutDrivingTheArm) {
 // The F/T reads NaN in the follow: stopped that cycle, braked and lifted off.
 TEST(ScanSafetyStops, NonFiniteForceSensorBrakesAndLiftsOff) {
   Provocation s;
-  s.arm.fault_ft_nonfinite_at_s = kInFollowS;
+  s.sim.fault_ft_nonfinite_at_s = kInFollowS;
   const Outcome o = provoke(s, "nan-ft");
   const scan::SafetyEvent& e = expect_stop(o, SafetyEventKind::kNonFiniteSensor, 3);
   EXPECT_NEAR(e.t_s, kInFollowS, 1.5e-3);
@@ -580,7 +579,7 @@ TEST(ScanSafetyStops, ArmFailureBeforeTheFirstCycleIsAStopNotAThrow) {
 // the 2 N contact threshold. A runtime failure (exit 1), braked, nothing touched.
 TEST(ScanSafetyStops, NoContactOnAPhantomLowerThanCalibrated) {
   Provocation s;
-  s.phantom_offset_m.z() = -0.10;
+  s.sim.fault_phantom_offset_m.z() = -0.10;
   const Outcome o = provoke(s, "no-contact");
   const scan::SafetyEvent& e = expect_stop(o, SafetyEventKind::kNoContact, 1);
   EXPECT_DOUBLE_EQ(e.value, 0.06);

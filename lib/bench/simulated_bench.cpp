@@ -31,10 +31,13 @@ SimulatedBenchConfig read_bench_config(const scan::ScanConfig& config, const std
     if (js.contains("images")) m.images = js.at("images").get<bool>();
     if (js.contains("initial_q_rad"))
       for (int i = 0; i < 7; ++i) m.initial_q[i] = js.at("initial_q_rad").at(i).get<double>();
+    if (js.contains("fault_phantom_offset_m"))
+      for (int i = 0; i < 3; ++i) m.fault_phantom_offset_m[i] = js.at("fault_phantom_offset_m").at(i).get<double>();
   }
   if (m.image_width < 16 || m.image_height < 16 || m.image_width > 2048 || m.image_height > 2048)
     r.fail("sim.image_width and sim.image_height must be in [16, 2048]");
   if (!m.initial_q.allFinite()) r.fail("sim.initial_q_rad is not finite");
+  if (!m.fault_phantom_offset_m.allFinite()) r.fail("sim.fault_phantom_offset_m is not finite");
   return m;
 }
 
@@ -51,7 +54,9 @@ nlohmann::json bench_config_json(const SimulatedBenchConfig& m) {
           {"payload_error_kg", m.payload_error_kg},
           {"torque_noise_Nm", m.torque_noise_Nm},
           {"fault_ft_nonfinite_at_s", m.fault_ft_nonfinite_at_s},
-          {"fault_ft_freeze_at_s", m.fault_ft_freeze_at_s}};
+          {"fault_ft_freeze_at_s", m.fault_ft_freeze_at_s},
+          {"fault_phantom_offset_m", {m.fault_phantom_offset_m.x(), m.fault_phantom_offset_m.y(),
+                                      m.fault_phantom_offset_m.z()}}};
 }
 
 Eigen::Isometry3d phantom_placement() { return sim::SimulatedArmOptions::default_phantom_placement(); }
@@ -87,6 +92,7 @@ sim::SimulatedArmOptions simulated_arm_options(const scan::ScanConfig& config, c
   so.tool = config.tool;
   so.tip_link = config.tip_link;
   so.base_from_phantom = config.base_from_phantom;
+  so.base_from_phantom.translation() += bench.fault_phantom_offset_m;  // where the phantom really is
   so.initial_q = bench.initial_q;
   so.initial_q_margin_rad = config.safety.joint_position_margin_rad;
   so.joint_damping = bench.joint_damping;

@@ -34,6 +34,11 @@ struct SimulatedBenchConfig {
   // Fault injection for tests of the safety stops (negative: never).
   double fault_ft_nonfinite_at_s = -1.0;
   double fault_ft_freeze_at_s = -1.0;
+  // sim.fault_phantom_offset_m: the phantom lies this far (robot base frame, m) from where the
+  // calibration (phantom_in_base, or the bench's placement) says: a calibration error, a patient
+  // who moved before the scan. +z: higher, so the descent to the stand-off runs into the skin;
+  // -z: lower, so the approach finds no contact.
+  Eigen::Vector3d fault_phantom_offset_m = Eigen::Vector3d::Zero();
 };
 
 // The "sim" section of a parsed scan configuration (config.source; `path` names the file in

@@ -64,12 +64,17 @@ h5dump -H "$WORK/stop.h5" >/dev/null && pass || fail "stopped session readable"
 # the exit code, the stopping event in the summary and in the session, the samples up to it, the
 # sensed force within the stop threshold. A stop 0.1 N above the 15 N cap: the follow's force
 # ripple passes it (exit 3, lifted off); the stop at a fifth of the velocity limits: the move to
-# the start passes it (exit 3); a 2 s budget for the 4.7 s move: a phase timeout (exit 1).
+# the start passes it (exit 3); a 2 s budget for the 4.7 s move: a phase timeout (exit 1); the
+# phantom 70 mm higher than calibrated (sim.fault_phantom_offset_m): the descent to the stand-off
+# runs into it, a force stop at 35 N, lifted off (exit 3); 100 mm lower: no contact (exit 1).
 echo '{"safety": {"force_cap_N": 15, "force_stop_N": 15.1}, "sim": {"images": false}}' > "$WORK/fstop.json"
 echo '{"safety": {"joint_velocity_fraction": 0.2, "soft_velocity_fraction": 0.1}, "sim": {"images": false}}' \
   > "$WORK/vstop.json"
 echo '{"runner": {"move_budget_s": 2}, "sim": {"images": false}}' > "$WORK/tstop.json"
-for c in "fstop 3 force_stop" "vstop 3 joint_velocity_stop" "tstop 1 phase_timeout"; do
+echo '{"sim": {"fault_phantom_offset_m": [0, 0, 0.07], "images": false}}' > "$WORK/high.json"
+echo '{"sim": {"fault_phantom_offset_m": [0, 0, -0.1], "images": false}}' > "$WORK/low.json"
+for c in "fstop 3 force_stop" "vstop 3 joint_velocity_stop" "tstop 1 phase_timeout" "high 3 force_stop" \
+  "low 1 no_contact"; do
   set -- $c
   "$E" "$PATH_JSON" -o "$WORK/$1.h5" --config "$WORK/$1.json" --summary "$WORK/$1-s.json" --record-rate 200 -q \
     2>"$WORK/$1.err"
@@ -80,17 +85,17 @@ import json, sys, h5py, numpy as np
 s = json.load(open(sys.argv[1])); kind = sys.argv[3]
 e = s["safety_events"][-1]
 assert not s["completed"] and e["kind"] == kind and e["stop"], s
-assert s["safety_stop"] == (kind != "phase_timeout"), s
+assert s["safety_stop"] == (kind not in ("phase_timeout", "no_contact")), s
 f = h5py.File(sys.argv[2], "r")
 events = json.loads(f["metadata/safety_events"][()])
 assert events[-1]["kind"] == kind and abs(events[-1]["t_s"] - e["t_s"]) < 1e-9, events
 t = f["streams/probe_pose/t"][()]
 assert len(t) > 100 and t[-1] <= e["t_s"] and t[-1] > e["t_s"] - 0.007, (t[-1], e)
 force = np.linalg.norm(f["streams/wrench/force"][()], axis=1)
-assert force.max() <= s["force_cap_N"] + (json.loads(f["metadata/configuration"][()])["safety"]["force_stop_N"]
-                                          - s["force_cap_N"]), force.max()
+stop_N = json.loads(f["metadata/configuration"][()])["safety"]["force_stop_N"]
+assert force.max() <= s["force_cap_N"] + (stop_N - s["force_cap_N"]), force.max()
 if kind == "force_stop":
-    assert s["retracted_after_stop_m"] > 0.04 and e["value"] > 15.1, s
+    assert s["retracted_after_stop_m"] > 0.04 and stop_N < e["value"] < stop_N + 0.5, s
 PY
 done
 
