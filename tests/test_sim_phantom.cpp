@@ -148,3 +148,32 @@ TEST(Phantom, TruthJsonCarriesTheFigures) {
   EXPECT_EQ(grid["k_N_per_m"][0].size(), grid["x_m"].size());
   EXPECT_GT(j["skin"]["area_m2"].get<double>(), 0.1);
 }
+
+// phantom-sim mesh-error: a mesh on the true skin is 0 away, one lifted 1.5 mm along the normals
+// 1.5 mm outside, one sunk 1 mm inside; the cut end faces and the table junction are left out.
+TEST(Phantom, MeshSkinErrorMeasuresTheDistanceOnTheSupportedRegion) {
+  const robus::sim::Phantom ph;
+  std::vector<Eigen::Vector3d> on, out, in, off;
+  for (double x = -0.12; x <= 0.12; x += 0.0137)
+    for (double z = -0.165; z <= 0.165; z += 0.0113) {
+      if (!ph.in_footprint(x, z) || ph.skin_height(x, z) < 0.02) continue;
+      const Eigen::Vector3d p = ph.skin_point(x, z), n = ph.skin_normal(x, z);
+      on.push_back(p);
+      out.push_back(p + 0.0015 * n);
+      in.push_back(p - 0.001 * n);
+    }
+  off.push_back(Eigen::Vector3d(0.0, 0.05, 0.2));     // beyond the cut end
+  off.push_back(Eigen::Vector3d(0.0, 0.005, 0.0));    // at the table
+  ASSERT_GT(on.size(), 300u);
+  const auto e0 = robus::sim::mesh_skin_error(ph, on);
+  EXPECT_EQ(e0.supported, on.size());
+  EXPECT_LT(e0.p95_abs_m, 0.1e-3);  // the skin mesh's facets against its own vertices' surface
+  const auto e1 = robus::sim::mesh_skin_error(ph, out);
+  EXPECT_NEAR(e1.mean_abs_m, 1.5e-3, 0.1e-3);
+  EXPECT_NEAR(e1.mean_signed_m, 1.5e-3, 0.1e-3);
+  const auto e2 = robus::sim::mesh_skin_error(ph, in);
+  EXPECT_NEAR(e2.mean_signed_m, -1.0e-3, 0.1e-3);
+  const auto e3 = robus::sim::mesh_skin_error(ph, off);
+  EXPECT_EQ(e3.vertices, 2u);
+  EXPECT_EQ(e3.supported, 0u);
+}

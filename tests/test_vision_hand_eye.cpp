@@ -8,6 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "io/json_schema.h"
+#include "sim/simulated_arm.h"
 #include "sim/stereo_camera.h"
 #include "test_support.h"
 #include "vision/hand_eye.h"
@@ -64,6 +65,80 @@ void run_setup(bool eye_in_hand) {
 
 TEST(VisionHandEye, EyeInHandRecoversTheCameraOnTheFlange) { run_setup(true); }
 TEST(VisionHandEye, EyeToHandRecoversTheFixedCamera) { run_setup(false); }
+
+// The eye-to-hand views of the session: the stereo-pair rig's own left camera (pose, intrinsics,
+// distortion), placed in the base frame by the bench's phantom placement; hand-eye recovers it,
+// and through the placement it lands on the rig's true pose in the phantom frame.
+TEST(VisionHandEye, EyeToHandViewsOfTheStereoRigRegisterItInThePhantomFrame) {
+  sim::StereoCameraOptions co;
+  co.baseline_m = 0.06;
+  sim::StereoImageOptions so;
+  // The views' camera is the one stereo-pair renders (a small pair: only its pose is compared).
+  sim::StereoCameraOptions small = co;
+  small.width = 64;
+  small.height = 48;
+  small.focal_px = sim::focal_length_px(co) * 0.1;
+  const sim::Phantom phantom;
+  const Eigen::Isometry3d left_to_phantom = sim::render_stereo_images(phantom, small, so).left_to_phantom;
+  EXPECT_LT((sim::camera_to_phantom(co).matrix() - left_to_phantom.matrix()).norm(), 1e-12);
+
+  const Eigen::Isometry3d phantom_to_base = sim::SimulatedArmOptions::default_phantom_placement();
+  sim::EyeToHandSetup setup;
+  setup.camera_to_base = phantom_to_base * left_to_phantom;
+  setup.board_to_gripper = sim::EyeToHandSetup::default_board_to_gripper(9, 6, 0.025);
+  int asked = 0;
+  setup.accept = [&](const Eigen::Isometry3d& gripper_to_base, const Eigen::Isometry3d& board_to_base) {
+    ++asked;
+    EXPECT_TRUE((gripper_to_base * setup.board_to_gripper).isApprox(board_to_base, 1e-9));
+    // Clear of the phantom: the flange 3 cm above its highest point.
+    return (phantom_to_base.inverse() * gripper_to_base).translation().y() > phantom.options().height + 0.03;
+  };
+  const auto hv = sim::render_eye_to_hand_views(co, so, setup, 9, 6, 0.025, 8);
+  ASSERT_EQ(hv.images.size(), 8u);
+  EXPECT_GE(asked, 8);
+  EXPECT_FALSE(hv.truth.eye_in_hand);
+  EXPECT_TRUE(hv.truth.camera_to_base.isApprox(setup.camera_to_base, 1e-12));
+  // Every view: the flange within the Panda's reach of its shoulder (0.855 m), the whole board in the image.
+  const double f = sim::focal_length_px(co);
+  for (const auto& g : hv.gripper_to_base) {
+    EXPECT_LT((g.translation() - Eigen::Vector3d(0, 0, 0.333)).norm(), 0.855);
+    EXPECT_GT((phantom_to_base.inverse() * g).translation().y(), phantom.options().height + 0.03);
+    const Eigen::Isometry3d board_to_cam = setup.camera_to_base.inverse() * g * setup.board_to_gripper;
+    for (double bx : {0.0, 0.2})
+      for (double by : {0.0, 0.125}) {
+        const Eigen::Vector3d p = board_to_cam * Eigen::Vector3d(bx, by, 0.0);
+        ASSERT_GT(p.z(), 0.2);
+        EXPECT_GT(f * p.x() / p.z() + 0.5 * co.width, 0.0);
+        EXPECT_LT(f * p.x() / p.z() + 0.5 * co.width, co.width);
+        EXPECT_GT(f * p.y() / p.z() + 0.5 * co.height, 0.0);
+        EXPECT_LT(f * p.y() / p.z() + 0.5 * co.height, co.height);
+      }
+  }
+  const auto dir = test::scratch_dir("vision_hand_eye_rig");
+  std::vector<HandEyeView> views;
+  for (std::size_t i = 0; i < hv.images.size(); ++i) {
+    HandEyeView v;
+    v.image = (dir / ("rig_" + std::to_string(i) + ".png")).string();
+    cv::imwrite(v.image, hv.images[i]);
+    v.gripper_to_base = hv.gripper_to_base[i];
+    views.push_back(v);
+  }
+  HandEyeOptions o;
+  o.setup = HandEyeSetup::kEyeToHand;
+  o.board.square_m = 0.025;
+  o.method = "shah";
+  const auto r = calibrate_hand_eye(views, rig_calibration(co, so), o);
+  const double deg = 180.0 / 3.14159265358979;
+  EXPECT_LT((r.camera_to_base.translation() - setup.camera_to_base.translation()).norm(), 0.5e-3);
+  EXPECT_LT(Eigen::AngleAxisd(r.camera_to_base.linear().transpose() * setup.camera_to_base.linear()).angle() * deg, 0.1);
+  // The registration register-camera makes: the camera in the phantom frame, against the rig's truth.
+  const Eigen::Isometry3d registered = phantom_to_base.inverse() * r.camera_to_base;
+  EXPECT_LT((registered.translation() - left_to_phantom.translation()).norm(), 0.5e-3);
+  EXPECT_LT(Eigen::AngleAxisd(registered.linear().transpose() * left_to_phantom.linear()).angle() * deg, 0.1);
+  // A point of the belly 0.6 m along the optical axis lands within a millimetre.
+  const Eigen::Vector3d belly(0.0, 0.0, 0.6);
+  EXPECT_LT((registered * belly - left_to_phantom * belly).norm(), 1e-3);
+}
 
 TEST(VisionHandEye, CloudTransformMovesPointsAndViewpoint) {
   StereoCloud c;

@@ -4,6 +4,8 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "bench/simulated_bench.h"
+#include "control/inverse_kinematics.h"
 #include "core/atomic_output.h"
 #include "core/command.h"
 #include "core/errors.h"
@@ -14,6 +16,7 @@
 #include "io/mesh_io.h"
 #include "io/point_cloud.h"
 #include "io/session.h"
+#include "scan/robot_loader.h"
 #include "sim/bmode.h"
 #include "sim/expert.h"
 #include "sim/phantom.h"
@@ -71,6 +74,78 @@ Eigen::Isometry3d pose_from(const sim::Phantom& ph, const ImageArgs& a) {
                                                        " is not on the phantom");
   if (a.plane != "sagittal" && a.plane != "transverse") throw UsageError("--plane is sagittal or transverse");
   return sim::probe_pose_on_skin(ph, at[0], at[1], a.plane, a.tilt_t_deg * kDeg, a.tilt_b_deg * kDeg, a.press_mm * 1e-3);
+}
+
+// Eye-to-hand views of the stereo rig's left camera (`co`, where stereo-pair puts it) on the bench:
+// camera_to_base = base_from_phantom * left_camera_to_phantom, the board on the flange of the
+// built-in Panda at poses that its inverse kinematics reaches (0.1 rad inside every joint limit,
+// from the bench's start posture or a few others) with the board and the flange 3 cm or more above
+// the phantom's highest point. `rig` gets the camera's truth, `joints` each view's joint angles.
+sim::HandEyeViews eye_to_hand_views(const sim::Phantom& phantom, const sim::StereoCameraOptions& co,
+                                    const sim::StereoImageOptions& so, const std::string& config_file, int cols,
+                                    int rows, double square_m, int count, nlohmann::json& rig,
+                                    std::vector<control::Vector7d>& joints) {
+  bench::ToolConfiguration tc = bench::read_tool_configuration(config_file, "");
+  const Eigen::Isometry3d phantom_to_base = tc.scan.base_from_phantom;
+  const Eigen::Isometry3d base_to_phantom = phantom_to_base.inverse();
+  const Eigen::Isometry3d left_to_phantom = sim::camera_to_phantom(co);
+  tc.scan.tool = Eigen::Isometry3d::Identity();  // the board is held by the flange itself
+  const control::RobotModel model = scan::load_robot_model(scan::read_robot_urdf(""), tc.scan);
+  control::RobotData data = model.make_data();
+  control::InverseKinematicsOptions ik;
+  ik.joint_margin_rad = 0.1;
+  ik.max_iterations = 400;
+  const control::Vector7d start = tc.bench.initial_q;
+  std::vector<control::Vector7d> seeds{start};
+  for (double j1 : {-0.8, 0.8}) {
+    control::Vector7d q = start;
+    q[0] = j1;
+    seeds.push_back(q);
+  }
+  control::Vector7d bent = start;
+  bent[3] = -1.6;
+  bent[5] = 2.6;
+  seeds.push_back(bent);
+  const double clear_y = phantom.options().height + 0.03;
+  const double bw = (cols - 1) * square_m, bh = (rows - 1) * square_m;
+  sim::EyeToHandSetup setup;
+  setup.camera_to_base = phantom_to_base * left_to_phantom;
+  setup.board_to_gripper = sim::EyeToHandSetup::default_board_to_gripper(cols, rows, square_m);
+  int unreachable = 0, too_low = 0;
+  setup.accept = [&](const Eigen::Isometry3d& gripper_to_base, const Eigen::Isometry3d& board_to_base) {
+    const Eigen::Isometry3d board_to_phantom = base_to_phantom * board_to_base;
+    bool clear = (base_to_phantom * gripper_to_base).translation().y() > clear_y;
+    for (double bx : {-square_m, bw + square_m})
+      for (double by : {-square_m, bh + square_m}) clear = clear && (board_to_phantom * Eigen::Vector3d(bx, by, 0)).y() > clear_y;
+    if (!clear) {
+      ++too_low;
+      return false;
+    }
+    for (const auto& seed : seeds) {
+      const auto r = control::solve_inverse_kinematics(model, data, gripper_to_base, seed, start, ik);
+      if (r.converged) {
+        joints.push_back(r.q);
+        return true;
+      }
+    }
+    ++unreachable;
+    return false;
+  };
+  auto hv = sim::render_eye_to_hand_views(co, so, setup, cols, rows, square_m, count);
+  log::info("eye-to-hand: ", count, " board poses in view; ", too_low, " drawn too close to the phantom, ", unreachable,
+            " out of the Panda's reach");
+  rig = {{"left_camera_to_phantom", vision::matrix_json(left_to_phantom)},
+         {"phantom_to_base", vision::matrix_json(phantom_to_base)},
+         {"camera_position_m", {co.position.x(), co.position.y(), co.position.z()}},
+         {"look_at_m", {co.look_at.x(), co.look_at.y(), co.look_at.z()}},
+         {"image_size", {co.width, co.height}},
+         {"focal_px", sim::focal_length_px(co)},
+         {"distortion", {so.k1, so.k2, 0.0, 0.0, 0.0}},
+         {"robot", model.robot_name()},
+         {"ik_joint_margin_rad", ik.joint_margin_rad},
+         {"clearance_above_phantom_m", clear_y}};
+  if (!config_file.empty()) rig["config"] = config_file;
+  return hv;
 }
 
 }  // namespace
@@ -152,15 +227,23 @@ int main(int argc, char** argv) {
   // hand-eye-views
   auto* hev = cli.add_subcommand("hand-eye-views",
       "Chessboard images of the rig's left camera at robot poses, for hand-eye: PREFIX_NN.png and -o the views JSON "
-      "(image, gripper_to_base) with the truth (camera_to_gripper or camera_to_base)");
-  std::string he_setup = "eye-in-hand";
+      "(image, gripper_to_base) with the truth (camera_to_gripper or camera_to_base). eye-to-hand: the stereo-pair "
+      "rig's left camera where stereo-pair puts it (the same --camera, --look-at and camera options), the phantom on "
+      "the bench at the scan configuration's calibration, the board on the flange of the built-in Panda at poses its "
+      "inverse kinematics reaches, clear of the phantom");
+  std::string he_setup = "eye-in-hand", he_config;
   hev->add_option("--prefix", prefix, "Image path prefix")->required();
   hev->add_option("--setup", he_setup, "eye-in-hand (camera on the flange) or eye-to-hand (fixed camera)")->capture_default_str();
   hev->add_option("--count", board_count, "Views")->capture_default_str()->check(CLI::Range(3, 200));
   hev->add_option("--cols", board_cols, "Inner corners per row")->capture_default_str()->check(CLI::Range(2, 40));
   hev->add_option("--rows", board_rows, "Inner corners per column")->capture_default_str()->check(CLI::Range(2, 40));
   hev->add_option("--square", board_square, "Square side, m")->capture_default_str()->check(CLI::Range(0.002, 0.2));
-  hev->add_option("--noise", pixel_noise, "Pixel noise, grey levels (std)")->capture_default_str()->check(CLI::Range(0.0, 50.0));
+  hev->add_option("--camera", camera, "eye-to-hand: left camera position X,Y,Z (m, phantom frame; as stereo-pair)")
+      ->delimiter(',');
+  hev->add_option("--look-at", look_at, "eye-to-hand: point the left camera looks at X,Y,Z (m)")->delimiter(',');
+  hev->add_option("--config", he_config, "eye-to-hand: scan configuration whose calibration places the phantom in the "
+                                         "base frame (default: the bench's placement)");
+  add_rig_options(hev);
 
   // stereo-error
   auto* serr = cli.add_subcommand("stereo-error",
@@ -169,6 +252,13 @@ int main(int argc, char** argv) {
   std::string serr_cloud;
   serr->add_option("CLOUD", serr_cloud, "Cloud in the left camera's frame")->required();
   serr->add_option("--rig", rig_path, "The rig's truth (stereo-pair --rig)")->required();
+
+  // mesh-error
+  auto* merr = cli.add_subcommand("mesh-error",
+      "Distance of a mesh's vertices (cloud2mesh, phantom frame) to the true skin on the supported region: the top "
+      "skin 5 mm or more from the cut end faces, 10 mm or more above the table (JSON: mean, p95)");
+  std::string merr_mesh;
+  merr->add_option("MESH", merr_mesh, "Mesh (.ply) in the phantom frame")->required();
 
   // truth
   auto* truth = cli.add_subcommand("truth", "Ground truth JSON: rib boundary, lesions, organs, stiffness field");
@@ -296,19 +386,22 @@ int main(int argc, char** argv) {
     } else if (hev->parsed()) {
       if (file_extension(cmd.output()) != "json") throw UsageError(cmd.output() + ": hand-eye-views writes .json");
       if (he_setup != "eye-in-hand" && he_setup != "eye-to-hand") throw UsageError("--setup: eye-in-hand or eye-to-hand");
-      sim::StereoCameraOptions co;
-      co.seed = seed;
-      sim::StereoImageOptions so;
-      so.pixel_noise = pixel_noise;
+      auto [co, so] = rig_model();
+      if (!camera.empty()) co.position = parse_vec3(camera, "--camera");
+      if (!look_at.empty()) co.look_at = parse_vec3(look_at, "--look-at");
       auto name = [&](int i) {
         char b[16];
         std::snprintf(b, sizeof b, "_%02d.png", i);
         return prefix + b;
       };
       for (int i = 0; i < board_count; ++i) check_output_writable(name(i), cmd.force());
-      const auto hv = sim::render_hand_eye_views(co, so, he_setup == "eye-in-hand", board_cols, board_rows,
-                                                 board_square, board_count);
       const auto mat = [](const Eigen::Isometry3d& T) { return robus::vision::matrix_json(T); };
+      nlohmann::json rig_truth;
+      std::vector<control::Vector7d> joints;
+      const auto hv = he_setup == "eye-in-hand"
+                          ? sim::render_hand_eye_views(co, so, true, board_cols, board_rows, board_square, board_count)
+                          : eye_to_hand_views(phantom, co, so, he_config, board_cols, board_rows, board_square,
+                                              board_count, rig_truth, joints);
       const std::string dir = std::filesystem::path(cmd.output()).parent_path().string();
       auto list = nlohmann::json::array();
       for (int i = 0; i < board_count; ++i) {
@@ -316,13 +409,19 @@ int main(int argc, char** argv) {
         list.push_back({{"image", std::filesystem::relative(std::filesystem::absolute(name(i)),
                                                             std::filesystem::absolute(dir.empty() ? "." : dir)).string()},
                         {"gripper_to_base", mat(hv.gripper_to_base[static_cast<std::size_t>(i)])}});
+        if (!joints.empty()) {
+          const auto& q = joints[static_cast<std::size_t>(i)];
+          list.back()["joints_rad"] = std::vector<double>(q.data(), q.data() + q.size());
+        }
       }
       nlohmann::json truth;
       if (hv.truth.eye_in_hand)
         truth = {{"camera_to_gripper", mat(hv.truth.camera_to_gripper)}, {"board_to_base", mat(hv.truth.board_to_base)}};
       else
         truth = {{"camera_to_base", mat(hv.truth.camera_to_base)}, {"board_to_gripper", mat(hv.truth.board_to_gripper)}};
-      nlohmann::json j{{"setup", he_setup}, {"views", list}, {"truth", truth}, {"provenance", provenance().to_json()}};
+      if (!rig_truth.empty()) truth["rig"] = rig_truth;
+      nlohmann::json j{{"setup", he_setup}, {"views", list}, {"truth", truth}, {"seed", seed},
+                       {"provenance", provenance().to_json()}};
       io::write_json_output(cmd.output(), j, "hand-eye-views", cmd.force());
     } else if (serr->parsed()) {
       const nlohmann::json rig = io::read_json_file(rig_path);
@@ -342,6 +441,21 @@ int main(int argc, char** argv) {
       log::info(serr_cloud, ": ", e.on_skin, " of ", e.points, " points on the skin; error mean ", 1e3 * e.mean_abs_m,
                 " mm, p95 ", 1e3 * e.p95_abs_m, " mm, signed mean ", 1e3 * e.mean_signed_m, " mm");
       io::write_json_output(cmd.output(), j, "stereo-error", cmd.force());
+    } else if (merr->parsed()) {
+      const io::TriangleMesh m = io::read_mesh_ply(merr_mesh);
+      const double end_margin = 0.005, min_height = 0.01;
+      const sim::MeshSkinError e = sim::mesh_skin_error(phantom, m.vertices, end_margin, min_height);
+      if (e.supported == 0) throw InputError(merr_mesh, "no vertex lies on the supported region of the skin");
+      nlohmann::json j{{"format", "robus-mesh-error"}, {"mesh", merr_mesh}, {"vertices", e.vertices},
+                       {"supported_vertices", e.supported},
+                       {"region", {{"end_margin_m", end_margin}, {"min_height_m", min_height},
+                                   {"half_length_m", phantom.options().half_length}}},
+                       {"mean_abs_error_m", e.mean_abs_m}, {"median_abs_error_m", e.median_abs_m},
+                       {"p95_abs_error_m", e.p95_abs_m}, {"max_abs_error_m", e.max_abs_m},
+                       {"mean_signed_error_m", e.mean_signed_m}, {"seed", seed}, {"provenance", provenance().to_json()}};
+      log::info(merr_mesh, ": ", e.supported, " of ", e.vertices, " vertices on the supported skin; distance mean ",
+                1e3 * e.mean_abs_m, " mm, p95 ", 1e3 * e.p95_abs_m, " mm, max ", 1e3 * e.max_abs_m, " mm");
+      io::write_json_output(cmd.output(), j, "mesh-error", cmd.force());
     } else if (truth->parsed()) {
       if (!mesh_path.empty()) check_output_writable(mesh_path, cmd.force());
       sim::TruthOptions to;

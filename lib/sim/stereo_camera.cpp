@@ -822,3 +822,65 @@ HandEyeViews render_hand_eye_views(const StereoCameraOptions& o, const StereoIma
 }
 
 }  // namespace robus::sim
+
+namespace robus::sim {
+
+Eigen::Isometry3d camera_to_phantom(const StereoCameraOptions& o) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = camera_rotation(o);
+  T.translation() = o.position;
+  return T;
+}
+
+Eigen::Isometry3d EyeToHandSetup::default_board_to_gripper(int cols, int rows, double square_m) {
+  // Board x along the flange's -y, y along its -z, z (into the board) along its x.
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear().col(0) = -Eigen::Vector3d::UnitY();
+  T.linear().col(1) = -Eigen::Vector3d::UnitZ();
+  T.linear().col(2) = Eigen::Vector3d::UnitX();
+  const double bw = (cols - 1) * square_m, bh = (rows - 1) * square_m;
+  const Eigen::Vector3d centre(-0.06, 0.0, 0.08);
+  T.translation() = centre - T.linear() * Eigen::Vector3d(0.5 * bw, 0.5 * bh, 0.0);
+  return T;
+}
+
+HandEyeViews render_eye_to_hand_views(const StereoCameraOptions& o, const StereoImageOptions& io_,
+                                      const EyeToHandSetup& setup, int cols, int rows, double square_m, int count) {
+  check_options(o);
+  if (cols < 2 || rows < 2 || !(square_m > 0.0) || count < 3 || count > 200)
+    throw UsageError("hand-eye views: need cols, rows >= 2, square > 0 and 3..200 views");
+  if (!(setup.min_depth_m > 0.05) || !(setup.max_depth_m >= setup.min_depth_m))
+    throw UsageError("hand-eye views: need 0.05 m < min depth <= max depth");
+  HandEyeViews out;
+  out.truth.eye_in_hand = false;
+  out.truth.camera_to_base = setup.camera_to_base;
+  out.truth.board_to_gripper = setup.board_to_gripper;
+  const BoardRaster raster = board_raster(o, io_);
+  const double bw = (cols - 1) * square_m, bh = (rows - 1) * square_m;
+  PixelRng rng(o.seed ^ 0xe7e2aULL, 0);
+  std::vector<Eigen::Isometry3d> board_to_cam;
+  int attempts = 0;
+  while (static_cast<int>(board_to_cam.size()) < count) {
+    if (++attempts > 500 * count)
+      throw RuntimeFailure("hand-eye views: after " + std::to_string(attempts - 1) + " draws only " +
+                           std::to_string(board_to_cam.size()) + " board poses in view are reachable by the arm");
+    const double depth = setup.min_depth_m + (setup.max_depth_m - setup.min_depth_m) * rng.uniform();
+    const Eigen::Matrix3d Rb = (Eigen::AngleAxisd((rng.uniform() - 0.5) * 0.6, Eigen::Vector3d::UnitZ()) *
+                                Eigen::AngleAxisd((rng.uniform() - 0.5) * 1.0, Eigen::Vector3d::UnitX()) *
+                                Eigen::AngleAxisd((rng.uniform() - 0.5) * 1.0, Eigen::Vector3d::UnitY())).toRotationMatrix();
+    const Eigen::Vector3d centre((rng.uniform() - 0.5) * 0.3 * depth, (rng.uniform() - 0.5) * 0.2 * depth, depth);
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = Rb;
+    T.translation() = centre - Rb * Eigen::Vector3d(0.5 * bw, 0.5 * bh, 0.0);
+    if (!board_in_view(raster, T, cols, rows, square_m)) continue;
+    const Eigen::Isometry3d board_to_base = setup.camera_to_base * T;
+    const Eigen::Isometry3d gripper_to_base = board_to_base * setup.board_to_gripper.inverse();
+    if (setup.accept && !setup.accept(gripper_to_base, board_to_base)) continue;
+    board_to_cam.push_back(T);
+    out.gripper_to_base.push_back(gripper_to_base);
+  }
+  out.images = render_board_images(o, io_, cols, rows, square_m, board_to_cam);
+  return out;
+}
+
+}  // namespace robus::sim

@@ -21,6 +21,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -173,6 +174,29 @@ struct HandEyeViews {
 };
 HandEyeViews render_hand_eye_views(const StereoCameraOptions& camera, const StereoImageOptions& images, bool eye_in_hand,
                                    int cols, int rows, double square_m, int count);
+
+// Eye-to-hand views of a given fixed camera: `camera` (its size, focal length and, with `images`,
+// distortion) at `camera_to_base`, e.g. the stereo rig's left camera (camera_to_phantom(camera))
+// placed by the bench's base_from_phantom. The board on a bracket beside the flange, its printed
+// side turned away from the flange (`board_to_gripper`). The board poses are drawn in front of the
+// camera at min_depth_m..max_depth_m (whole in the image, tilted up to about 30 degrees), and kept
+// only when `accept(gripper_to_base, board_to_base)` says the arm can hold it there (reach, joint
+// limits, clear of the patient); an empty `accept` keeps every pose in view.
+struct EyeToHandSetup {
+  Eigen::Isometry3d camera_to_base = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d board_to_gripper = default_board_to_gripper();
+  double min_depth_m = 0.25, max_depth_m = 0.45;
+  std::function<bool(const Eigen::Isometry3d& gripper_to_base, const Eigen::Isometry3d& board_to_base)> accept;
+  // A board of cols x rows inner corners of `square_m`: its plate beside the flange, the board's z
+  // along the flange's x (the printed side facing -x), its centre 6 cm out along -x and 8 cm along z.
+  static Eigen::Isometry3d default_board_to_gripper(int cols = 9, int rows = 6, double square_m = 0.025);
+};
+HandEyeViews render_eye_to_hand_views(const StereoCameraOptions& camera, const StereoImageOptions& images,
+                                      const EyeToHandSetup& setup, int cols, int rows, double square_m, int count);
+
+// The pose of `camera`'s optical frame in the phantom frame (x right, y down, z along the view):
+// the left_to_phantom of render_stereo_images.
+Eigen::Isometry3d camera_to_phantom(const StereoCameraOptions& camera);
 
 // Error of a stereo cloud (points in the left camera's optical frame, m) against the true scene
 // seen from `left_to_phantom`: each point's range along its pixel ray minus the true range of the

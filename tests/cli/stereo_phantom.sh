@@ -46,9 +46,11 @@ expect_exit 2 "$WORK/e2.json" "sim_calib.json: does not match schema" -- "$P" st
 # setups, against the truth; the cloud put into another frame.
 H="$BIN/hand-eye"
 mkdir -p "$WORK/he"
+# The eye-to-hand board is the flange's A4 sheet (25 mm squares): the rig's camera sees it 0.25..0.45 m away.
 for setup in eye-in-hand eye-to-hand; do
-  "$P" hand-eye-views --setup $setup --prefix "$WORK/he/$setup" --count 8 -o "$WORK/he/$setup.json" -q && pass || fail "views $setup"
-  "$H" "$WORK/he/$setup.json" --setup $setup --calibration "$WORK/sim_calib.json" --cols 9 --rows 6 --square 0.04 \
+  sq=0.04; [ $setup = eye-to-hand ] && sq=0.025
+  "$P" hand-eye-views --setup $setup --prefix "$WORK/he/$setup" --count 8 --square $sq -o "$WORK/he/$setup.json" -q && pass || fail "views $setup"
+  "$H" "$WORK/he/$setup.json" --setup $setup --calibration "$WORK/sim_calib.json" --cols 9 --rows 6 --square $sq \
     -o "$WORK/he/$setup-result.json" -q && pass || fail "hand-eye $setup"
   /usr/bin/python3 - "$WORK/he/$setup-result.json" "$SRC/schemas/hand-eye.schema.json" $setup <<'PY' && pass || fail "hand-eye $setup figures"
 import json, sys, jsonschema
@@ -59,6 +61,62 @@ assert r["truth_error"]["translation_m"] < 2e-3 and r["truth_error"]["rotation_d
 assert r["residual_translation_m"]["rms"] < 2e-3 and r["reprojection_px"]["rms"] < 0.5, r
 PY
 done
+# The eye-to-hand views' camera is the stereo-pair rig's left camera (same pose, intrinsics, distortion), placed
+# by the bench's phantom placement; the flange poses are the Panda's (joint angles inside its limits).
+/usr/bin/python3 - "$WORK/he/eye-to-hand.json" "$WORK/rig.json" "$SRC/schemas/hand-eye-views.schema.json" <<'PY' && pass || fail "eye-to-hand views of the rig"
+import json, sys, jsonschema, numpy as np
+v, rig = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+jsonschema.validate(v, json.load(open(sys.argv[3])))
+t = v["truth"]
+L = np.array(rig["left_camera_to_phantom"]); B = np.array(t["rig"]["phantom_to_base"])
+assert np.abs(np.array(t["rig"]["left_camera_to_phantom"]) - L).max() < 1e-12
+assert np.abs(np.array(t["camera_to_base"]) - B @ L).max() < 1e-9
+assert t["rig"]["image_size"] == rig["image_size"] and abs(t["rig"]["focal_px"] - rig["left"]["camera_matrix"][0][0]) < 1e-9
+assert t["rig"]["distortion"] == rig["left"]["distortion"]
+lo = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973]) + 0.1
+hi = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973]) - 0.1
+for view in v["views"]:
+    q = np.array(view["joints_rad"]); g = np.array(view["gripper_to_base"])
+    assert (q >= lo - 1e-9).all() and (q <= hi + 1e-9).all(), q
+    assert np.linalg.norm(g[:3, 3] - [0, 0, 0.333]) < 0.855, g[:3, 3]   # the Panda's reach from its shoulder
+    assert (np.linalg.inv(B) @ g)[1, 3] > 0.165 + 0.03                    # the flange clear of the phantom
+PY
+# The registration: hand-eye's camera_to_base through the placement into the phantom frame, against the rig's truth.
+R="$BIN/register-camera"
+"$R" "$WORK/he/eye-to-hand-result.json" --truth "$WORK/rig.json" -o "$WORK/he/registration.json" -q && pass || fail "register-camera"
+/usr/bin/python3 - "$WORK/he/registration.json" "$SRC/schemas/camera-registration.schema.json" <<'PY' && pass || fail "registration figures"
+import json, sys, jsonschema
+r = json.load(open(sys.argv[1]))
+jsonschema.validate(r, json.load(open(sys.argv[2])))
+e = r["truth_error"]
+assert e["translation_m"] < 0.5e-3 and e["rotation_deg"] < 0.1 and e["point_m"] < 1.5e-3, e
+assert "camera_to_base" not in r   # stereo-cloud --transform would take it for the base frame
+PY
+"$S" "$WORK/pL.png" "$WORK/pR.png" --calibration "$WORK/sim_calib.json" --transform "$WORK/he/registration.json" \
+  -o "$WORK/registered.pcd" -q && pass || fail "the cloud through the registration"
+/usr/bin/python3 - "$WORK" <<'PY' && pass || fail "the registered cloud against the rig's truth"
+import sys, numpy as np; sys.path.insert(0, sys.argv[1]); from readpcd import read
+h, p = read(sys.argv[1] + "/registered.pcd")
+vp = [float(x) for x in h["VIEWPOINT"].split()[:3]]
+assert np.linalg.norm(np.array(vp) - [0, 0.62, -0.3]) < 1e-3, vp
+PY
+# A placement of the scan configuration reaches the views and the registration alike.
+"$P" hand-eye-views --setup eye-to-hand --config "$SRC/examples/scan-config-side.json" --prefix "$WORK/he/side" --count 6 \
+  --square 0.025 -o "$WORK/he/side.json" -q && pass || fail "eye-to-hand views, another placement"
+"$H" "$WORK/he/side.json" --setup eye-to-hand --calibration "$WORK/sim_calib.json" --cols 9 --rows 6 --square 0.025 \
+  -o "$WORK/he/side-result.json" -q && pass || fail "hand-eye, another placement"
+"$R" "$WORK/he/side-result.json" --config "$SRC/examples/scan-config-side.json" --truth "$WORK/rig.json" \
+  -o "$WORK/he/side-registration.json" -q && pass || fail "register-camera, another placement"
+"$R" "$WORK/he/side-result.json" --truth "$WORK/rig.json" -o "$WORK/he/wrong-registration.json" -q && pass || fail "register-camera, wrong placement"
+/usr/bin/python3 - "$WORK/he/side-registration.json" "$WORK/he/wrong-registration.json" <<'PY' && pass || fail "the placement matters"
+import json, sys
+ok, wrong = (json.load(open(p))["truth_error"] for p in sys.argv[1:3])
+assert ok["translation_m"] < 0.5e-3 and ok["rotation_deg"] < 0.1, ok
+assert wrong["rotation_deg"] > 45, wrong
+PY
+expect_exit 2 "$WORK/he/r1.json" "not an eye-to-hand result" -- "$R" "$WORK/he/eye-in-hand-result.json" -o "$WORK/he/r1.json"
+expect_exit 2 "$WORK/he/r2.json" "eye-to-hand.json: does not match schema" -- "$R" "$WORK/he/eye-to-hand.json" -o "$WORK/he/r2.json"
+expect_exit 2 "$WORK/he/r3.json" "has no left_camera_to_phantom" -- "$R" "$WORK/he/eye-to-hand-result.json" --truth "$WORK/sim_calib.json" -o "$WORK/he/r3.json"
 expect_exit 2 "$WORK/he/o1.json" "--setup" -- "$H" "$WORK/he/eye-in-hand.json" --setup both --calibration "$WORK/sim_calib.json" \
   --cols 9 --rows 6 --square 0.04 -o "$WORK/he/o1.json"
 expect_exit 2 "$WORK/he/o2.json" "boards.json: does not match schema" -- "$H" "$WORK/boards.json" --calibration "$WORK/sim_calib.json" \
