@@ -151,6 +151,38 @@ void rib_figures(const SessionInputs& in, Collector& c) {
           "soft-tissue-clearance.json", "signed distance of the probe faces to the true boundary (negative inside)");
 }
 
+// The autonomous session's eyes: the stereo rig's calibration, cloud, hand-eye and registration
+// against the rig's truth, and the mesh against the true skin (phantom only).
+void vision_figures(const SessionInputs& in, Collector& c) {
+  if (const nlohmann::json* k = in.doc("stereo/calibration.json")) {
+    c.add("stereo_rms_reprojection_px", "vision", "", Collector::number(*k, "rms_reprojection_px"), "px",
+          "stereo/calibration.json");
+    c.add("stereo_baseline_m", "vision", "", Collector::number(*k, "baseline_m"), "m", "stereo/calibration.json");
+  }
+  if (const nlohmann::json* e = in.doc("stereo/stereo-error.json")) {
+    c.add("stereo_cloud_error_mean_mm", "vision", "", 1000.0 * Collector::number(*e, "mean_abs_error_m"), "mm",
+          "stereo/stereo-error.json", "range along each ray against the true skin (camera frame)");
+    c.add("stereo_cloud_error_p95_mm", "vision", "", 1000.0 * Collector::number(*e, "p95_abs_error_m"), "mm",
+          "stereo/stereo-error.json");
+  }
+  const auto truth_error = [&](const char* file, const char* what) {
+    const nlohmann::json* d = in.doc(file);
+    if (!d || !d->contains("truth_error") || !(*d)["truth_error"].is_object()) return;
+    const nlohmann::json& t = (*d)["truth_error"];
+    c.add(std::string(what) + "_error_mm", "vision", "", 1000.0 * Collector::number(t, "translation_m"), "mm", file,
+          "against the rig's truth");
+    c.add(std::string(what) + "_error_deg", "vision", "", Collector::number(t, "rotation_deg"), "deg", file);
+  };
+  truth_error("stereo/hand-eye.json", "hand_eye");
+  truth_error("stereo/registration.json", "registration");
+  if (const nlohmann::json* m = in.doc("mesh-error.json")) {
+    c.add("mesh_skin_error_mean_mm", "vision", "", 1000.0 * Collector::number(*m, "mean_abs_error_m"), "mm",
+          "mesh-error.json", "mesh vertices on the supported skin to the true skin");
+    c.add("mesh_skin_error_p95_mm", "vision", "", 1000.0 * Collector::number(*m, "p95_abs_error_m"), "mm",
+          "mesh-error.json");
+  }
+}
+
 void lesion_figures(const SessionInputs& in, Collector& c) {
   for (const Volume& v : volumes()) {
     const nlohmann::json* l = in.doc(v.report);
@@ -222,15 +254,16 @@ std::vector<Figure> extract_figures(const SessionInputs& in) {
   pod_figures(in, c);
   trim_figures(in, c);
   tracking_figures(in, c);
+  vision_figures(in, c);
   rib_figures(in, c);
   lesion_figures(in, c);
   dhash_figures(in, c);
   // Grouped by what they are of, in the page's order (stable: the order inside a group stays).
   auto rank = [](const std::string& subject) {
-    static const char* const order[] = {"freehand", "replay", "ribs", "under-rib", "soft-tissue"};
-    for (int i = 0; i < 5; ++i)
+    static const char* const order[] = {"freehand", "replay", "vision", "ribs", "under-rib", "soft-tissue"};
+    for (int i = 0; i < 6; ++i)
       if (subject == order[i]) return i;
-    return 5;
+    return 6;
   };
   std::stable_sort(figures.begin(), figures.end(),
                    [&](const Figure& a, const Figure& b) { return rank(a.subject) < rank(b.subject); });

@@ -117,6 +117,7 @@ std::string axis_table(const std::vector<Figure>& figs, const std::string& subje
 std::string subject_title(const std::string& subject) {
   if (subject == "freehand") return "Freehand exam: POD of the contact forces, trim to a survey reference";
   if (subject == "replay") return "Robotic replay of the trimmed exam";
+  if (subject == "vision") return "From stereo images to the patient's surface (against the rig's truth)";
   if (subject == "ribs") return "Rib delineation by touch";
   if (subject == "under-rib") return "Autonomous rib boundary sweep (under-rib)";
   if (subject == "soft-tissue") return "Autonomous soft-tissue sweep";

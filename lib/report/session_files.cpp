@@ -13,7 +13,9 @@ const std::vector<LayoutFile>& layout_files() {
   static const std::vector<LayoutFile> files = [] {
     std::vector<LayoutFile> f;
     auto add = [&f](const char* name, const char* experiment, const char* stage, const char* made_by,
-                    bool phantom_only = false) { f.push_back({name, experiment, stage, made_by, phantom_only}); };
+                    bool phantom_only = false, bool optional = false) {
+      f.push_back({name, experiment, stage, made_by, phantom_only, optional});
+    };
     add("freehand.h5", "replay", "the expert's freehand exam", "phantom-sim freehand (or record-freehand)");
     add("pod.h5", "replay", "singular values of the contact-force snapshot matrix", "pod-extract freehand.h5");
     add("pod.json", "replay", "mean singular values", "pod-extract freehand.h5 --summary");
@@ -25,8 +27,17 @@ const std::vector<LayoutFile>& layout_files() {
     add("compare.png", "replay", "the dHash comparison figure", "compare-sessions freehand.h5 replay.h5");
     add("replay-lesion.json", "replay", "the lesion in the replay's volume", "segment-lesion replay-volume.mha");
     add("replay-lesion.png", "replay", "MPR picture of the replay's lesion", "segment-lesion replay-volume.mha");
+    // The stereo front end (VISION=stereo): the rig calibrated, registered, its cloud against the truth.
+    add("stereo/calibration.json", "autonomous", "the stereo rig's calibration", "stereo-calibrate", false, true);
+    add("stereo/stereo-error.json", "autonomous", "the stereo cloud against the true skin",
+        "phantom-sim stereo-error stereo/cloud-camera.pcd", true, true);
+    add("stereo/hand-eye.json", "autonomous", "the rig's left camera in the base frame (eye-to-hand)",
+        "hand-eye stereo/hand-eye-views.json --setup eye-to-hand", false, true);
+    add("stereo/registration.json", "autonomous", "the rig's left camera in the phantom frame",
+        "register-camera stereo/hand-eye.json", false, true);
     add("mesh.ply", "autonomous", "the patient's surface", "cloud2mesh cloud.pcd");
     add("mesh-report.json", "autonomous", "mesh topology", "cloud2mesh cloud.pcd --report");
+    add("mesh-error.json", "autonomous", "the mesh against the true skin", "phantom-sim mesh-error mesh.ply", true);
     add("sagittal.json", "autonomous", "the sagittal sweep (touched for the ribs)",
         "plan-sweep serpentine --axis sagittal");
     add("ribs.json", "autonomous", "touches and rib boundary", "probe-ribs mesh.ply sagittal.json");
@@ -90,7 +101,7 @@ SessionInventory take_inventory(const std::string& dir) {
   const fs::path out = session.filename().empty() ? session.parent_path().parent_path() : session.parent_path();
   const bool make_session = leaf == "replay" || leaf == "autonomous";
   for (const auto& f : layout_files()) {
-    if (inv.has(f.name)) continue;
+    if (inv.has(f.name) || f.optional) continue;
     if ((f.experiment == "replay" && !inv.replay) || (f.experiment == "autonomous" && !inv.autonomous)) continue;
     const std::string out_dir = out.empty() ? "." : out.string();
     inv.missing.push_back({f, make_session ? "make -f Makefile.pipeline OUT=" + out_dir + " " + inv.path(f.name)

@@ -14,6 +14,7 @@ struct LayoutFile {
   std::string stage;       // what it is for the report, e.g. "POD of the expert's force"
   std::string made_by;     // the tool (and its arguments) that writes it
   bool phantom_only = false;  // made from the phantom's truth (a lab session has none)
+  bool optional = false;      // made by some sessions only (the stereo front end): never "missing"
 };
 
 // Every file of docs/sessions.md the report reads (in the order the page uses them).

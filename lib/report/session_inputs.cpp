@@ -55,7 +55,9 @@ std::string schema_of(const std::string& name) {
       {"soft-tissue.json", "path"},        {"ribs.json", "ribs"},
       {"rib-error.json", "rib-error"},     {"soft-tissue-clearance.json", "rib-clearance"},
       {"shadow-under-rib.json", "shadow-report"}, {"shadow-soft-tissue.json", "shadow-report"},
-      {"compare.json", "compare-sessions"}};
+      {"compare.json", "compare-sessions"}, {"mesh-error.json", "mesh-error"},
+      {"stereo/calibration.json", "stereo-calibration"}, {"stereo/stereo-error.json", "stereo-error"},
+      {"stereo/hand-eye.json", "hand-eye"},   {"stereo/registration.json", "camera-registration"}};
   const auto it = fixed.find(name);
   if (it != fixed.end()) return it->second;
   if (ends_with(name, "-lesion.json")) return "segment-lesion-report";
