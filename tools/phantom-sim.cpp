@@ -78,11 +78,12 @@ Eigen::Isometry3d pose_from(const sim::Phantom& ph, const ImageArgs& a) {
 
 // Eye-to-hand views of the stereo rig's left camera (`co`, where stereo-pair puts it) on the bench:
 // camera_to_base = base_from_phantom * left_camera_to_phantom, the board on the flange of the
-// built-in Panda at poses that its inverse kinematics reaches (0.1 rad inside every joint limit,
-// from the bench's start posture or a few others) with the board and the flange 3 cm or more above
+// arm (the built-in Panda, or `robot_file`) at poses that its inverse kinematics reaches (0.1 rad
+// inside every joint limit, from the configuration's start posture or a few others) with the board and the flange 3 cm or more above
 // the phantom's highest point. `rig` gets the camera's truth, `joints` each view's joint angles.
 sim::HandEyeViews eye_to_hand_views(const sim::Phantom& phantom, const sim::StereoCameraOptions& co,
-                                    const sim::StereoImageOptions& so, const std::string& config_file, int cols,
+                                    const sim::StereoImageOptions& so, const std::string& config_file,
+                                    const std::string& robot_file, int cols,
                                     int rows, double square_m, int count, nlohmann::json& rig,
                                     std::vector<control::Vector7d>& joints) {
   bench::ToolConfiguration tc = bench::read_tool_configuration(config_file, "");
@@ -90,7 +91,7 @@ sim::HandEyeViews eye_to_hand_views(const sim::Phantom& phantom, const sim::Ster
   const Eigen::Isometry3d base_to_phantom = phantom_to_base.inverse();
   const Eigen::Isometry3d left_to_phantom = sim::camera_to_phantom(co);
   tc.scan.tool = Eigen::Isometry3d::Identity();  // the board is held by the flange itself
-  const control::RobotModel model = scan::load_robot_model(scan::read_robot_urdf(""), tc.scan);
+  const control::RobotModel model = scan::load_robot_model(scan::read_robot_urdf(robot_file), tc.scan);
   control::RobotData data = model.make_data();
   control::InverseKinematicsOptions ik;
   ik.joint_margin_rad = 0.1;
@@ -133,7 +134,7 @@ sim::HandEyeViews eye_to_hand_views(const sim::Phantom& phantom, const sim::Ster
   };
   auto hv = sim::render_eye_to_hand_views(co, so, setup, cols, rows, square_m, count);
   log::info("eye-to-hand: ", count, " board poses in view; ", too_low, " drawn too close to the phantom, ", unreachable,
-            " out of the Panda's reach");
+            " out of the ", model.robot_name(), "'s reach");
   rig = {{"left_camera_to_phantom", vision::matrix_json(left_to_phantom)},
          {"phantom_to_base", vision::matrix_json(phantom_to_base)},
          {"camera_position_m", {co.position.x(), co.position.y(), co.position.z()}},
@@ -145,6 +146,7 @@ sim::HandEyeViews eye_to_hand_views(const sim::Phantom& phantom, const sim::Ster
          {"ik_joint_margin_rad", ik.joint_margin_rad},
          {"clearance_above_phantom_m", clear_y}};
   if (!config_file.empty()) rig["config"] = config_file;
+  if (!robot_file.empty()) rig["robot_urdf"] = robot_file;
   return hv;
 }
 
@@ -229,9 +231,9 @@ int main(int argc, char** argv) {
       "Chessboard images of the rig's left camera at robot poses, for hand-eye: PREFIX_NN.png and -o the views JSON "
       "(image, gripper_to_base) with the truth (camera_to_gripper or camera_to_base). eye-to-hand: the stereo-pair "
       "rig's left camera where stereo-pair puts it (the same --camera, --look-at and camera options), the phantom on "
-      "the bench at the scan configuration's calibration, the board on the flange of the built-in Panda at poses its "
+      "the bench at the scan configuration's calibration, the board on the flange of the arm (--robot) at poses its "
       "inverse kinematics reaches, clear of the phantom");
-  std::string he_setup = "eye-in-hand", he_config;
+  std::string he_setup = "eye-in-hand", he_config, he_robot;
   hev->add_option("--prefix", prefix, "Image path prefix")->required();
   hev->add_option("--setup", he_setup, "eye-in-hand (camera on the flange) or eye-to-hand (fixed camera)")->capture_default_str();
   hev->add_option("--count", board_count, "Views")->capture_default_str()->check(CLI::Range(3, 200));
@@ -243,6 +245,7 @@ int main(int argc, char** argv) {
   hev->add_option("--look-at", look_at, "eye-to-hand: point the left camera looks at X,Y,Z (m)")->delimiter(',');
   hev->add_option("--config", he_config, "eye-to-hand: scan configuration whose calibration places the phantom in the "
                                          "base frame (default: the bench's placement)");
+  hev->add_option("--robot", he_robot, "eye-to-hand: URDF of the arm holding the board (default: the built-in Franka Panda)");
   add_rig_options(hev);
 
   // stereo-error
@@ -400,7 +403,7 @@ int main(int argc, char** argv) {
       std::vector<control::Vector7d> joints;
       const auto hv = he_setup == "eye-in-hand"
                           ? sim::render_hand_eye_views(co, so, true, board_cols, board_rows, board_square, board_count)
-                          : eye_to_hand_views(phantom, co, so, he_config, board_cols, board_rows, board_square,
+                          : eye_to_hand_views(phantom, co, so, he_config, he_robot, board_cols, board_rows, board_square,
                                               board_count, rig_truth, joints);
       const std::string dir = std::filesystem::path(cmd.output()).parent_path().string();
       auto list = nlohmann::json::array();
