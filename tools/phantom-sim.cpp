@@ -109,6 +109,10 @@ int main(int argc, char** argv) {
   pair->add_option("--rig", rig_path, "The rig's truth (JSON, schemas/stereo-rig.schema.json)")->required();
   pair->add_option("--camera", camera, "Left camera position X,Y,Z (m, phantom frame)")->delimiter(',');
   pair->add_option("--look-at", look_at, "Point the left camera looks at X,Y,Z (m)")->delimiter(',');
+  std::uint64_t noise_seed = 0;
+  pair->add_option("--noise-seed", noise_seed,
+                   "Seed of the pixel noise alone (0: --seed's): the same scene and texture with new noise, "
+                   "the frames of a static scene")->capture_default_str();
   // The rig's camera model, shared by stereo-pair and stereo-boards.
   const auto add_rig_options = [&](CLI::App* sub) {
     sub->add_option("--width", cam_w, "Image width in pixels")->capture_default_str()->check(CLI::Range(16, 4096));
@@ -244,6 +248,7 @@ int main(int argc, char** argv) {
       check_output_writable(right_path, cmd.force());
       check_output_writable(rig_path, cmd.force());
       auto [co, so] = rig_model();
+      so.noise_seed = noise_seed;
       if (!camera.empty()) co.position = parse_vec3(camera, "--camera");
       if (!look_at.empty()) co.look_at = parse_vec3(look_at, "--look-at");
       log::info("rendering a ", cam_w, "x", cam_h, " stereo pair, baseline ", baseline, " m");
@@ -251,6 +256,7 @@ int main(int argc, char** argv) {
       nlohmann::json j = sim::stereo_rig_json(rig, cam_w, cam_h);
       j["pixel_noise"] = pixel_noise;
       j["seed"] = seed;
+      if (noise_seed != 0) j["noise_seed"] = noise_seed;
       j["left_image"] = cmd.output();
       j["right_image"] = right_path;
       j["provenance"] = provenance().to_json();

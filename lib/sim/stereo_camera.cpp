@@ -526,6 +526,7 @@ StereoImages render_stereo_images(const Phantom& phantom, const StereoCameraOpti
   cv::undistortPoints(pix, und, Kcv, Dcv, cv::noArray(), cv::noArray(),
                       cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 50, 1e-9));
   const Eigen::Vector3d light = o.position + R * Eigen::Vector3d(0.0, -0.25, 0.0);  // a lamp above the rig
+  const std::uint64_t noise_seed = io_.noise_seed != 0 ? io_.noise_seed : o.seed;
   int threads = o.threads > 0 ? o.threads : static_cast<int>(std::thread::hardware_concurrency());
   threads = std::clamp(threads, 1, 64);
   for (int cam_index = 0; cam_index < 2; ++cam_index) {
@@ -536,7 +537,7 @@ StereoImages render_stereo_images(const Phantom& phantom, const StereoCameraOpti
         const std::size_t idx = static_cast<std::size_t>(v) * W + u;
         const Eigen::Vector3d d = (R * Eigen::Vector3d(und[idx].x, und[idx].y, 1.0)).normalized();
         const SceneHit hit = first_surface(phantom, scene, o, cam, d);
-        PixelRng rng(o.seed * 2 + static_cast<std::uint64_t>(cam_index) + 0x5151, idx);
+        PixelRng rng(noise_seed * 2 + static_cast<std::uint64_t>(cam_index) + 0x5151, idx);
         Rgb c{20, 20, 24};  // nothing within range: a dark room
         if (std::isfinite(hit.t)) {
           const Eigen::Vector3d p = cam + hit.t * d;

@@ -118,6 +118,9 @@ struct StereoImageOptions {
   double k1 = -0.05, k2 = 0.01;      // radial distortion of both cameras
   double pixel_noise = 1.5;          // grey levels (standard deviation, per channel)
   double texture_scale_m = 0.004;    // finest texture cell
+  // Seed of the pixel noise alone (0: the camera's seed, which also draws the texture). Another
+  // value renders the same scene and texture with new noise: the frames of a static scene.
+  std::uint64_t noise_seed = 0;
 };
 
 struct StereoImages {
