@@ -116,7 +116,7 @@ robus_layer(io SOURCES ${ROBUS_SCHEMA_CPP} PUBLIC core robus_hdf5 Eigen3::Eigen 
 robus_layer(image PUBLIC robus_opencv nlohmann_json::nlohmann_json PRIVATE core io)
 robus_layer(force PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE core io)
 robus_layer(mesh PUBLIC io PRIVATE core Open3D::Open3D robus_pcl)
-robus_layer(vision PUBLIC io robus_opencv nlohmann_json::nlohmann_json Eigen3::Eigen PRIVATE core)
+robus_layer(vision PUBLIC io robus_opencv nlohmann_json::nlohmann_json Eigen3::Eigen PRIVATE core volume)
 robus_layer(robot SOURCES ${ROBUS_ROBOT_CPP} PUBLIC Eigen3::Eigen PRIVATE core ${MUJOCO_LIBRARY} ${URDFDOM_MODEL_LIBRARY})
 robus_layer(plan PUBLIC io mesh robus_opencv PRIVATE core)
 robus_layer(control PUBLIC robot PRIVATE core ${MUJOCO_LIBRARY})

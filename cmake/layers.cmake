@@ -9,8 +9,9 @@ set(ROBUS_LAYER_ALLOWED_io      core)
 set(ROBUS_LAYER_ALLOWED_image   core io)
 set(ROBUS_LAYER_ALLOWED_force   core io)
 set(ROBUS_LAYER_ALLOWED_mesh    core io)
-# Stereo calibration and matching (OpenCV), camera-to-robot registration.
-set(ROBUS_LAYER_ALLOWED_vision  core io mesh)
+# Stereo calibration and matching (OpenCV), camera-to-robot registration (the robot poses of a
+# session through volume's pose interpolation).
+set(ROBUS_LAYER_ALLOWED_vision  core io mesh volume)
 set(ROBUS_LAYER_ALLOWED_robot   core)
 set(ROBUS_LAYER_ALLOWED_plan    core io mesh)
 set(ROBUS_LAYER_ALLOWED_control core force robot)

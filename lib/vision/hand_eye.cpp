@@ -66,6 +66,7 @@ HandEyeResult calibrate_hand_eye(const std::vector<HandEyeView>& views, const St
   std::vector<Eigen::Isometry3d> g2b, t2c;
   std::vector<double> reproj;
   for (const auto& v : views) {
+    if (!v.pose_known) throw InputError(v.image, "the view has no robot pose (a t or a sample needs a session's poses)");
     std::error_code ec;
     if (!std::filesystem::is_regular_file(v.image, ec)) throw InputError(v.image, "cannot open (no such file)");
     const cv::Mat gray = cv::imread(v.image, cv::IMREAD_GRAYSCALE);
@@ -180,6 +181,13 @@ std::vector<HandEyeView> read_hand_eye_views(const std::string& path) {
     HandEyeView hv;
     std::filesystem::path img = v["image"].get<std::string>();
     hv.image = img.is_absolute() ? img.string() : (dir / img).string();
+    if (v.contains("t")) hv.t = v["t"].get<double>();
+    if (v.contains("sample")) hv.sample = v["sample"].get<std::size_t>();
+    if (!v.contains("gripper_to_base")) {
+      hv.pose_known = false;
+      views.push_back(hv);
+      continue;
+    }
     Eigen::Matrix4d M;
     for (int r = 0; r < 4; ++r)
       for (int c = 0; c < 4; ++c) M(r, c) = v["gripper_to_base"][r][c].get<double>();

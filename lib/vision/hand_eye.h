@@ -11,6 +11,7 @@
 // (translation in m, rotation in degrees), and the RMS reprojection error of solvePnP.
 // Frames: "gripper" is the frame whose poses the robot reports (flange or tool), "base" the robot's
 // base (or any fixed frame the poses are given in, e.g. the phantom's).
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,12 @@ HandEyeSetup parse_hand_eye_setup(const std::string& name);  // "eye-in-hand" / 
 struct HandEyeView {
   std::string image;
   Eigen::Isometry3d gripper_to_base = Eigen::Isometry3d::Identity();
+  // Instead of gripper_to_base, the views file may name when the image was taken: its time `t` (s,
+  // the session's clock) or a `sample` of the session's pose stream; the pose then comes from a
+  // session (vision/hand_eye_session.h). Neither set: gripper_to_base is the view's own pose.
+  std::optional<double> t;
+  std::optional<std::size_t> sample;
+  bool pose_known = true;  // false for a t or sample view until a session has supplied its pose
 };
 
 struct HandEyeOptions {
@@ -51,8 +58,8 @@ struct HandEyeResult {
 HandEyeResult calibrate_hand_eye(const std::vector<HandEyeView>& views, const StereoCalibration& camera,
                                  const HandEyeOptions& options, const std::function<void(const std::string&)>& warn = {});
 
-// The views file: {"setup": ..., "views": [{"image": PATH, "gripper_to_base": 4x4}, ...]}; image
-// paths relative to the file's directory. InputError naming the file on any problem.
+// The views file: {"setup": ..., "views": [{"image": PATH, "gripper_to_base": 4x4 | "t": s | "sample": i}, ...]};
+// image paths relative to the file's directory. InputError naming the file on any problem.
 std::vector<HandEyeView> read_hand_eye_views(const std::string& path);
 
 nlohmann::json to_json(const HandEyeResult& r);  // schemas/hand-eye.schema.json without provenance
