@@ -126,7 +126,24 @@ StereoCloud compute_stereo_cloud(const cv::Mat& left, const cv::Mat& right, cons
     }
   }
 
-  // 4. Reprojection (rectified left frame), back into the left camera's frame, colours.
+  // 4. Colours from the rectified left image, the reprojection.
+  const std::size_t n = static_cast<std::size_t>(size.width) * static_cast<std::size_t>(size.height);
+  out.colors.assign(n, {0, 0, 0});
+  for (int y = 0; y < size.height; ++y)
+    for (int x = 0; x < size.width; ++x) {
+      const cv::Vec3b bgr = lrect.at<cv::Vec3b>(y, x);
+      out.colors[static_cast<std::size_t>(y) * size.width + x] = {bgr[2], bgr[1], bgr[0]};
+    }
+  reproject_disparity(out, cal, o);
+  return out;
+}
+
+void reproject_disparity(StereoCloud& out, const StereoCalibration& cal, const StereoMatchOptions& o) {
+  const cv::Size size(out.width, out.height);
+  if (out.disparity.size() != size || out.disparity.type() != CV_32F)
+    throw std::invalid_argument("reproject_disparity: the disparity must be CV_32F of the cloud's size");
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  // Reprojection (rectified left frame), back into the left camera's frame.
   cv::Mat xyz, disp_for_3d;
   out.disparity.copyTo(disp_for_3d);
   disp_for_3d.setTo(0.0f, out.disparity != out.disparity);  // NaN -> 0 (reprojected, then dropped)
@@ -137,12 +154,10 @@ StereoCloud compute_stereo_cloud(const cv::Mat& left, const cv::Mat& right, cons
   const Eigen::Matrix3f rect_to_left = R1.transpose().cast<float>();
   const std::size_t n = static_cast<std::size_t>(size.width) * static_cast<std::size_t>(size.height);
   out.points.assign(n, Eigen::Vector3f(nan, nan, nan));
-  out.colors.assign(n, {0, 0, 0});
+  out.valid = 0;
   for (int y = 0; y < size.height; ++y) {
     for (int x = 0; x < size.width; ++x) {
       const std::size_t i = static_cast<std::size_t>(y) * size.width + x;
-      const cv::Vec3b bgr = lrect.at<cv::Vec3b>(y, x);
-      out.colors[i] = {bgr[2], bgr[1], bgr[0]};
       if (std::isnan(out.disparity.at<float>(y, x))) continue;
       const cv::Vec3f p = xyz.at<cv::Vec3f>(y, x);
       // Q's sign convention: positive depth in front of the camera for a positive baseline.
@@ -155,7 +170,6 @@ StereoCloud compute_stereo_cloud(const cv::Mat& left, const cv::Mat& right, cons
       ++out.valid;
     }
   }
-  return out;
 }
 
 StereoCloud stereo_cloud_from_files(const std::string& left_path, const std::string& right_path,

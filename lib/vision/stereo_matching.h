@@ -55,6 +55,12 @@ struct StereoCloud {
 StereoCloud compute_stereo_cloud(const cv::Mat& left, const cv::Mat& right, const StereoCalibration& calibration,
                                  const StereoMatchOptions& options = {});
 
+// Stage 4 alone, for a disparity from elsewhere (e.g. fused over frames): `cloud.disparity` (CV_32F,
+// px, NaN where none; width x height) to its points in the left camera's frame, the depth limits
+// applied (a pixel beyond them gets a NaN disparity and counts in out_of_range); `valid` recounted,
+// the colours kept.
+void reproject_disparity(StereoCloud& cloud, const StereoCalibration& calibration, const StereoMatchOptions& options);
+
 // Reads the images (InputError naming the file when unreadable or of the wrong size) and computes.
 StereoCloud stereo_cloud_from_files(const std::string& left_path, const std::string& right_path,
                                     const StereoCalibration& calibration, const StereoMatchOptions& options = {});
