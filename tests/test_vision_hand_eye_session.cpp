@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -16,6 +17,7 @@
 #include "core/errors.h"
 #include "io/json_schema.h"
 #include "io/session.h"
+#include "sim/arm_recording.h"
 #include "sim/stereo_camera.h"
 #include "test_support.h"
 #include "vision/hand_eye.h"
@@ -32,63 +34,24 @@ void write_json(const std::string& path, const nlohmann::json& j) { std::ofstrea
 
 double angle_deg(const Eigen::Matrix3d& R) { return Eigen::AngleAxisd(R).angle() * kDeg; }
 
-// A pose as position + unit quaternion, moved between two of them linearly and by slerp.
-struct Pose {
-  Eigen::Vector3d p;
-  Eigen::Quaterniond q;
-};
-Pose blend(const Pose& a, const Pose& b, double s) { return {a.p + s * (b.p - a.p), a.q.slerp(s, b.q).normalized()}; }
-
-// The arm's recorded trajectory: around view i's time t_i a straight, constant-speed pass
-// (0.03 m and 3 deg either side over 0.2 s) whose middle is the view's pose, transits between the
-// passes, 100 Hz samples; the view times fall between samples. A dropout (status 0) between views
-// 2 and 3.
+// The arm's recording through the view poses (sim/arm_recording.h: 100 Hz, each view's time
+// between two samples of a straight pass), with a dropout (status 0) between views 2 and 3.
 struct Trajectory {
   std::vector<double> view_t;
-  std::vector<Pose> a, b;  // the start and end of each pass
-  double pass_half_s = 0.2;
   double dropout_from = 0.0, dropout_to = 0.0;
+  io::Session recorded;
 
   explicit Trajectory(const std::vector<Eigen::Isometry3d>& views) {
-    for (std::size_t i = 0; i < views.size(); ++i) {
-      view_t.push_back(1.0 + 1.5 * static_cast<double>(i) + 0.0043);
-      const Eigen::Quaterniond q(views[i].linear());
-      const Eigen::Vector3d dp = 0.03 * Eigen::Vector3d(std::cos(0.7 * i), std::sin(0.7 * i), 0.5).normalized();
-      const Eigen::Quaterniond w(Eigen::AngleAxisd(3.0 / kDeg, Eigen::Vector3d(0.3, 1.0, -0.2).normalized()));
-      a.push_back({views[i].translation() - dp, (q * w.inverse()).normalized()});
-      b.push_back({views[i].translation() + dp, (q * w).normalized()});
-    }
-    dropout_from = view_t[2] + 0.6;
-    dropout_to = view_t[2] + 0.7;
+    sim::ArmRecording r = sim::record_arm_through(views);
+    view_t = r.view_t;
+    dropout_from = view_t[std::min<std::size_t>(2, view_t.size() - 1)] + 0.6;
+    dropout_to = dropout_from + 0.1;
+    auto& p = *r.session.probe_pose;
+    for (std::size_t k = 0; k < p.size(); ++k)
+      if (p.t[k] >= dropout_from && p.t[k] <= dropout_to) p.status[k] = 0;
+    recorded = std::move(r.session);
   }
-  double end() const { return view_t.back() + 1.0; }
-  Pose at(double t) const {
-    const std::size_t n = view_t.size();
-    if (t <= view_t[0] - pass_half_s) return a[0];
-    for (std::size_t i = 0; i < n; ++i) {
-      const double t0 = view_t[i] - pass_half_s, t1 = view_t[i] + pass_half_s;
-      if (t <= t1) return blend(a[i], b[i], (t - t0) / (t1 - t0));
-      if (i + 1 < n && t < view_t[i + 1] - pass_half_s)
-        return blend(b[i], a[i + 1], (t - t1) / (view_t[i + 1] - pass_half_s - t1));
-    }
-    return b[n - 1];
-  }
-  io::Session session() const {
-    io::PoseStream p;
-    p.frame = "phantom";
-    p.body = "probe";
-    for (int k = 0; 0.01 * k <= end(); ++k) {
-      const double t = 0.01 * k;
-      const Pose x = at(t);
-      p.t.push_back(t);
-      p.position.push_back(x.p);
-      p.orientation.push_back(x.q);
-      p.status.push_back(t >= dropout_from && t <= dropout_to ? 0 : 1);
-    }
-    io::Session s;
-    s.probe_pose = p;
-    return s;
-  }
+  const io::Session& session() const { return recorded; }
 };
 
 // The simulated rig's left camera as a calibration file (the rig's truth, read as stereo-calibrate's JSON).

@@ -14,6 +14,7 @@
 #include "io/mesh_io.h"
 #include "io/point_cloud.h"
 #include "io/session.h"
+#include "sim/arm_recording.h"
 #include "sim/bmode.h"
 #include "sim/expert.h"
 #include "sim/phantom.h"
@@ -39,6 +40,20 @@ void write_png(const std::string& path, const cv::Mat& img, bool force) {
   AtomicOutput out(path, force);
   if (!cv::imwrite(out.temp_path(), img)) throw RuntimeFailure(path + ": cannot write PNG");
   out.commit();
+}
+
+// hand-eye-views --session: the arm's recording through the view poses as a session (probe_pose,
+// frame "base", body "gripper": the simulated robot's own frames); returns each view's time.
+std::vector<double> write_arm_recording(const std::string& path, const std::vector<Eigen::Isometry3d>& gripper_to_base,
+                                        std::uint64_t seed, bool force) {
+  sim::ArmRecordingOptions o;
+  o.frame = "base";
+  o.body = "gripper";
+  sim::ArmRecording r = sim::record_arm_through(gripper_to_base, o);
+  r.session.metadata["phantom"] = {{"truth", "phantom-sim hand-eye-views: the arm passes view i's pose at view_t[i]"},
+                                   {"view_t_s", r.view_t}, {"rate_hz", o.rate_hz}, {"seed", seed}};
+  io::write_session(path, r.session, force);
+  return r.view_t;
 }
 
 sim::ProbeGeometry probe_geometry(int width, int height) {
@@ -165,6 +180,10 @@ int main(int argc, char** argv) {
   hev->add_option("--rows", board_rows, "Inner corners per column")->capture_default_str()->check(CLI::Range(2, 40));
   hev->add_option("--square", board_square, "Square side, m")->capture_default_str()->check(CLI::Range(0.002, 0.2));
   hev->add_option("--noise", pixel_noise, "Pixel noise, grey levels (std)")->capture_default_str()->check(CLI::Range(0.0, 50.0));
+  std::string he_session;
+  hev->add_option("--session", he_session,
+                  "Also write the arm's recording through the view poses (a session, .h5: probe_pose at 100 Hz, frame "
+                  "base, body gripper); the views then name their time t instead of gripper_to_base (hand-eye --session)");
 
   // stereo-error
   auto* serr = cli.add_subcommand("stereo-error",
@@ -312,16 +331,24 @@ int main(int argc, char** argv) {
         return prefix + b;
       };
       for (int i = 0; i < board_count; ++i) check_output_writable(name(i), cmd.force());
+      if (!he_session.empty()) check_output_writable(he_session, cmd.force());
       const auto hv = sim::render_hand_eye_views(co, so, he_setup == "eye-in-hand", board_cols, board_rows,
                                                  board_square, board_count);
       const auto mat = [](const Eigen::Isometry3d& T) { return robus::vision::matrix_json(T); };
       const std::string dir = std::filesystem::path(cmd.output()).parent_path().string();
+      const std::vector<double> view_t =
+          he_session.empty() ? std::vector<double>{} : write_arm_recording(he_session, hv.gripper_to_base, seed, cmd.force());
       auto list = nlohmann::json::array();
       for (int i = 0; i < board_count; ++i) {
-        write_png(name(i), hv.images[static_cast<std::size_t>(i)], cmd.force());
-        list.push_back({{"image", std::filesystem::relative(std::filesystem::absolute(name(i)),
-                                                            std::filesystem::absolute(dir.empty() ? "." : dir)).string()},
-                        {"gripper_to_base", mat(hv.gripper_to_base[static_cast<std::size_t>(i)])}});
+        const auto k = static_cast<std::size_t>(i);
+        write_png(name(i), hv.images[k], cmd.force());
+        nlohmann::json v{{"image", std::filesystem::relative(std::filesystem::absolute(name(i)),
+                                                             std::filesystem::absolute(dir.empty() ? "." : dir)).string()}};
+        if (view_t.empty())
+          v["gripper_to_base"] = mat(hv.gripper_to_base[k]);
+        else
+          v["t"] = view_t[k];
+        list.push_back(v);
       }
       nlohmann::json truth;
       if (hv.truth.eye_in_hand)
@@ -329,6 +356,7 @@ int main(int argc, char** argv) {
       else
         truth = {{"camera_to_base", mat(hv.truth.camera_to_base)}, {"board_to_gripper", mat(hv.truth.board_to_gripper)}};
       nlohmann::json j{{"setup", he_setup}, {"views", list}, {"truth", truth}, {"provenance", provenance().to_json()}};
+      if (!he_session.empty()) j["session"] = he_session;
       io::write_json_output(cmd.output(), j, "hand-eye-views", cmd.force());
     } else if (serr->parsed()) {
       const nlohmann::json rig = io::read_json_file(rig_path);
