@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <limits>
 #include <string>
@@ -15,6 +16,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "core/errors.h"
+#include "io/point_cloud.h"
 #include "sim/phantom.h"
 #include "sim/stereo_camera.h"
 #include "test_support.h"
@@ -156,6 +158,46 @@ TEST(VisionStereoSequence, SideBySideAndTwoFileVideos) {
   }
   // The side-by-side video against a calibration of another size.
   EXPECT_THROW(open_stereo_sequence(spec, cv::Size(128, 48)), InputError);
+}
+
+// stereo-cloud on a side-by-side MJPG video of a textured plane at disparity 40 px (f = 500 px,
+// B = 0.12 m: Z = 1.5 m): one cloud per frame under the output pattern, and one fused.
+TEST(VisionStereoSequence, TheToolReadsASideBySideVideo) {
+  const fs::path dir = test::scratch_dir("vision_stereo_sequence") / "tool";
+  fs::create_directories(dir);
+  const int w = 400, h = 300, d = 40;
+  std::vector<cv::Mat> frames;
+  const cv::Mat wide = texture(w + d, h, 5);
+  for (int i = 0; i < 3; ++i) {
+    cv::Mat noise(h, w + d, CV_8UC3), f, both;
+    cv::randn(noise, cv::Scalar::all(0), cv::Scalar::all(3));
+    cv::add(wide, noise, f);
+    cv::hconcat(f(cv::Rect(0, 0, w, h)), f(cv::Rect(d, 0, w, h)), both);
+    frames.push_back(both);
+  }
+  const std::string video = write_video(dir / "rig.avi", frames);
+  const std::string calib = test::write_file(dir, "ideal.yaml",
+      "%YAML:1.0\n---\nimage_width: 400\nimage_height: 300\n"
+      "K1: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 500., 0., 200., 0., 500., 150., 0., 0., 1. ]\n"
+      "D1: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n   data: [ 0., 0., 0., 0., 0. ]\n"
+      "K2: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 500., 0., 200., 0., 500., 150., 0., 0., 1. ]\n"
+      "D2: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n   data: [ 0., 0., 0., 0., 0. ]\n"
+      "R: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 1., 0., 0., 0., 1., 0., 0., 0., 1. ]\n"
+      "T: !!opencv-matrix\n   rows: 3\n   cols: 1\n   dt: d\n   data: [ -0.12, 0., 0. ]\n");
+  const std::string bin = std::string(ROBUS_BIN_DIR) + "/stereo-cloud";
+  const std::string common = " --side-by-side '" + video + "' --calibration '" + calib + "' --num-disparities 64 -q ";
+  ASSERT_EQ(std::system((bin + common + "-o '" + (dir / "c_%d.pcd").string() + "'").c_str()), 0);
+  ASSERT_EQ(std::system((bin + common + "--fuse -o '" + (dir / "fused.pcd").string() + "'").c_str()), 0);
+  for (const char* name : {"c_0.pcd", "c_1.pcd", "c_2.pcd", "fused.pcd"}) {
+    const auto pc = io::read_point_cloud((dir / name).string());
+    std::vector<float> z;
+    for (const auto& p : pc.points)
+      if (std::isfinite(p.z())) z.push_back(p.z());
+    ASSERT_GT(z.size(), 50000u) << name;
+    std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
+    EXPECT_NEAR(z[z.size() / 2], 1.5, 0.01) << name;
+  }
+  EXPECT_FALSE(fs::exists(dir / "c_3.pcd"));
 }
 
 // The rig's own truth as its calibration (exact intrinsics, distortion and baseline).

@@ -137,7 +137,7 @@ int main(int argc, char** argv) {
       bar.advance();
       if (fuse) {
         fusion.add(cloud);
-        if (n > 1) robus::log::debug("pair ", i, " (", seq->name(i), "): ", cloud.valid, " points with depth");
+        if (n > 1) robus::log::info("pair ", i + 1, "/", n, " (", seq->name(i), "): ", cloud.valid, " points with depth");
         continue;
       }
       if (!transform_path.empty()) vision::transform_cloud(cloud, to_frame);
