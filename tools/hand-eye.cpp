@@ -30,12 +30,13 @@ int main(int argc, char** argv) {
   cmd.cli().add_option("--square", o.board.square_m, "Square side, m")->required()->check(CLI::PositiveNumber);
   cmd.cli().add_option("--method", o.method, "eye-in-hand: tsai park horaud andreff daniilidis; eye-to-hand: shah li")
       ->capture_default_str();
-  cmd.cli().add_option("--session", session_path,
+  auto* session_opt = cmd.cli().add_option("--session", session_path,
                        "Session (HDF5) whose probe_pose gives the views' poses at their t (slerp + linear) or sample; "
                        "gripper = the stream's body (probe), base = its frame (phantom)");
   cmd.cli().add_option("--max-gap", so.max_gap_s, "--session: refuse a t whose neighbouring pose sample is farther, s")
-      ->capture_default_str()->check(CLI::PositiveNumber);
-  cmd.cli().add_option("--time-offset", so.time_offset_s, "--session: pose time = view t + this, s")->capture_default_str();
+      ->capture_default_str()->check(CLI::PositiveNumber)->needs(session_opt);
+  cmd.cli().add_option("--time-offset", so.time_offset_s, "--session: pose time = view t + this, s")
+      ->capture_default_str()->needs(session_opt);
   cmd.cli().add_option("--min-views", o.min_views, "Views with the board needed")->capture_default_str()->check(CLI::Range(3, 10000));
 
   return cmd.main(argc, argv, [&] {

@@ -1,7 +1,7 @@
 // stereo-cloud: rectified stereo pairs to organized, coloured point clouds in the left camera's
 // frame (semi-global matching, left-right consistency, texture filtering): one pair, one cloud per
 // pair of a sequence (image lists, printf patterns, videos), or one cloud fused over the sequence
-// of a static scene (the per-pixel median of the disparities).
+// of a static scene (per pixel, the median of the disparities and the mean of those near it).
 #include <memory>
 
 #include "core/atomic_output.h"
@@ -66,7 +66,9 @@ int main(int argc, char** argv) {
   cmd.cli().add_option("--side-by-side", side_by_side, "One video whose frames hold the left image in the left half, "
                        "the right in the right half")->excludes("LEFT", "--left", "--right");
   cmd.cli().add_option("--first", spec.first, "First index of the patterns (and of a -o pattern)")->capture_default_str();
-  cmd.cli().add_flag("--fuse", fuse, "A static scene: one cloud from the per-pixel median of the pairs' disparities");
+  cmd.cli().add_flag("--fuse", fuse,
+                     "A static scene: one cloud from the pairs' disparities, per pixel their median (the mean of "
+                     "those near it, --fuse-inlier)");
   cmd.cli().add_option("--fuse-min-valid", fo.min_valid_fraction,
                        "--fuse: share of the pairs that must match a pixel")->capture_default_str()->check(CLI::Range(0.0, 1.0));
   cmd.cli().add_option("--fuse-max-spread", fo.max_spread_px,

@@ -37,7 +37,8 @@ struct StereoFusionStats {
   std::size_t spread = 0;     // the frames disagreed
 };
 
-// Collects the frames (their disparities and colours; the points are not kept), then fuses.
+// Collects the frames (their disparities, 4 bytes per pixel and frame, and a colour sum; the points
+// are not kept), then fuses.
 class StereoFusion {
  public:
   explicit StereoFusion(const StereoFusionOptions& options = {});
