@@ -17,6 +17,7 @@
 #include "io/point_cloud.h"
 #include "io/session.h"
 #include "scan/robot_loader.h"
+#include "sim/arm_recording.h"
 #include "sim/bmode.h"
 #include "sim/expert.h"
 #include "sim/phantom.h"
@@ -42,6 +43,20 @@ void write_png(const std::string& path, const cv::Mat& img, bool force) {
   AtomicOutput out(path, force);
   if (!cv::imwrite(out.temp_path(), img)) throw RuntimeFailure(path + ": cannot write PNG");
   out.commit();
+}
+
+// hand-eye-views --session: the arm's recording through the view poses as a session (probe_pose,
+// frame "base", body "gripper": the simulated robot's own frames); returns each view's time.
+std::vector<double> write_arm_recording(const std::string& path, const std::vector<Eigen::Isometry3d>& gripper_to_base,
+                                        std::uint64_t seed, bool force) {
+  sim::ArmRecordingOptions o;
+  o.frame = "base";
+  o.body = "gripper";
+  sim::ArmRecording r = sim::record_arm_through(gripper_to_base, o);
+  r.session.metadata["phantom"] = {{"truth", "phantom-sim hand-eye-views: the arm passes view i's pose at view_t[i]"},
+                                   {"view_t_s", r.view_t}, {"rate_hz", o.rate_hz}, {"seed", seed}};
+  io::write_session(path, r.session, force);
+  return r.view_t;
 }
 
 sim::ProbeGeometry probe_geometry(int width, int height) {
@@ -186,6 +201,10 @@ int main(int argc, char** argv) {
   pair->add_option("--rig", rig_path, "The rig's truth (JSON, schemas/stereo-rig.schema.json)")->required();
   pair->add_option("--camera", camera, "Left camera position X,Y,Z (m, phantom frame)")->delimiter(',');
   pair->add_option("--look-at", look_at, "Point the left camera looks at X,Y,Z (m)")->delimiter(',');
+  std::uint64_t noise_seed = 0;
+  pair->add_option("--noise-seed", noise_seed,
+                   "Seed of the pixel noise alone (0: --seed's): the same scene and texture with new noise, "
+                   "the frames of a static scene")->capture_default_str();
   // The rig's camera model, shared by stereo-pair and stereo-boards.
   const auto add_rig_options = [&](CLI::App* sub) {
     sub->add_option("--width", cam_w, "Image width in pixels")->capture_default_str()->check(CLI::Range(16, 4096));
@@ -247,6 +266,10 @@ int main(int argc, char** argv) {
                                          "base frame (default: the bench's placement)");
   hev->add_option("--robot", he_robot, "eye-to-hand: URDF of the arm holding the board (default: the built-in Franka Panda)");
   add_rig_options(hev);
+  std::string he_session;
+  hev->add_option("--session", he_session,
+                  "Also write the arm's recording through the view poses (a session, .h5: probe_pose at 100 Hz, frame "
+                  "base, body gripper); the views then name their time t instead of gripper_to_base (hand-eye --session)");
 
   // stereo-error
   auto* serr = cli.add_subcommand("stereo-error",
@@ -337,6 +360,7 @@ int main(int argc, char** argv) {
       check_output_writable(right_path, cmd.force());
       check_output_writable(rig_path, cmd.force());
       auto [co, so] = rig_model();
+      so.noise_seed = noise_seed;
       if (!camera.empty()) co.position = parse_vec3(camera, "--camera");
       if (!look_at.empty()) co.look_at = parse_vec3(look_at, "--look-at");
       log::info("rendering a ", cam_w, "x", cam_h, " stereo pair, baseline ", baseline, " m");
@@ -344,6 +368,7 @@ int main(int argc, char** argv) {
       nlohmann::json j = sim::stereo_rig_json(rig, cam_w, cam_h);
       j["pixel_noise"] = pixel_noise;
       j["seed"] = seed;
+      if (noise_seed != 0) j["noise_seed"] = noise_seed;
       j["left_image"] = cmd.output();
       j["right_image"] = right_path;
       j["provenance"] = provenance().to_json();
@@ -398,6 +423,7 @@ int main(int argc, char** argv) {
         return prefix + b;
       };
       for (int i = 0; i < board_count; ++i) check_output_writable(name(i), cmd.force());
+      if (!he_session.empty()) check_output_writable(he_session, cmd.force());
       const auto mat = [](const Eigen::Isometry3d& T) { return robus::vision::matrix_json(T); };
       nlohmann::json rig_truth;
       std::vector<control::Vector7d> joints;
@@ -406,16 +432,23 @@ int main(int argc, char** argv) {
                           : eye_to_hand_views(phantom, co, so, he_config, he_robot, board_cols, board_rows, board_square,
                                               board_count, rig_truth, joints);
       const std::string dir = std::filesystem::path(cmd.output()).parent_path().string();
+      const std::vector<double> view_t =
+          he_session.empty() ? std::vector<double>{} : write_arm_recording(he_session, hv.gripper_to_base, seed, cmd.force());
       auto list = nlohmann::json::array();
       for (int i = 0; i < board_count; ++i) {
-        write_png(name(i), hv.images[static_cast<std::size_t>(i)], cmd.force());
-        list.push_back({{"image", std::filesystem::relative(std::filesystem::absolute(name(i)),
-                                                            std::filesystem::absolute(dir.empty() ? "." : dir)).string()},
-                        {"gripper_to_base", mat(hv.gripper_to_base[static_cast<std::size_t>(i)])}});
+        const auto k = static_cast<std::size_t>(i);
+        write_png(name(i), hv.images[k], cmd.force());
+        nlohmann::json v{{"image", std::filesystem::relative(std::filesystem::absolute(name(i)),
+                                                             std::filesystem::absolute(dir.empty() ? "." : dir)).string()}};
+        if (view_t.empty())
+          v["gripper_to_base"] = mat(hv.gripper_to_base[k]);
+        else
+          v["t"] = view_t[k];
         if (!joints.empty()) {
-          const auto& q = joints[static_cast<std::size_t>(i)];
-          list.back()["joints_rad"] = std::vector<double>(q.data(), q.data() + q.size());
+          const auto& q = joints[k];
+          v["joints_rad"] = std::vector<double>(q.data(), q.data() + q.size());
         }
+        list.push_back(v);
       }
       nlohmann::json truth;
       if (hv.truth.eye_in_hand)
@@ -425,6 +458,7 @@ int main(int argc, char** argv) {
       if (!rig_truth.empty()) truth["rig"] = rig_truth;
       nlohmann::json j{{"setup", he_setup}, {"views", list}, {"truth", truth}, {"seed", seed},
                        {"provenance", provenance().to_json()}};
+      if (!he_session.empty()) j["session"] = he_session;
       io::write_json_output(cmd.output(), j, "hand-eye-views", cmd.force());
     } else if (serr->parsed()) {
       const nlohmann::json rig = io::read_json_file(rig_path);
