@@ -18,6 +18,7 @@ for a in "$@"; do
   case "$prev" in
     -o|--summary|--report|--map|--preview|--mesh|--mpr|--heatmap|--picture|--figure|--yaml) outs+=("$a") ;;
     --right|--rig) [ "$tool" = phantom-sim ] && [ "$first" = stereo-pair ] && outs+=("$a") ;;   # outputs of stereo-pair only
+    --session) [ "$tool" = phantom-sim ] && outs+=("$a") ;;   # hand-eye-views writes it; hand-eye reads it
     --seed) seed=$a ;;
   esac
   [ -z "$first" ] && [ "${a#-}" = "$a" ] && first=$a
@@ -67,7 +68,9 @@ for f in replay/freehand.h5 replay/pod.h5 replay/pod.json replay/trimmed.h5 repl
          autonomous/stereo/hand-eye-views.json autonomous/stereo/hand-eye.json autonomous/stereo/registration.json \
          autonomous/stereo/cloud-camera.pcd autonomous/stereo/stereo-error.json \
          extras/rib-error-paper.json extras/scan-redis-transverse.json extras/freehand-lesion.json extras/nwire.mha \
-         extras/stereo/hand-eye.json extras/stereo/opencv-calibration.json; do
+         extras/stereo/hand-eye.json extras/stereo/opencv-calibration.json extras/stereo/cloud-fused.pcd \
+         extras/stereo/stereo-error-fused.json extras/stereo/arm.h5 extras/stereo/hand-eye-session.json \
+         extras/stereo/seq/left_1.png extras/stereo/seq/right_5.png; do
   [ -s "$D/$f" ] && pass || fail "demo did not make $f"
 done
 # The layout document lists every file the sessions hold (stereo/NAME for the stereo front end's).
@@ -89,8 +92,8 @@ grep -q -- "--setup eye-to-hand" "$D/autonomous/stereo/hand-eye-views.json" && g
 grep -q "^register-camera seed= ROOT/autonomous/stereo/hand-eye.json .*--truth ROOT/autonomous/stereo/rig.json" \
   "$D/autonomous/stereo/registration.json" && pass || fail "the registration is not from the session's hand-eye"
 ! grep -q -- "--transform ROOT/autonomous/stereo/rig.json" "$D/autonomous/cloud.pcd" && pass || fail "the session's cloud uses the rig's truth"
-[ "$(grep -c '^stereo-calibrate' "$STAND_IN_LOG")" = 2 ] && [ "$(grep -c '^stereo-cloud' "$STAND_IN_LOG")" = 2 ] && pass \
-  || fail "stereo-calibrate ran $(grep -c '^stereo-calibrate' "$STAND_IN_LOG") times, stereo-cloud $(grep -c '^stereo-cloud' "$STAND_IN_LOG") (expected 2 each: the rig and OpenCV's pairs; the session's cloud and the camera-frame one)"
+[ "$(grep -c '^stereo-calibrate' "$STAND_IN_LOG")" = 2 ] && [ "$(grep -c '^stereo-cloud' "$STAND_IN_LOG")" = 3 ] && pass \
+  || fail "stereo-calibrate ran $(grep -c '^stereo-calibrate' "$STAND_IN_LOG") times, stereo-cloud $(grep -c '^stereo-cloud' "$STAND_IN_LOG") (expected 2 and 3: the rig and OpenCV's pairs; the session's cloud, the camera-frame one and the fused sequence)"
 ! grep -q "^phantom-sim cloud" "$STAND_IN_LOG" && ! grep -q "phantom-sim cloud" "$D/autonomous/cloud.pcd" && pass \
   || fail "the stereo session made the depth camera's cloud"
 grep -q "^phantom-sim mesh-error" "$STAND_IN_LOG" && grep -q "mesh-error" "$D/autonomous/mesh-error.json" && pass \
