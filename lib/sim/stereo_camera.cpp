@@ -2,16 +2,15 @@
 
 #include <algorithm>
 #include <array>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <sstream>
-#include <thread>
 
 #include <opencv2/calib3d.hpp>
 
 #include "core/errors.h"
+#include "core/parallel_for.h"
 
 namespace robus::sim {
 namespace {
@@ -241,16 +240,11 @@ struct Counters {
   std::size_t misses = 0, grazing = 0, random = 0, flying = 0, outliers = 0;
 };
 
+// Rows of an image on the shared pool (core/parallel_for.h): each row is independent and
+// written by one worker, so the image does not depend on the thread count.
 template <typename F>
 void parallel_rows(int rows, int threads, F&& body) {
-  std::atomic<int> next{0};
-  auto worker = [&]() {
-    for (int r; (r = next.fetch_add(1)) < rows;) body(r);
-  };
-  std::vector<std::thread> pool;
-  for (int i = 1; i < threads; ++i) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
+  parallel_for(static_cast<std::size_t>(rows), threads, [&](std::size_t v) { body(static_cast<int>(v)); });
 }
 
 }  // namespace
@@ -292,8 +286,7 @@ io::PointCloud render_cloud(const Phantom& phantom, const StereoCameraOptions& o
   const Eigen::Vector3d fwd = R.col(2), cam = o.position;
   const Scene scene = build_scene(o);
   const double half_length = phantom.options().half_length;
-  int threads = o.threads > 0 ? o.threads : static_cast<int>(std::thread::hardware_concurrency());
-  threads = std::clamp(threads, 1, 64);
+  const int threads = std::min(resolve_threads(o.threads), 64);
 
   auto ray_dir = [&](int u, int v) {
     return (R * Eigen::Vector3d((u + 0.5 - cx) / f, (v + 0.5 - cy) / f, 1.0)).normalized();
@@ -527,8 +520,7 @@ StereoImages render_stereo_images(const Phantom& phantom, const StereoCameraOpti
                       cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 50, 1e-9));
   const Eigen::Vector3d light = o.position + R * Eigen::Vector3d(0.0, -0.25, 0.0);  // a lamp above the rig
   const std::uint64_t noise_seed = io_.noise_seed != 0 ? io_.noise_seed : o.seed;
-  int threads = o.threads > 0 ? o.threads : static_cast<int>(std::thread::hardware_concurrency());
-  threads = std::clamp(threads, 1, 64);
+  const int threads = std::min(resolve_threads(o.threads), 64);
   for (int cam_index = 0; cam_index < 2; ++cam_index) {
     const Eigen::Vector3d cam = o.position + (cam_index == 0 ? 0.0 : o.baseline_m) * R.col(0);
     cv::Mat img(H, W, CV_8UC3);
