@@ -31,6 +31,9 @@ find_package(PCL 1.10 REQUIRED COMPONENTS common io filters sample_consensus seg
 find_library(MUJOCO_LIBRARY mujoco REQUIRED)
 find_library(URDFDOM_MODEL_LIBRARY urdfdom_model REQUIRED)  # URDF parsing of the robot model
 find_package(Threads REQUIRED)
+# The OpenMP runtime only (robus compiles nothing with -fopenmp): cloud2mesh sets the thread count
+# of the OpenMP regions inside Open3D and PCL.
+find_package(OpenMP REQUIRED COMPONENTS CXX)
 # Recording: OpenIGTLink (headers in /usr/include/openigtlink) and hiredis.
 find_library(OPENIGTLINK_LIBRARY OpenIGTLink REQUIRED)
 find_library(HIREDIS_LIBRARY hiredis REQUIRED)
@@ -115,7 +118,7 @@ target_include_directories(robus_core PRIVATE ${CMAKE_BINARY_DIR}/generated)  # 
 robus_layer(io SOURCES ${ROBUS_SCHEMA_CPP} PUBLIC core robus_hdf5 Eigen3::Eigen PRIVATE ZLIB::ZLIB robus_pcl)
 robus_layer(image PUBLIC robus_opencv nlohmann_json::nlohmann_json PRIVATE core io)
 robus_layer(force PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE core io)
-robus_layer(mesh PUBLIC io PRIVATE core Open3D::Open3D robus_pcl)
+robus_layer(mesh PUBLIC io PRIVATE core Open3D::Open3D robus_pcl ${OpenMP_CXX_LIBRARIES})
 robus_layer(vision PUBLIC io robus_opencv nlohmann_json::nlohmann_json Eigen3::Eigen PRIVATE core)
 robus_layer(robot SOURCES ${ROBUS_ROBOT_CPP} PUBLIC Eigen3::Eigen PRIVATE core ${MUJOCO_LIBRARY} ${URDFDOM_MODEL_LIBRARY})
 robus_layer(plan PUBLIC io mesh robus_opencv PRIVATE core)

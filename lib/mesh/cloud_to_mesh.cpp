@@ -3,15 +3,28 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <functional>
+#include <limits>
 #include <map>
+#include <memory>
 #include <numeric>
 
-#include <open3d/geometry/BoundingVolume.h>
-#include <open3d/geometry/KDTreeSearchParam.h>
+#include <omp.h>
 #include <open3d/geometry/PointCloud.h>
 #include <open3d/geometry/TriangleMesh.h>
 #include <open3d/utility/Logging.h>
-#include <open3d/utility/Random.h>
+#include <pcl/console/print.h>
+#include <pcl/features/normal_3d.h>
+#include <pcl/filters/crop_box.h>
+#include <pcl/filters/radius_outlier_removal.h>
+#include <pcl/filters/voxel_grid.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/sample_consensus/ransac.h>
+#include <pcl/sample_consensus/sac_model_plane.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/segmentation/extract_clusters.h>
 
 #include "core/errors.h"
 #include "core/log.h"
@@ -21,6 +34,155 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+using Point = pcl::PointXYZ;
+using Cloud = pcl::PointCloud<Point>;
+
+std::shared_ptr<Cloud> make_cloud(std::size_t n) {
+  auto c = std::make_shared<Cloud>();
+  c->reserve(n);
+  return c;
+}
+
+std::shared_ptr<Cloud> select(const Cloud& in, const std::vector<bool>& keep) {
+  auto out = make_cloud(in.size());
+  for (std::size_t i = 0; i < in.size(); ++i)
+    if (keep[i]) out->push_back(in[i]);
+  return out;
+}
+
+// PCL's voxel grid (the centroid of each occupied leaf), with the leaves anchored at the cloud's
+// own corner (its bounding box's minimum less half a leaf, as Open3D anchors them) instead of at
+// the frame's origin: the downsampled cloud then does not depend on where the frame's origin is
+// (a cloud moved into the phantom frame by stereo-cloud --transform gives the same points, moved).
+// On the phantom clouds the layout decides where Poisson's density falls below the pruning
+// quantile on the steep, sparsely sampled flanks: the frame-aligned layout opened a 12-vertex hole
+// there in the 664x500 cloud. PCL also refuses (returning the input unchanged) a grid of more
+// than 2^31 leaves over the bounding box, so that a cloud with a few far points would not be
+// downsampled at all: such a cloud is cut into slabs along x at leaf boundaries, each gridded
+// alone, which gives the same leaves as one grid.
+std::shared_ptr<Cloud> voxel_grid(const Cloud& in, float leaf) {
+  Eigen::Array3f lo = Eigen::Array3f::Constant(std::numeric_limits<float>::max()), hi = -lo;
+  for (const auto& p : in) {
+    lo = lo.min(p.getArray3fMap());
+    hi = hi.max(p.getArray3fMap());
+  }
+  const Eigen::Array3f origin = lo - 0.5f * leaf;
+  auto moved = make_cloud(in.size());
+  for (const auto& p : in) {
+    Point q;
+    q.getArray3fMap() = p.getArray3fMap() - origin;
+    moved->push_back(q);
+  }
+  auto grid_of = [leaf](const std::shared_ptr<Cloud>& c) {
+    pcl::VoxelGrid<Point> grid;
+    grid.setLeafSize(leaf, leaf, leaf);
+    grid.setInputCloud(c);
+    auto out = make_cloud(c->size());
+    grid.filter(*out);
+    return out;
+  };
+  // Leaves per axis as PCL counts them, in 64 bits (their product is what overflows).
+  const float inv = 1.0f / leaf;
+  auto cells = [inv](float extent) { return static_cast<std::int64_t>(extent * inv) + 1; };
+  const Eigen::Array3f extent = hi - lo;
+  const std::int64_t ny = cells(extent.y()), nz = cells(extent.z());
+  const std::int64_t limit = std::numeric_limits<std::int32_t>::max();
+  std::shared_ptr<Cloud> out;
+  if (cells(extent.x()) * ny * nz <= limit) {
+    out = grid_of(moved);
+  } else {
+    if (ny * nz > limit / 4) throw std::runtime_error("cloud too large for the voxel grid");
+    // Slabs of `width` leaves by the x leaf index, computed in float as PCL computes it.
+    const std::int64_t width = limit / (ny * nz) - 2;
+    std::map<std::int64_t, std::shared_ptr<Cloud>> slabs;
+    for (const auto& p : *moved) {
+      auto& s = slabs[static_cast<std::int64_t>(std::floor(p.x * inv)) / width];
+      if (!s) s = make_cloud(0);
+      s->push_back(p);
+    }
+    out = make_cloud(in.size());
+    for (const auto& [k, s] : slabs) *out += *grid_of(s);
+  }
+  for (auto& p : *out) p.getArray3fMap() += origin;
+  return out;
+}
+
+// PCL's plane model with its sampler seeded by --seed (PCL seeds it with a fixed 12345).
+class SeededPlaneModel : public pcl::SampleConsensusModelPlane<Point> {
+ public:
+  SeededPlaneModel(const Cloud::ConstPtr& cloud, unsigned seed) : pcl::SampleConsensusModelPlane<Point>(cloud, false) {
+    rng_alg_.seed(seed);
+  }
+};
+
+// The largest density-connected cluster, as DBSCAN defines it, from PCL's parts: the core points
+// (at least `min_points` points, itself included, within `eps`: PCL's radius outlier removal),
+// their Euclidean clusters (PCL's, tolerance `eps`), and the largest cluster's border points (not
+// core, within `eps` of one of its core points). PCL's Euclidean clustering alone is not that: it
+// chains sparse stereo speckle, 2 to 15 points within 8 mm where the skin has about 36, onto the
+// body, and Poisson turns those trails into holes in the skin after density pruning.
+std::vector<bool> largest_dense_cluster(const std::shared_ptr<Cloud>& pc, double eps, int min_points,
+                                        std::size_t* cores, std::size_t* clusters_found) {
+  std::vector<bool> core(pc->size(), false);
+  {
+    pcl::RadiusOutlierRemoval<Point> ror;
+    ror.setInputCloud(pc);
+    ror.setRadiusSearch(eps);
+    ror.setMinNeighborsInRadius(min_points - 1);  // PCL counts the neighbours without the point
+    pcl::Indices kept;
+    ror.filter(kept);
+    for (auto i : kept) core[static_cast<std::size_t>(i)] = true;
+    *cores = kept.size();
+  }
+  std::vector<bool> body(pc->size(), false);
+  *clusters_found = 0;
+  if (*cores == 0) return body;
+  auto core_indices = std::make_shared<pcl::Indices>();
+  for (std::size_t i = 0; i < core.size(); ++i)
+    if (core[i]) core_indices->push_back(static_cast<pcl::index_t>(i));
+  std::vector<pcl::PointIndices> clusters;
+  pcl::EuclideanClusterExtraction<Point> ec;
+  ec.setClusterTolerance(eps);
+  ec.setMinClusterSize(1);
+  ec.setMaxClusterSize(std::numeric_limits<int>::max());
+  ec.setSearchMethod(std::make_shared<pcl::search::KdTree<Point>>());
+  ec.setInputCloud(pc);
+  ec.setIndices(core_indices);
+  ec.extract(clusters);  // largest first
+  *clusters_found = clusters.size();
+  for (auto i : clusters.front().indices) body[static_cast<std::size_t>(i)] = true;
+  pcl::search::KdTree<Point> tree;
+  tree.setInputCloud(pc);
+  pcl::Indices nb;
+  std::vector<float> d2;
+  for (std::size_t i = 0; i < pc->size(); ++i) {
+    if (core[i]) continue;
+    tree.radiusSearch((*pc)[i], eps, nb, d2);
+    for (auto j : nb)
+      if (core[static_cast<std::size_t>(j)] && body[static_cast<std::size_t>(j)]) {
+        body[i] = true;
+        break;
+      }
+  }
+  // A border point never extends the cluster: the loop reads `body` at core points only.
+  return body;
+}
+
+// Every OpenMP region of the stages (Open3D's Poisson solver and mesh clean-up, PCL's) runs on
+// `n` threads while it lives: with one, no team spins waiting for a core another process holds.
+class OmpThreads {
+ public:
+  explicit OmpThreads(int n) : saved_(omp_get_max_threads()) {
+    if (n > 0) omp_set_num_threads(n);
+  }
+  ~OmpThreads() { omp_set_num_threads(saved_); }
+  OmpThreads(const OmpThreads&) = delete;
+  OmpThreads& operator=(const OmpThreads&) = delete;
+
+ private:
+  int saved_;
+};
 
 }  // namespace
 
@@ -109,19 +271,34 @@ MeshTopology mesh_topology(const io::TriangleMesh& m) {
   return topo;
 }
 
+namespace {
+std::shared_ptr<Cloud> to_pcl(const std::vector<Eigen::Vector3f>& points) {
+  auto c = make_cloud(points.size());
+  for (const auto& p : points) c->push_back(Point(p.x(), p.y(), p.z()));
+  return c;
+}
+}  // namespace
+
+std::vector<Eigen::Vector3f> voxel_downsample(const std::vector<Eigen::Vector3f>& points, double leaf_m) {
+  std::vector<Eigen::Vector3f> out;
+  if (points.empty()) return out;
+  const auto grid = voxel_grid(*to_pcl(points), static_cast<float>(leaf_m));
+  for (const auto& p : *grid) out.push_back(p.getVector3fMap());
+  return out;
+}
+
+std::vector<bool> largest_dbscan_cluster(const std::vector<Eigen::Vector3f>& points, double eps_m, int min_points) {
+  std::size_t cores = 0, clusters = 0;
+  return largest_dense_cluster(to_pcl(points), eps_m, min_points, &cores, &clusters);
+}
+
 CloudToMeshResult cloud_to_mesh(const io::PointCloud& cloud, const CloudToMeshOptions& o, const std::string& path) {
   open3d::utility::SetVerbosityLevel(open3d::utility::VerbosityLevel::Error);
-  open3d::utility::random::Seed(static_cast<int>(o.seed));
+  pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
+  const OmpThreads omp_threads(o.threads);
   const auto t_all = Clock::now();
   nlohmann::json stages;
   CloudToMeshResult result;
-
-  auto pcd = std::make_shared<open3d::geometry::PointCloud>();
-  pcd->points_.reserve(cloud.size());
-  for (const auto& p : cloud.points) pcd->points_.emplace_back(p.cast<double>());
-  if (cloud.has_colors())
-    for (const auto& c : cloud.colors) pcd->colors_.emplace_back(c[0] / 255.0, c[1] / 255.0, c[2] / 255.0);
-  const std::size_t n_input = pcd->points_.size();
 
   Eigen::Vector3d camera;
   if (o.camera) {
@@ -132,58 +309,102 @@ CloudToMeshResult cloud_to_mesh(const io::PointCloud& cloud, const CloudToMeshOp
     throw InputError(path, "the cloud records no camera viewpoint: give --camera X,Y,Z");
   }
 
-  // 1. Voxel downsample (first, so cropping and clustering work on fewer points).
-  auto t0 = Clock::now();
-  if (o.voxel_m > 0.0) pcd = pcd->VoxelDownSample(o.voxel_m);
-  stages["downsample_s"] = since(t0);
-  const std::size_t n_down = pcd->points_.size();
+  // The cloud stages run on PCL's types; Open3D gets the oriented points for Poisson.
+  auto pc = make_cloud(cloud.size());
+  for (const auto& p : cloud.points) pc->push_back(Point(p.x(), p.y(), p.z()));
+  pc->is_dense = true;  // the reader keeps finite points only
+  nlohmann::json points = {{"input", pc->size()}};
 
-  // 2. Crop.
+  // 1. Voxel grid (first, so cropping and clustering work on fewer points).
+  auto t0 = Clock::now();
+  if (o.voxel_m > 0.0 && !pc->empty()) {
+    try {
+      pc = voxel_grid(*pc, static_cast<float>(o.voxel_m));
+    } catch (const std::runtime_error&) {
+      throw InputError(path, "the cloud spans too far for a voxel grid of " + std::to_string(o.voxel_m) +
+                                 " m: crop it or give a larger --voxel");
+    }
+  }
+  stages["downsample_s"] = since(t0);
+  points["downsampled"] = pc->size();
+
+  // 2. Crop: the box, or the table plane (RANSAC), the points on the camera's side of it and the
+  // largest density-connected cluster.
   t0 = Clock::now();
   if (o.crop_min && o.crop_max) {
-    pcd = pcd->Crop(open3d::geometry::AxisAlignedBoundingBox(*o.crop_min, *o.crop_max));
+    pcl::CropBox<Point> crop;
+    crop.setMin(Eigen::Vector4f(o.crop_min->x(), o.crop_min->y(), o.crop_min->z(), 1.0f));
+    crop.setMax(Eigen::Vector4f(o.crop_max->x(), o.crop_max->y(), o.crop_max->z(), 1.0f));
+    crop.setInputCloud(pc);
+    auto out = make_cloud(pc->size());
+    crop.filter(*out);
+    pc = out;
   } else if (o.auto_crop) {
-    if (pcd->points_.size() < 100) throw InputError(path, "too few points to find the table plane");
-    auto [plane, inliers] = pcd->SegmentPlane(o.plane_distance_m, 3, 1000);
-    Eigen::Vector3d n = plane.head<3>();
+    if (pc->size() < 100) throw InputError(path, "too few points to find the table plane");
+    auto model = std::make_shared<SeededPlaneModel>(pc, static_cast<unsigned>(o.seed));
+    pcl::RandomSampleConsensus<Point> ransac(model, o.plane_distance_m);
+    ransac.setMaxIterations(1000);
+    if (!ransac.computeModel()) throw InputError(path, "no table plane found");
+    pcl::Indices inliers;
+    ransac.getInliers(inliers);
+    Eigen::VectorXf sample_plane, plane;
+    ransac.getModelCoefficients(sample_plane);
+    // Least squares on the sample's inliers, then the inliers of that plane.
+    model->optimizeModelCoefficients(inliers, sample_plane, plane);
+    model->selectWithinDistance(plane, o.plane_distance_m, inliers);
+    Eigen::Vector3d n = plane.head<3>().cast<double>();
     double d = plane[3];
     const double len = n.norm();
+    if (!(len > 0.0)) throw InputError(path, "no table plane found (degenerate fit)");
     n /= len;
     d /= len;
     if (n.dot(camera) + d < 0) {  // the camera is on the positive side of the table
       n = -n;
       d = -d;
     }
-    std::vector<std::size_t> keep;
-    std::vector<bool> is_inlier(pcd->points_.size(), false);
-    for (auto i : inliers) is_inlier[i] = true;
-    for (std::size_t i = 0; i < pcd->points_.size(); ++i)
-      if (!is_inlier[i] && n.dot(pcd->points_[i]) + d > o.plane_distance_m) keep.push_back(i);
-    pcd = pcd->SelectByIndex(keep);
-    const auto labels = pcd->ClusterDBSCAN(o.cluster_eps_m, 10, false);
-    std::map<int, std::size_t> sizes;
-    for (int l : labels)
-      if (l >= 0) ++sizes[l];
-    if (sizes.empty()) throw InputError(path, "no object found above the table plane");
-    const int best = std::max_element(sizes.begin(), sizes.end(),
-                                      [](const auto& a, const auto& b) { return a.second < b.second; })->first;
-    std::vector<std::size_t> body;
-    for (std::size_t i = 0; i < labels.size(); ++i)
-      if (labels[i] == best) body.push_back(i);
-    pcd = pcd->SelectByIndex(body);
+    std::vector<bool> above(pc->size(), true);
+    for (auto i : inliers) above[static_cast<std::size_t>(i)] = false;
+    for (std::size_t i = 0; i < pc->size(); ++i)
+      above[i] = above[i] && n.dot((*pc)[i].getVector3fMap().cast<double>()) + d > o.plane_distance_m;
+    pc = select(*pc, above);
+    points["above_table"] = pc->size();
+    std::size_t cores = 0, clusters = 0;
+    const auto body = largest_dense_cluster(pc, o.cluster_eps_m, o.cluster_min_points, &cores, &clusters);
+    if (clusters == 0) throw InputError(path, "no object found above the table plane");
+    pc = select(*pc, body);
+    points["core"] = cores;
     stages["table_plane"] = {n.x(), n.y(), n.z(), d};
+    stages["clusters"] = clusters;
   }
   stages["crop_s"] = since(t0);
-  const std::size_t n_crop = pcd->points_.size();
+  const std::size_t n_crop = pc->size();
+  points["cropped"] = n_crop;
   if (n_crop < 200) throw InputError(path, "only " + std::to_string(n_crop) + " points left after cropping");
 
-  // 3. Normals toward the camera.
+  // 3. Normals of the k nearest neighbours' plane, flipped toward the camera.
   t0 = Clock::now();
-  pcd->EstimateNormals(open3d::geometry::KDTreeSearchParamKNN(o.knn));
-  pcd->OrientNormalsTowardsCameraLocation(camera);
+  pcl::PointCloud<pcl::Normal> normals;
+  {
+    pcl::NormalEstimation<Point, pcl::Normal> ne;
+    ne.setInputCloud(pc);
+    ne.setSearchMethod(std::make_shared<pcl::search::KdTree<Point>>());
+    ne.setKSearch(o.knn);
+    ne.setViewPoint(camera.x(), camera.y(), camera.z());
+    ne.compute(normals);
+  }
+  auto pcd = std::make_shared<open3d::geometry::PointCloud>();
+  pcd->points_.reserve(pc->size());
+  pcd->normals_.reserve(pc->size());
+  for (std::size_t i = 0; i < pc->size(); ++i) {
+    const Eigen::Vector3f nv = normals[i].getNormalVector3fMap();
+    if (!nv.allFinite()) continue;  // PCL's mark for too few neighbours
+    pcd->points_.emplace_back((*pc)[i].getVector3fMap().cast<double>());
+    pcd->normals_.emplace_back(nv.cast<double>());
+  }
   stages["normals_s"] = since(t0);
+  points["with_normals"] = pcd->points_.size();
 
-  // 4. Screened Poisson.
+  // 4. Screened Poisson (Open3D: PCL's Poisson returns no densities to prune by).
   t0 = Clock::now();
   auto [poisson, densities] =
       open3d::geometry::TriangleMesh::CreateFromPointCloudPoisson(*pcd, static_cast<std::size_t>(o.depth), 0.0f, 1.1f,
@@ -208,15 +429,22 @@ CloudToMeshResult cloud_to_mesh(const io::PointCloud& cloud, const CloudToMeshOp
   poisson->RemoveDuplicatedVertices();
   poisson->RemoveDuplicatedTriangles();
   poisson->RemoveDegenerateTriangles();
+  // What the clean-up removes, for the report: each removed non-manifold vertex leaves a hole.
+  nlohmann::json removed;
+  const std::size_t triangles = poisson->triangles_.size();
   poisson->RemoveNonManifoldEdges();
+  removed["nonmanifold_edge_triangles"] = triangles - poisson->triangles_.size();
+  std::size_t nonmanifold_vertices = 0;
   for (int pass = 0; pass < 5; ++pass) {
     const auto bad = poisson->GetNonManifoldVertices();
     if (bad.empty()) break;
+    nonmanifold_vertices += bad.size();
     std::vector<bool> mask(poisson->vertices_.size(), false);
     for (int v : bad) mask[static_cast<std::size_t>(v)] = true;
     poisson->RemoveVerticesByMask(mask);
     poisson->RemoveNonManifoldEdges();
   }
+  removed["nonmanifold_vertices"] = nonmanifold_vertices;
   {
     auto [cluster, count, area] = poisson->ClusterConnectedTriangles();
     (void)area;
@@ -224,6 +452,7 @@ CloudToMeshResult cloud_to_mesh(const io::PointCloud& cloud, const CloudToMeshOp
       const int largest = static_cast<int>(std::max_element(count.begin(), count.end()) - count.begin());
       std::vector<bool> drop(cluster.size());
       for (std::size_t i = 0; i < cluster.size(); ++i) drop[i] = cluster[i] != largest;
+      removed["small_component_triangles"] = std::count(drop.begin(), drop.end(), true);
       poisson->RemoveTrianglesByMask(drop);
       poisson->RemoveUnreferencedVertices();
     }
@@ -257,12 +486,14 @@ CloudToMeshResult cloud_to_mesh(const io::PointCloud& cloud, const CloudToMeshOp
   r["vertex_manifold"] = topo.vertex_manifold;
   r["watertight"] = topo.watertight;
   r["area_m2"] = area;
-  r["points"] = {{"input", n_input}, {"downsampled", n_down}, {"cropped", n_crop}};
+  r["points"] = points;
   r["poisson_vertices"] = n_poisson;
   r["camera_m"] = {camera.x(), camera.y(), camera.z()};
   r["options"] = {{"voxel_m", o.voxel_m}, {"knn", o.knn}, {"depth", o.depth}, {"density_quantile", o.density_quantile},
+                  {"cluster_eps_m", o.cluster_eps_m}, {"cluster_min_points", o.cluster_min_points},
                   {"auto_crop", o.auto_crop && !(o.crop_min && o.crop_max)}};
   r["stages"] = stages;
+  r["cleanup_removed"] = removed;
   r["seconds"] = since(t_all);
   return result;
 }
