@@ -1,5 +1,5 @@
-// cloud2mesh: a surface mesh of the phantom from a stereo point cloud (crop, downsample,
-// normals toward the camera, screened Poisson, density pruning, manifold clean-up).
+// cloud2mesh: a surface mesh of the phantom from a stereo point cloud (PCL: downsample, crop,
+// normals toward the camera; Open3D: screened Poisson, density pruning, manifold clean-up).
 #include "core/atomic_output.h"
 #include "core/command.h"
 #include "core/errors.h"
@@ -23,9 +23,10 @@ Eigen::Vector3d vec3(const std::vector<double>& v, const std::string& what) {
 
 int main(int argc, char** argv) {
   Command cmd("cloud2mesh",
-              "Surface mesh of the phantom from a stereo point cloud: crop (box, or automatic table removal), "
-              "voxel downsample, kNN normals toward the camera, screened Poisson, density pruning, manifold clean-up, "
-              "largest component. The mesh is manifold with boundary, not watertight.");
+              "Surface mesh of the phantom from a stereo point cloud. PCL: voxel grid, crop (box, or automatic table "
+              "removal: RANSAC plane, largest DBSCAN-style cluster), kNN normals toward the camera. Open3D: screened "
+              "Poisson, density pruning, manifold clean-up, largest component. The mesh is manifold with boundary, "
+              "not watertight; the same cloud and options give the same mesh.");
   auto& cli = cmd.cli();
   std::string input, report_path, crop_json;
   std::vector<double> crop, camera;

@@ -13,6 +13,22 @@ assert r["boundary_loops"] >= 1 and r["vertices"] > 1000
 head = open(sys.argv[2], "rb").read(600).split(b"end_header")[0].decode()
 assert "element vertex %d" % r["vertices"] in head and "property float nx" in head and "element face" in head, head
 PY
+# The same cloud gives the same mesh, byte for byte apart from the provenance comment, with a core
+# busy too (every OpenMP region runs on one thread).
+yes > /dev/null &
+BUSY=$!
+"$C" "$WORK/cloud.pcd" -o "$WORK/mesh-again.ply" --depth 8 -q
+kill "$BUSY"; wait "$BUSY" 2>/dev/null
+/usr/bin/python3 - "$WORK/mesh.ply" "$WORK/mesh-again.ply" <<'PY' && pass || fail "same mesh twice"
+import sys
+def body(path):
+    data = open(path, "rb").read()
+    head, rest = data.split(b"end_header\n", 1)
+    return [l for l in head.split(b"\n") if not l.startswith(b"comment")], rest
+a, b = body(sys.argv[1]), body(sys.argv[2])
+assert a == b, "the meshes differ"
+assert len(a[1]) > 10000
+PY
 # A PLY cloud and an explicit crop box give a mesh too.
 "$BIN/phantom-sim" cloud -o "$WORK/cloud.ply" --width 320 --height 240 -q
 "$C" "$WORK/cloud.ply" -o "$WORK/mesh2.ply" --depth 8 --crop -0.16,0.005,-0.176,0.16,0.2,0.176 -q && pass || fail "crop box"
