@@ -249,8 +249,83 @@ __attribute__((target("avx2"))) void insert_nearest_avx2(const Context& c, const
   else insert_nearest_body<kMode, false, true>(c, f, m, slab);
 }
 
+// Nearest-neighbour insertion as PLUS's optimised paths place a pixel (Optimization PARTIAL
+// and FULL); the voxel updates are those of insert_nearest_body, pixel by pixel in row order.
+//  - PARTIAL: doubles summed per row as (m3 + y m1) + x m0, PLUS's fast rounding;
+//  - FULL: the index matrix rounded to 14-bit fixed point (to nearest, ties to even), the
+//    position of pixel (x, y) the integer t + y Y + x X, and its voxel floor(p / 2^14 + 1/2).
+// Integer sums wrap as 32-bit two's complement (computed unsigned, no overflow in C++).
+inline std::int32_t to_fixed14(double v) { return static_cast<std::int32_t>(std::nearbyint(v * 16384.0)); }
+inline std::int32_t wrap_add(std::int32_t a, std::int32_t b) {
+  return static_cast<std::int32_t>(static_cast<std::uint32_t>(a) + static_cast<std::uint32_t>(b));
+}
+inline std::int32_t wrap_mul(int a, std::int32_t b) {
+  return static_cast<std::int32_t>(static_cast<std::uint32_t>(a) * static_cast<std::uint32_t>(b));
+}
+
+template <Compounding kMode>
+void insert_nearest_optimised(const Context& c, const FrameToInsert& f, const Eigen::Matrix4d& m, Slab slab) {
+  Volume& v = *c.v;
+  const int nx = v.size[0], ny = v.size[1], nz = v.size[2];
+  const std::size_t sy = static_cast<std::size_t>(nx), sz = static_cast<std::size_t>(nx) * ny;
+  std::uint8_t* out = v.voxels.data();
+  std::uint16_t* acc = v.accumulation.data();
+  const bool full = c.o->arithmetic == PlusArithmetic::kFull;
+  std::int32_t fx[3], fy[3], ft[3];
+  for (int k = 0; k < 3; ++k) {
+    fx[k] = to_fixed14(m(k, 0));
+    fy[k] = to_fixed14(m(k, 1));
+    ft[k] = to_fixed14(m(k, 3));
+  }
+  constexpr std::size_t kNone = ~std::size_t{0};
+  for (int y = c.clip_y0; y <= c.clip_y1; ++y) {
+    const std::uint8_t* row = f.pixels + static_cast<std::size_t>(y) * c.width;
+    std::int32_t rf[3];
+    double rd[3];
+    for (int k = 0; k < 3; ++k) {
+      rf[k] = wrap_add(ft[k], wrap_mul(y, fy[k]));
+      rd[k] = m(k, 3) + y * m(k, 1);
+    }
+    std::size_t cur = kNone;
+    int o = 0, a = 0;
+    for (int x = c.clip_x0; x <= c.clip_x1; ++x) {
+      if (c.fan && !in_fan(c, x, y)) continue;
+      if (c.mask && !c.mask[static_cast<std::size_t>(y) * c.width + x]) continue;
+      if (c.reject && row[x] < c.reject_threshold) continue;
+      int i[3];
+      for (int k = 0; k < 3; ++k)
+        i[k] = full ? static_cast<int>(wrap_add(wrap_add(rf[k], wrap_mul(x, fx[k])), 8192) >> 14)
+                    : fast_round(rd[k] + x * m(k, 0));
+      if ((i[0] | (nx - 1 - i[0]) | i[1] | (ny - 1 - i[1]) | i[2] | (nz - 1 - i[2])) < 0) continue;
+      if (i[2] < slab.z0 || i[2] >= slab.z1) continue;
+      const std::size_t idx = static_cast<std::size_t>(i[0]) + i[1] * sy + i[2] * sz;
+      if (idx != cur) {
+        if (cur != kNone) {
+          out[cur] = static_cast<std::uint8_t>(o);
+          acc[cur] = static_cast<std::uint16_t>(a);
+        }
+        cur = idx;
+        o = out[idx];
+        a = acc[idx];
+      }
+      paste_pixel<kMode>(row[x], o, a);
+    }
+    if (cur != kNone) {
+      out[cur] = static_cast<std::uint8_t>(o);
+      acc[cur] = static_cast<std::uint16_t>(a);
+    }
+  }
+}
+
 void insert_nearest(const Context& c, const FrameToInsert& f, const Eigen::Matrix4d& m, Slab slab) {
   const bool checks = c.fan || c.mask || c.reject;
+  if (c.o->arithmetic != PlusArithmetic::kNone) {
+    switch (c.o->compounding) {
+      case Compounding::kMean: return insert_nearest_optimised<Compounding::kMean>(c, f, m, slab);
+      case Compounding::kMaximum: return insert_nearest_optimised<Compounding::kMaximum>(c, f, m, slab);
+      case Compounding::kLatest: return insert_nearest_optimised<Compounding::kLatest>(c, f, m, slab);
+    }
+  }
   if (use_avx2()) {
     switch (c.o->compounding) {
       case Compounding::kMean: return insert_nearest_avx2<Compounding::kMean>(c, f, m, slab, checks);
@@ -325,8 +400,11 @@ __attribute__((always_inline)) inline void insert_linear_body(const Context& c, 
   const double m20 = m(2, 0), m21 = m(2, 1), m23 = m(2, 3);
   const bool whole = slab.z0 == 0 && slab.z1 == nz;
   constexpr std::size_t kNone = ~std::size_t{0};
+  // PLUS's PARTIAL optimisation sums the position per row: (m3 + y m1) + x m0.
+  const bool partial = c.o->arithmetic == PlusArithmetic::kPartial;
   for (int y = c.clip_y0; y <= c.clip_y1; ++y) {
     const double by0 = m01 * y, by1 = m11 * y, by2 = m21 * y;
+    const double rb0 = m03 + by0, rb1 = m13 + by1, rb2 = m23 + by2;
     int lo = c.clip_x0, hi = c.clip_x1;
     if (!whole) column_range(m20, by2 + m23, slab.z0 - 1, slab.z1, c.clip_x0, c.clip_x1, &lo, &hi);
     const std::uint8_t* row = f.pixels + static_cast<std::size_t>(y) * c.width;
@@ -352,9 +430,9 @@ __attribute__((always_inline)) inline void insert_linear_body(const Context& c, 
         if (c.reject && row[x] < c.reject_threshold) continue;
       }
       const int in = row[x];
-      const double px = (m00 * x + by0) + m03;
-      const double py = (m10 * x + by1) + m13;
-      const double pz = (m20 * x + by2) + m23;
+      const double px = partial ? rb0 + m00 * x : (m00 * x + by0) + m03;
+      const double py = partial ? rb1 + m10 * x : (m10 * x + by1) + m13;
+      const double pz = partial ? rb2 + m20 * x : (m20 * x + by2) + m23;
       const int x0 = fast_floor(px), y0 = fast_floor(py), z0 = fast_floor(pz);
       const double fx = px - x0, fy = py - y0, fz = pz - z0;
       const int ex = fx != 0, ey = fy != 0, ez = fz != 0;
@@ -461,7 +539,11 @@ Volume output_geometry(const std::vector<FrameToInsert>& frames, int width, int 
     min_x = std::max<double>(min_x, o.clip.x);
     max_x = std::min<double>(max_x, o.clip.x + o.clip.width);
     min_y = std::max<double>(min_y, o.clip.y);
-    max_y = std::min<double>(max_y, o.clip.y + o.clip.height);
+    // PLUS's far row is the clip rectangle's y + height, also when that is one past the image:
+    // its spine reference (clip 0,0,820,616 on 820x616 frames) has 105 slices, 104 with the
+    // row clamped to the image (the N-wire reference's clip lies inside its frames).
+    max_y = o.extent_rule == ExtentRule::kPlus ? double(o.clip.y + o.clip.height)
+                                               : std::min<double>(max_y, o.clip.y + o.clip.height);
   }
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::max());
   Eigen::Vector3d hi = -lo;
@@ -478,7 +560,7 @@ Volume output_geometry(const std::vector<FrameToInsert>& frames, int width, int 
     const double cells = (hi[k] - lo[k]) / v.spacing[k];
     // PLUS's reference volumes truncate the span (extent [0, int(span / spacing)]); the
     // alternative rounds up so that the far corners stay inside.
-    const int last = o.extent_rule == ExtentRule::kTruncate ? static_cast<int>(cells) : static_cast<int>(std::ceil(cells));
+    const int last = o.extent_rule == ExtentRule::kCeil ? static_cast<int>(std::ceil(cells)) : static_cast<int>(cells);
     v.size[static_cast<std::size_t>(k)] = last + 1;
   }
   const double n = static_cast<double>(v.size[0]) * v.size[1] * v.size[2];
@@ -490,6 +572,8 @@ Volume output_geometry(const std::vector<FrameToInsert>& frames, int width, int 
 
 void insert_frames(Volume* v, const std::vector<FrameToInsert>& frames, int width, int height, const CompoundOptions& o,
                    const std::function<void(std::size_t)>& progress) {
+  if (o.interpolation == Interpolation::kLinear && o.arithmetic == PlusArithmetic::kFull)
+    throw RuntimeFailure("linear interpolation with PLUS's FULL optimisation (its fixed-point splat) is not reproduced");
   if (v->voxels.empty()) {
     v->voxels.assign(v->count(), 0);
     v->accumulation.assign(v->count(), 0);

@@ -12,7 +12,12 @@
 //    level at every insertion; MAXIMUM and LATEST as PLUS (linear: only weights >= 1/8).
 //  - the output extent is the bounding box of the clipped frame corners, int((max-min)/spacing)
 //    + 1 voxels (as PLUS's reference volumes; ExtentRule::kCeil keeps the far corners), origin at
-//    the minimum corner.
+//    the minimum corner. ExtentRule::kPlus is PLUS's own corner set: the far row of a clip
+//    rectangle is y + height even where that is one row below the image (PLUS's spine
+//    reference, 105 slices; clamping it gives 104).
+//  - PlusArithmetic follows PLUS's Optimization setting: NONE (unoptimised path, the default),
+//    PARTIAL (the same doubles summed per row, (m3 + y m1) + x m0) or FULL (nearest only: the
+//    index matrix in 14-bit fixed point, positions summed in integers, round = floor(p + 1/2)).
 // Threads split the volume into slabs along z and each thread inserts every frame in order
 // into its own slab only, so any number of threads gives exactly the single-thread volume.
 #include <Eigen/Core>
@@ -30,7 +35,8 @@ namespace robus::volume {
 
 enum class Interpolation { kNearest, kLinear };
 enum class Compounding { kMean, kMaximum, kLatest };
-enum class ExtentRule { kTruncate, kCeil };
+enum class ExtentRule { kTruncate, kCeil, kPlus };
+enum class PlusArithmetic { kNone, kPartial, kFull };
 
 struct ClipRectangle {
   int x = 0, y = 0, width = 0, height = 0;  // pixels; disabled when width or height is 0
@@ -55,6 +61,7 @@ struct CompoundOptions {
   std::optional<Eigen::Vector3d> origin_mm;
   std::optional<std::array<int, 3>> size;
   ExtentRule extent_rule = ExtentRule::kTruncate;
+  PlusArithmetic arithmetic = PlusArithmetic::kNone;
   // Pixels darker than this are not inserted (PLUS PixelRejectionThreshold); off by default.
   double pixel_rejection_threshold = -std::numeric_limits<double>::infinity();
   // Per-pixel mask (height x width, non-zero = insert), e.g. the probe's footprint; empty = all.

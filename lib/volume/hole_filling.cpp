@@ -124,4 +124,163 @@ HoleFillingResult fill_holes(Volume* v, const HoleFillingOptions& o) {
   return r;
 }
 
+namespace {
+
+// PLUS's 13 stick directions, in its order (ties between equal scores are summed in this order).
+constexpr int kPlusSticks[13][3] = {{1, 0, 0}, {0, 1, 0},  {0, 0, 1},  {1, 1, 0},  {1, 0, 1},  {0, 1, 1},  {1, -1, 0},
+                                    {1, 0, -1}, {0, 1, -1}, {1, 1, 1}, {-1, 1, 1}, {1, -1, 1}, {-1, -1, 1}};
+
+struct PlusKernelWeights {
+  std::vector<float> w;  // size^3, x fastest
+};
+
+PlusKernelWeights plus_weights(const PlusHoleKernel& k) {
+  PlusKernelWeights out;
+  const int n = k.size;
+  out.w.assign(static_cast<std::size_t>(n) * n * n, 0.0f);
+  const float range = static_cast<float>((n - 1) / 2.0);
+  if (k.type == PlusHoleKernel::Type::kDistanceWeightInverse) {
+    std::size_t i = 0;
+    for (int z = 0; z < n; ++z)
+      for (int y = 0; y < n; ++y)
+        for (int x = 0; x < n; ++x, ++i) {
+          const float dx = x - range, dy = y - range, dz = z - range;
+          const float d = std::sqrt(dx * dx + dy * dy + dz * dz);
+          out.w[i] = d != 0.0f ? std::fabs(1.0f / d) : 0.0f;
+        }
+  } else if (k.type == PlusHoleKernel::Type::kGaussian || k.type == PlusHoleKernel::Type::kGaussianAccumulation) {
+    // Single-precision constants as PLUS keeps them; the exponent in double.
+    const float divisor = static_cast<float>(k.stdev * k.stdev * 2.0);
+    const float norm = static_cast<float>(std::pow(2 * 3.1415926535897932384626433832795, 1.5) * std::pow(k.stdev, 3));
+    std::size_t i = 0;
+    for (int z = 0; z < n; ++z)
+      for (int y = 0; y < n; ++y)
+        for (int x = 0; x < n; ++x, ++i) {
+          const double e = -(std::pow(double(x) - range, 2) / divisor + std::pow(double(y) - range, 2) / divisor +
+                             std::pow(double(z) - range, 2) / divisor);
+          out.w[i] = static_cast<float>((1.0f / norm) * std::exp(e));
+        }
+  }
+  return out;
+}
+
+}  // namespace
+
+HoleFillingResult fill_holes_plus(Volume* v, const std::vector<PlusHoleKernel>& kernels, int threads) {
+  HoleFillingResult r;
+  const int nx = v->size[0], ny = v->size[1], nz = v->size[2];
+  const std::size_t sy = static_cast<std::size_t>(nx), sz = static_cast<std::size_t>(nx) * ny;
+  const std::vector<std::uint8_t> src = v->voxels;
+  const std::vector<std::uint16_t> acc = v->accumulation;
+  for (auto a : acc) r.holes_before += a == 0;
+  std::vector<PlusKernelWeights> weights;
+  for (const auto& k : kernels) weights.push_back(plus_weights(k));
+  auto inside = [&](int x, int y, int z) { return x >= 0 && y >= 0 && z >= 0 && x < nx && y < ny && z < nz; };
+  auto at = [&](int x, int y, int z) { return static_cast<std::size_t>(x) + y * sy + z * sz; };
+
+  auto stick = [&](const PlusHoleKernel& k, int x, int y, int z, std::uint8_t* value) {
+    const int limit = k.stick_length_limit;
+    std::uint8_t values[13];
+    double score[13];
+    for (int s = 0; s < 13; ++s) {
+      score[s] = 0.0;
+      const int* d = kPlusSticks[s];
+      int f = 0, b = 0;
+      for (int j = 1; j + 1 <= limit; ++j) {
+        const int px = x + j * d[0], py = y + j * d[1], pz = z + j * d[2];
+        if (!inside(px, py, pz)) break;
+        if (acc[at(px, py, pz)]) { f = j; break; }
+      }
+      if (!f) continue;
+      for (int j = 1; j + f + 1 <= limit; ++j) {
+        const int px = x - j * d[0], py = y - j * d[1], pz = z - j * d[2];
+        if (!inside(px, py, pz)) break;
+        if (acc[at(px, py, pz)]) { b = j; break; }
+      }
+      if (!b) continue;
+      const double total = f + b + 1;
+      const double wf = (b + 1) / total, wb = 1.0 - wf;
+      values[s] = static_cast<std::uint8_t>(wb * src[at(x - b * d[0], y - b * d[1], z - b * d[2])] +
+                                            wf * src[at(x + f * d[0], y + f * d[1], z + f * d[2])]);
+      score[s] = 1.0 / (total * std::sqrt(double(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])));
+    }
+    int used = 0;
+    double sum = 0, sum_w = 0;
+    while (used < k.number_of_sticks_to_use) {
+      double best = 0;
+      for (double sc : score) best = std::max(best, sc);
+      if (best == 0) break;
+      for (int s = 0; s < 13; ++s)
+        if (score[s] == best) {
+          sum += values[s] * score[s];
+          sum_w += score[s];
+          ++used;
+          score[s] = 0;
+        }
+    }
+    if (sum_w == 0) return false;
+    *value = static_cast<std::uint8_t>(sum / sum_w);
+    return true;
+  };
+
+  auto cube = [&](const PlusHoleKernel& k, const PlusKernelWeights& kw, int x, int y, int z, std::uint8_t* value) {
+    const int n = k.size, half = (n - 1) / 2;
+    const double cells = double(n) * n * n;
+    if (k.type == PlusHoleKernel::Type::kNearestNeighbor) {
+      double sum = 0;
+      int known = 0;
+      for (int h = 1; h <= half && !known; ++h)
+        for (int px = x - h; px <= x + h; ++px)
+          for (int py = y - h; py <= y + h; ++py)
+            for (int pz = z - h; pz <= z + h; ++pz)
+              if (inside(px, py, pz) && acc[at(px, py, pz)]) {
+                sum += src[at(px, py, pz)];
+                ++known;
+              }
+      if (!known || !(known / cells > k.minimum_known_ratio)) return false;
+      *value = static_cast<std::uint8_t>(sum / known);
+      return true;
+    }
+    // PLUS sums x outermost, z innermost.
+    double sum = 0, sum_w = 0;
+    int known = 0;
+    for (int px = x - half; px <= x + half; ++px)
+      for (int py = y - half; py <= y + half; ++py)
+        for (int pz = z - half; pz <= z + half; ++pz) {
+          if (!inside(px, py, pz)) continue;
+          const std::uint16_t a = acc[at(px, py, pz)];
+          if (!a) continue;
+          const std::size_t ki = static_cast<std::size_t>(n) * n * (pz - z + half) + static_cast<std::size_t>(n) * (py - y + half) + (px - x + half);
+          const double w = k.type == PlusHoleKernel::Type::kGaussianAccumulation ? a * double(kw.w[ki]) : double(kw.w[ki]);
+          sum += src[at(px, py, pz)] * w;
+          sum_w += w;
+          ++known;
+        }
+    if (sum_w == 0 || !(known / cells > k.minimum_known_ratio)) return false;
+    *value = static_cast<std::uint8_t>(sum / sum_w);
+    return true;
+  };
+
+  std::vector<std::size_t> filled_per_slab(static_cast<std::size_t>(nz), 0);
+  parallel_parts(static_cast<std::size_t>(nz), std::max(1, threads), [&](std::size_t z_begin, std::size_t z_end, int) {
+    for (int z = static_cast<int>(z_begin); z < static_cast<int>(z_end); ++z)
+      for (int y = 0; y < ny; ++y)
+        for (int x = 0; x < nx; ++x) {
+          const std::size_t idx = at(x, y, z);
+          if (acc[idx]) continue;
+          std::uint8_t value = 0;
+          bool ok = false;
+          for (std::size_t ki = 0; ki < kernels.size() && !ok; ++ki)
+            ok = kernels[ki].type == PlusHoleKernel::Type::kStick ? stick(kernels[ki], x, y, z, &value)
+                                                                   : cube(kernels[ki], weights[ki], x, y, z, &value);
+          if (!ok) continue;
+          v->voxels[idx] = value;
+          v->accumulation[idx] = 1;
+          ++filled_per_slab[static_cast<std::size_t>(z)];
+        }
+  });
+  for (auto n : filled_per_slab) r.holes_filled += n;
+  return r;
+}
+
 }  // namespace robus::volume

@@ -1,6 +1,7 @@
 #include "volume/plus_config.h"
 
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <sstream>
 
@@ -245,6 +246,16 @@ PlusConfig read_plus_config(const std::string& path) {
     } else if (auto c2 = word("Compounding"); c2 && *c2 == "OFF") {
       r.compounding = "LATEST";
     }
+    r.line = vr->line;
+    if (auto v = word("Optimization")) {
+      if (*v != "NONE" && *v != "PARTIAL" && *v != "FULL") bad("Optimization", *v, "NONE, PARTIAL, FULL");
+      r.optimization = *v;
+      r.optimization_given = true;
+    }
+    if (auto v = word("EnableFanAnglesAutoDetect")) {
+      if (*v != "TRUE" && *v != "FALSE") bad("EnableFanAnglesAutoDetect", *v, "TRUE, FALSE");
+      r.fan_angles_auto_detect = *v == "TRUE";
+    }
     if (auto v = word("FillHoles")) {
       if (*v != "ON" && *v != "OFF") bad("FillHoles", *v, "ON, OFF");
       r.fill_holes = *v == "ON";
@@ -259,6 +270,12 @@ PlusConfig read_plus_config(const std::string& path) {
         const auto* type = k->attribute("Type");
         if (!type) throw InputError(path, "line " + std::to_string(k->line) + ": <HoleFillingElement> needs Type");
         kernel.type = *type;
+        for (auto& ch : kernel.type) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+        kernel.line = k->line;
+        if (kernel.type != "STICK" && kernel.type != "GAUSSIAN" && kernel.type != "GAUSSIAN_ACCUMULATION" &&
+            kernel.type != "NEAREST_NEIGHBOR" && kernel.type != "DISTANCE_WEIGHT_INVERSE")
+          throw InputError(path, "line " + std::to_string(k->line) + ": <HoleFillingElement> Type=\"" + *type +
+                                     "\" is not one of STICK, GAUSSIAN, GAUSSIAN_ACCUMULATION, NEAREST_NEIGHBOR, DISTANCE_WEIGHT_INVERSE");
         auto num = [&](const char* key, double* out) {
           if (const auto* a = k->attribute(key)) *out = numbers(path, *k, key, *a, 1)[0];
         };

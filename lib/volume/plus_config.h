@@ -27,6 +27,7 @@ std::unique_ptr<XmlElement> parse_xml(const std::string& text, const std::string
 
 struct PlusHoleFillingKernel {
   std::string type;                 // STICK, GAUSSIAN, GAUSSIAN_ACCUMULATION, DISTANCE_WEIGHT_INVERSE, NEAREST_NEIGHBOR
+  int line = 0;
   int size = 3;                     // cube side (voxels) of neighbourhood kernels
   double stdev = 0.6667;            // Gaussian sigma (voxels)
   double minimum_known_ratio = 0.5; // share of known voxels a neighbourhood kernel needs
@@ -45,6 +46,10 @@ struct PlusVolumeReconstruction {
   std::optional<double> fan_radius_start_pixel, fan_radius_stop_pixel;
   std::optional<std::string> interpolation;  // LINEAR or NEAREST_NEIGHBOR
   std::optional<std::string> compounding;    // MEAN, MAXIMUM, LATEST
+  std::string optimization = "FULL";         // NONE, PARTIAL, FULL (PLUS's default when absent)
+  bool optimization_given = false;
+  bool fan_angles_auto_detect = false;       // EnableFanAnglesAutoDetect
+  int line = 0;                              // of the <VolumeReconstruction> element
   std::optional<bool> fill_holes;
   std::optional<int> number_of_threads;
   std::optional<double> pixel_rejection_threshold;

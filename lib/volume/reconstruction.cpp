@@ -63,6 +63,7 @@ ReconstructionResult reconstruct(const ReconstructionRequest& req,
   if (tracked.size() == 0) throw InputError(req.input, "no frames");
   CompoundOptions& o = res.options;
   HoleFillingOptions hole;
+  std::vector<PlusHoleKernel> plus_kernels;  // a PLUS configuration's hole filling, PLUS's rules
   bool fill = false;
   int skip = 1;
   std::string image_frame = "Image", reference_frame;
@@ -77,6 +78,19 @@ ReconstructionResult reconstruct(const ReconstructionRequest& req,
     const auto& r = *cfg.reconstruction;
     image_frame = r.image_frame;
     reference_frame = r.reference_frame;
+    const std::string at = "line " + std::to_string(r.line) + ": <VolumeReconstruction> ";
+    // PLUS's arithmetic and its own extent corners, so that the configuration gives PLUS's volume.
+    o.extent_rule = ExtentRule::kPlus;
+    o.arithmetic = r.optimization == "NONE" ? PlusArithmetic::kNone
+                   : r.optimization == "PARTIAL" ? PlusArithmetic::kPartial : PlusArithmetic::kFull;
+    if (r.fan_angles_auto_detect)
+      throw InputError(req.plus_config, at + "EnableFanAnglesAutoDetect=\"TRUE\": PLUS's per-frame fan detection is not "
+                                              "reproduced by robus (give FanAnglesDeg, or use --mask auto)");
+    if (r.fan_angles_deg && o.arithmetic != PlusArithmetic::kNone)
+      throw InputError(req.plus_config, at + "FanAnglesDeg with Optimization=\"" + r.optimization +
+                                              "\"" + (r.optimization_given ? "" : " (PLUS's default)") +
+                                              ": PLUS's optimised fan clipping (per-row limits) is not reproduced by robus; set "
+                                              "Optimization=\"NONE\"");
     if (r.output_spacing) o.spacing_mm = *r.output_spacing;
     if (r.output_origin && r.output_extent) {
       const auto& e = *r.output_extent;
@@ -103,19 +117,22 @@ ReconstructionResult reconstruct(const ReconstructionRequest& req,
     skip = r.skip_interval;
     if (fill) {
       if (r.hole_filling.empty()) throw InputError(req.plus_config, "FillHoles=\"ON\" needs a <HoleFilling> element with kernels");
-      const auto& k = r.hole_filling.front();
-      if (r.hole_filling.size() > 1) log::warn(req.plus_config, ": robus applies the first hole-filling kernel (", k.type, ") only");
-      if (k.type == "STICK") {
-        hole.kernel = HoleKernel::kStick;
-        hole.stick_length_limit = k.stick_length_limit;
-        hole.number_of_sticks_to_use = k.number_of_sticks_to_use;
-      } else if (k.type == "GAUSSIAN" || k.type == "GAUSSIAN_ACCUMULATION") {
-        hole.kernel = HoleKernel::kGaussian;
-        hole.size = k.size;
-        hole.stdev = k.stdev;
-        hole.minimum_known_ratio = k.minimum_known_ratio;
-      } else {
-        throw InputError(req.plus_config, "hole-filling kernel " + k.type + " is not supported (STICK, GAUSSIAN)");
+      for (const auto& k : r.hole_filling) {
+        PlusHoleKernel p;
+        p.type = k.type == "STICK" ? PlusHoleKernel::Type::kStick
+                 : k.type == "GAUSSIAN" ? PlusHoleKernel::Type::kGaussian
+                 : k.type == "GAUSSIAN_ACCUMULATION" ? PlusHoleKernel::Type::kGaussianAccumulation
+                 : k.type == "NEAREST_NEIGHBOR" ? PlusHoleKernel::Type::kNearestNeighbor
+                                                : PlusHoleKernel::Type::kDistanceWeightInverse;
+        if (p.type != PlusHoleKernel::Type::kStick && (k.size < 1 || k.size % 2 == 0))
+          throw InputError(req.plus_config, "line " + std::to_string(k.line) + ": <HoleFillingElement> Size=\"" +
+                                                std::to_string(k.size) + "\" must be odd and positive");
+        p.size = k.size;
+        p.stdev = static_cast<float>(k.stdev);
+        p.minimum_known_ratio = static_cast<float>(k.minimum_known_ratio);
+        p.stick_length_limit = k.stick_length_limit;
+        p.number_of_sticks_to_use = k.number_of_sticks_to_use;
+        plus_kernels.push_back(p);
       }
     }
   }
@@ -129,7 +146,14 @@ ReconstructionResult reconstruct(const ReconstructionRequest& req,
   if (req.compounding) o.compounding = *req.compounding;
   if (req.clip) o.clip = *req.clip;
   if (req.fill_holes) fill = *req.fill_holes;
-  if (req.hole_kernel) hole.kernel = *req.hole_kernel;
+  if (req.hole_kernel) {
+    hole.kernel = *req.hole_kernel;
+    plus_kernels.clear();  // robus's own kernel, as asked
+  }
+  if (o.interpolation == Interpolation::kLinear && o.arithmetic == PlusArithmetic::kFull)
+    throw InputError(req.plus_config, "Optimization=\"FULL\" (PLUS's default when the attribute is absent) with linear "
+                                      "interpolation: PLUS's fixed-point trilinear splat is not reproduced by robus; set "
+                                      "Optimization=\"NONE\" or \"PARTIAL\" in <VolumeReconstruction>");
   if (req.image_frame) image_frame = *req.image_frame;
   if (req.reference_frame) reference_frame = *req.reference_frame;
   o.threads = req.threads;
@@ -216,7 +240,7 @@ ReconstructionResult reconstruct(const ReconstructionRequest& req,
   insert_frames(&res.volume, frames, tracked.width, tracked.height, o,
                 [&](std::size_t done) { if (progress) progress(done, total); });
   if (fill) {
-    const auto h = fill_holes(&res.volume, hole);
+    const auto h = plus_kernels.empty() ? fill_holes(&res.volume, hole) : fill_holes_plus(&res.volume, plus_kernels, req.threads);
     res.holes_filled = h.holes_filled;
     res.holes_were_filled = true;
   }

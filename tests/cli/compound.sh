@@ -107,6 +107,11 @@ open(f"{w}/broken.xml", "w").write(x.replace("</CoordinateDefinitions>", ""))
 open(f"{w}/mode.xml", "w").write(x.replace('CompoundingMode="MEAN"', 'CompoundingMode="MEDIAN"'))
 open(f"{w}/singular.xml", "w").write(re.sub(r'Matrix="-0.0094[^"]*"', 'Matrix="0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1"', x))
 open(f"{w}/norecon.xml", "w").write(re.sub(r"<VolumeReconstruction[^>]*/>", "", x))
+# PLUS configurations robus cannot reproduce exactly: LINEAR with the FULL optimisation (given,
+# or PLUS's default when absent) and an optimised fan clipping.
+open(f"{w}/linfull.xml", "w").write(x.replace('Optimization="NONE"', 'Optimization="FULL"'))
+open(f"{w}/lindefault.xml", "w").write(x.replace('Optimization="NONE" ', ''))
+open(f"{w}/fanpartial.xml", "w").write(x.replace('Optimization="NONE"', 'Optimization="PARTIAL" FanAnglesDeg="-30 30" FanOriginPixel="410 0"'))
 PY
 expect_exit 2 "$WORK/b1.mha" "no transform chain from Image to Reference" -- "$C" "$WORK/noref.mha" --plus-config "$CFG" -o "$WORK/b1.mha"
 expect_exit 2 "$WORK/b2.mha" "no transform chain from Image to Reference" -- "$C" "$CUT" -o "$WORK/b2.mha" --reference Reference
@@ -116,6 +121,9 @@ expect_exit 2 "$WORK/b5.mha" "broken.xml: line" -- "$C" "$CUT" --plus-config "$W
 expect_exit 2 "$WORK/b6.mha" "CompoundingMode=\"MEDIAN\" is not one of" -- "$C" "$CUT" --plus-config "$WORK/mode.xml" -o "$WORK/b6.mha"
 expect_exit 2 "$WORK/b7.mha" "singular.xml: line" -- "$C" "$CUT" --plus-config "$WORK/singular.xml" -o "$WORK/b7.mha"
 expect_exit 2 "$WORK/b8.mha" "no <VolumeReconstruction> element" -- "$C" "$CUT" --plus-config "$WORK/norecon.xml" -o "$WORK/b8.mha"
+expect_exit 2 "$WORK/b16.mha" "linfull.xml: Optimization=\"FULL\"" -- "$C" "$CUT" --plus-config "$WORK/linfull.xml" -o "$WORK/b16.mha"
+expect_exit 2 "$WORK/b17.mha" "lindefault.xml: Optimization=\"FULL\" (PLUS's default" -- "$C" "$CUT" --plus-config "$WORK/lindefault.xml" -o "$WORK/b17.mha"
+expect_exit 2 "$WORK/b18.mha" "fanpartial.xml: line" -- "$C" "$CUT" --plus-config "$WORK/fanpartial.xml" -o "$WORK/b18.mha"
 expect_exit 2 "$WORK/b9.mha" "absent.xml: cannot open" -- "$C" "$CUT" --plus-config "$WORK/absent.xml" -o "$WORK/b9.mha"
 expect_exit 2 "$WORK/b10.mha" "lies outside the 820x616 frames" -- "$C" "$CUT" --plus-config "$CFG" -o "$WORK/b10.mha" --clip 900,10,20,20
 expect_exit 2 "$WORK/b11.mha" "--clip: expected X,Y,W,H" -- "$C" "$CUT" --plus-config "$CFG" -o "$WORK/b11.mha" --clip 1,2,3
