@@ -64,6 +64,7 @@ ReconstructionResult reconstruct(const ReconstructionRequest& req,
   CompoundOptions& o = res.options;
   HoleFillingOptions hole;
   std::vector<PlusHoleKernel> plus_kernels;  // a PLUS configuration's hole filling, PLUS's rules
+  std::string optimization_where;            // where the configuration's Optimization comes from
   bool fill = false;
   int skip = 1;
   std::string image_frame = "Image", reference_frame;
@@ -81,6 +82,7 @@ ReconstructionResult reconstruct(const ReconstructionRequest& req,
     const std::string at = "line " + std::to_string(r.line) + ": <VolumeReconstruction> ";
     // PLUS's arithmetic and its own extent corners, so that the configuration gives PLUS's volume.
     o.extent_rule = ExtentRule::kPlus;
+    optimization_where = r.optimization_given ? at : at + "(no Optimization attribute: PLUS's default) ";
     o.arithmetic = r.optimization == "NONE" ? PlusArithmetic::kNone
                    : r.optimization == "PARTIAL" ? PlusArithmetic::kPartial : PlusArithmetic::kFull;
     if (r.fan_angles_auto_detect)
@@ -91,6 +93,10 @@ ReconstructionResult reconstruct(const ReconstructionRequest& req,
                                               "\"" + (r.optimization_given ? "" : " (PLUS's default)") +
                                               ": PLUS's optimised fan clipping (per-row limits) is not reproduced by robus; set "
                                               "Optimization=\"NONE\"");
+    if (r.number_of_threads.value_or(0) != 1)
+      log::warn(req.plus_config, ": ", at, "NumberOfThreads=", r.number_of_threads ? std::to_string(*r.number_of_threads) : std::string("(absent: all cores)"),
+                ": PLUS's threads split each frame's rows and paste them concurrently, so PLUS's own MEAN and LATEST volumes "
+                "then depend on its thread count and timing; robus gives PLUS's one-thread volume at any --threads");
     if (r.output_spacing) o.spacing_mm = *r.output_spacing;
     if (r.output_origin && r.output_extent) {
       const auto& e = *r.output_extent;
@@ -151,9 +157,9 @@ ReconstructionResult reconstruct(const ReconstructionRequest& req,
     plus_kernels.clear();  // robus's own kernel, as asked
   }
   if (o.interpolation == Interpolation::kLinear && o.arithmetic == PlusArithmetic::kFull)
-    throw InputError(req.plus_config, "Optimization=\"FULL\" (PLUS's default when the attribute is absent) with linear "
-                                      "interpolation: PLUS's fixed-point trilinear splat is not reproduced by robus; set "
-                                      "Optimization=\"NONE\" or \"PARTIAL\" in <VolumeReconstruction>");
+    throw InputError(req.plus_config, optimization_where + "Optimization=\"FULL\" with linear interpolation: PLUS's "
+                                      "fixed-point trilinear splat is not reproduced by robus; set Optimization=\"NONE\" or "
+                                      "\"PARTIAL\" in <VolumeReconstruction>");
   if (req.image_frame) image_frame = *req.image_frame;
   if (req.reference_frame) reference_frame = *req.reference_frame;
   o.threads = req.threads;

@@ -121,8 +121,8 @@ expect_exit 2 "$WORK/b5.mha" "broken.xml: line" -- "$C" "$CUT" --plus-config "$W
 expect_exit 2 "$WORK/b6.mha" "CompoundingMode=\"MEDIAN\" is not one of" -- "$C" "$CUT" --plus-config "$WORK/mode.xml" -o "$WORK/b6.mha"
 expect_exit 2 "$WORK/b7.mha" "singular.xml: line" -- "$C" "$CUT" --plus-config "$WORK/singular.xml" -o "$WORK/b7.mha"
 expect_exit 2 "$WORK/b8.mha" "no <VolumeReconstruction> element" -- "$C" "$CUT" --plus-config "$WORK/norecon.xml" -o "$WORK/b8.mha"
-expect_exit 2 "$WORK/b16.mha" "linfull.xml: Optimization=\"FULL\"" -- "$C" "$CUT" --plus-config "$WORK/linfull.xml" -o "$WORK/b16.mha"
-expect_exit 2 "$WORK/b17.mha" "lindefault.xml: Optimization=\"FULL\" (PLUS's default" -- "$C" "$CUT" --plus-config "$WORK/lindefault.xml" -o "$WORK/b17.mha"
+expect_exit 2 "$WORK/b16.mha" "linfull.xml: line 53: <VolumeReconstruction> Optimization=\"FULL\" with linear interpolation" -- "$C" "$CUT" --plus-config "$WORK/linfull.xml" -o "$WORK/b16.mha"
+expect_exit 2 "$WORK/b17.mha" "lindefault.xml: line 53: <VolumeReconstruction> (no Optimization attribute: PLUS's default) Optimization=\"FULL\"" -- "$C" "$CUT" --plus-config "$WORK/lindefault.xml" -o "$WORK/b17.mha"
 expect_exit 2 "$WORK/b18.mha" "fanpartial.xml: line" -- "$C" "$CUT" --plus-config "$WORK/fanpartial.xml" -o "$WORK/b18.mha"
 expect_exit 2 "$WORK/b9.mha" "absent.xml: cannot open" -- "$C" "$CUT" --plus-config "$WORK/absent.xml" -o "$WORK/b9.mha"
 expect_exit 2 "$WORK/b10.mha" "lies outside the 820x616 frames" -- "$C" "$CUT" --plus-config "$CFG" -o "$WORK/b10.mha" --clip 900,10,20,20
