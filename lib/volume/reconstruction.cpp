@@ -100,6 +100,13 @@ ReconstructionResult reconstruct(const ReconstructionRequest& req,
     if (r.output_spacing) o.spacing_mm = *r.output_spacing;
     if (r.output_origin && r.output_extent) {
       const auto& e = *r.output_extent;
+      if (e[0] || e[2] || e[4])
+        throw InputError(req.plus_config, at + "OutputExtent=\"" + std::to_string(e[0]) + " " + std::to_string(e[1]) + " " +
+                                              std::to_string(e[2]) + " " + std::to_string(e[3]) + " " + std::to_string(e[4]) + " " +
+                                              std::to_string(e[5]) + "\" does not start at 0: PLUS's paste paths do not all "
+                                              "offset positions by the extent's lower bounds (its optimised trilinear path "
+                                              "indexes from OutputOrigin), so robus does not reproduce it; give OutputOrigin at "
+                                              "the first voxel and OutputExtent from 0");
       o.origin_mm = Eigen::Vector3d((*r.output_origin)[0] + e[0] * o.spacing_mm[0],
                                     (*r.output_origin)[1] + e[2] * o.spacing_mm[1],
                                     (*r.output_origin)[2] + e[4] * o.spacing_mm[2]);

@@ -111,6 +111,7 @@ open(f"{w}/norecon.xml", "w").write(re.sub(r"<VolumeReconstruction[^>]*/>", "", 
 # or PLUS's default when absent) and an optimised fan clipping.
 open(f"{w}/linfull.xml", "w").write(x.replace('Optimization="NONE"', 'Optimization="FULL"'))
 open(f"{w}/lindefault.xml", "w").write(x.replace('Optimization="NONE" ', ''))
+open(f"{w}/extent.xml", "w").write(x.replace('OutputSpacing="0.5 0.5 0.5"', 'OutputSpacing="0.5 0.5 0.5" OutputOrigin="-30 -140 -60" OutputExtent="2 100 0 100 0 70"'))
 open(f"{w}/fanpartial.xml", "w").write(x.replace('Optimization="NONE"', 'Optimization="PARTIAL" FanAnglesDeg="-30 30" FanOriginPixel="410 0"'))
 PY
 expect_exit 2 "$WORK/b1.mha" "no transform chain from Image to Reference" -- "$C" "$WORK/noref.mha" --plus-config "$CFG" -o "$WORK/b1.mha"
@@ -124,6 +125,7 @@ expect_exit 2 "$WORK/b8.mha" "no <VolumeReconstruction> element" -- "$C" "$CUT" 
 expect_exit 2 "$WORK/b16.mha" "linfull.xml: line 53: <VolumeReconstruction> Optimization=\"FULL\" with linear interpolation" -- "$C" "$CUT" --plus-config "$WORK/linfull.xml" -o "$WORK/b16.mha"
 expect_exit 2 "$WORK/b17.mha" "lindefault.xml: line 53: <VolumeReconstruction> (no Optimization attribute: PLUS's default) Optimization=\"FULL\"" -- "$C" "$CUT" --plus-config "$WORK/lindefault.xml" -o "$WORK/b17.mha"
 expect_exit 2 "$WORK/b18.mha" "fanpartial.xml: line" -- "$C" "$CUT" --plus-config "$WORK/fanpartial.xml" -o "$WORK/b18.mha"
+expect_exit 2 "$WORK/b19.mha" "extent.xml: line 53: <VolumeReconstruction> OutputExtent=\"2 100 0 100 0 70\" does not start at 0" -- "$C" "$CUT" --plus-config "$WORK/extent.xml" -o "$WORK/b19.mha"
 expect_exit 2 "$WORK/b9.mha" "absent.xml: cannot open" -- "$C" "$CUT" --plus-config "$WORK/absent.xml" -o "$WORK/b9.mha"
 expect_exit 2 "$WORK/b10.mha" "lies outside the 820x616 frames" -- "$C" "$CUT" --plus-config "$CFG" -o "$WORK/b10.mha" --clip 900,10,20,20
 expect_exit 2 "$WORK/b11.mha" "--clip: expected X,Y,W,H" -- "$C" "$CUT" --plus-config "$CFG" -o "$WORK/b11.mha" --clip 1,2,3
