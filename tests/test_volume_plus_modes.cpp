@@ -187,3 +187,22 @@ TEST(VolumePlusModes, LinearWithFullOptimisationIsRefused) {
     EXPECT_NE(what.find("Optimization=\"FULL\""), std::string::npos) << what;
   }
 }
+
+// PLUS's optimised MAXIMUM and LATEST mark a voxel with one whole pixel (256), however many
+// pixels reached it; robus's own paths (and MEAN everywhere) add them up.
+TEST(VolumePlusModes, OptimisedMaximumMarksOneWholePixel) {
+  std::vector<std::uint8_t> px{10, 20, 30, 40};
+  std::vector<FrameToInsert> frames{{px.data(), Eigen::Matrix4d::Identity()}, {px.data() + 2, Eigen::Matrix4d::Identity()}};
+  CompoundOptions o;
+  o.spacing_mm = Eigen::Vector3d::Constant(4.0);  // both pixels of a frame in voxel 0
+  o.origin_mm = Eigen::Vector3d::Zero();
+  o.size = std::array<int, 3>{1, 1, 1};
+  o.compounding = Compounding::kMaximum;
+  for (auto arithmetic : {PlusArithmetic::kNone, PlusArithmetic::kPartial, PlusArithmetic::kFull}) {
+    o.arithmetic = arithmetic;
+    Volume v = output_geometry(frames, 2, 1, o);
+    insert_frames(&v, frames, 2, 1, o);
+    EXPECT_EQ(v.voxels[0], 40);
+    EXPECT_EQ(v.accumulation[0], arithmetic == PlusArithmetic::kNone ? 4 * 256 : 256);
+  }
+}

@@ -309,6 +309,9 @@ void insert_nearest_optimised(const Context& c, const FrameToInsert& f, const Ei
         a = acc[idx];
       }
       paste_pixel<kMode>(row[x], o, a);
+      // PLUS's optimised MAXIMUM and LATEST mark a voxel with one whole pixel, not a sum
+      // (GAUSSIAN_ACCUMULATION hole filling weighs by it).
+      if (kMode != Compounding::kMean) a = kWholePixel;
     }
     if (cur != kNone) {
       out[cur] = static_cast<std::uint8_t>(o);
