@@ -11,6 +11,7 @@
 #include "volume/compounding.h"
 #include "volume/hole_filling.h"
 #include "volume/reconstruction.h"
+#include "test_support.h"
 
 using namespace robus::volume;
 
@@ -121,10 +122,6 @@ TEST(VolumePlusModes, FixedPointPlacementDiffersFromDoublesAtTheRoundingEdge) {
       EXPECT_EQ(v.accumulation[1], 0);
     }
   }
-  o.interpolation = Interpolation::kLinear;
-  o.arithmetic = PlusArithmetic::kFull;
-  Volume v = output_geometry(frames, 2, 1, o);
-  EXPECT_THROW(insert_frames(&v, frames, 2, 1, o), robus::RuntimeFailure);
 }
 
 // PLUS's stick on frames 1.5 mm apart (two empty planes between 0.5 mm voxels): the plane one
@@ -172,19 +169,24 @@ TEST(VolumePlusModes, PlusStickRule) {
   EXPECT_EQ(nn.voxels[10 + 20 * (10 + 20 * 2)], 70);
 }
 
-// A PLUS configuration robus cannot reproduce exactly is refused, naming the file and option.
-TEST(VolumePlusModes, LinearWithFullOptimisationIsRefused) {
+// A PLUS configuration robus cannot reproduce exactly is refused, naming the file and option:
+// the spine configuration with a fan and its FULL optimisation (PLUS clips the fan per row there).
+TEST(VolumePlusModes, OptimisedFanClippingIsRefused) {
+  std::string x = robus::test::read_file(kPlus + "PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_NN_MEAN.xml");
+  const auto at = x.find("OutputSpacing=");
+  ASSERT_NE(at, std::string::npos);
+  x.insert(at, "FanAnglesDeg=\"-30 30\" FanOriginPixel=\"410 0\" ");
+  const std::string cfg = robus::test::write_file(robus::test::scratch_dir("plus_modes"), "fan.xml", x);
   ReconstructionRequest req;
   req.input = kPlus + "SpinePhantomFreehand.igs.mha";
-  req.plus_config = kPlus + "PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_NN_MEAN.xml";
-  req.interpolation = Interpolation::kLinear;
+  req.plus_config = cfg;
   try {
     reconstruct(req);
     FAIL() << "accepted";
   } catch (const robus::InputError& e) {
     const std::string what = e.what();
-    EXPECT_NE(what.find("PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_NN_MEAN.xml"), std::string::npos) << what;
-    EXPECT_NE(what.find("Optimization=\"FULL\""), std::string::npos) << what;
+    EXPECT_NE(what.find("fan.xml"), std::string::npos) << what;
+    EXPECT_NE(what.find("FanAnglesDeg with Optimization=\"FULL\""), std::string::npos) << what;
   }
 }
 
@@ -204,5 +206,53 @@ TEST(VolumePlusModes, OptimisedMaximumMarksOneWholePixel) {
     insert_frames(&v, frames, 2, 1, o);
     EXPECT_EQ(v.voxels[0], 40);
     EXPECT_EQ(v.accumulation[0], arithmetic == PlusArithmetic::kNone ? 4 * 256 : 256);
+  }
+}
+
+// LINEAR with FULL: PLUS's fixed-point splat. Three pixels (14, 209, 14) at 0.005 voxels from
+// voxel 0, into the same two voxels: in fixed point the fraction is 82/16384 and the weights,
+// the quotient and the accumulation are rounded to 1/16384, so the far voxel ends at 81 where
+// doubles give 80 (the near one, and both accumulations, agree).
+TEST(VolumePlusModes, FixedPointSplat) {
+  std::vector<std::uint8_t> px{14, 209, 14};
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m(0, 3) = 0.005;
+  std::vector<FrameToInsert> frames{{px.data(), m}, {px.data() + 1, m}, {px.data() + 2, m}};
+  CompoundOptions o;
+  o.spacing_mm = Eigen::Vector3d::Constant(1.0);
+  o.origin_mm = Eigen::Vector3d::Zero();
+  o.size = std::array<int, 3>{2, 1, 1};
+  o.interpolation = Interpolation::kLinear;
+  for (auto arithmetic : {PlusArithmetic::kNone, PlusArithmetic::kFull}) {
+    o.arithmetic = arithmetic;
+    Volume v = output_geometry(frames, 1, 1, o);
+    insert_frames(&v, frames, 1, 1, o);
+    EXPECT_EQ(v.voxels[0], 79);
+    EXPECT_EQ(v.voxels[1], arithmetic == PlusArithmetic::kFull ? 81 : 80);
+    EXPECT_EQ(v.accumulation[0], 765);
+    EXPECT_EQ(v.accumulation[1], 3);
+  }
+}
+
+// Every PLUS arithmetic gives the same volume at any number of threads (z slabs, each inserting
+// every frame in order), with PLUS's hole filling after it.
+TEST(VolumePlusModes, ThreadsGiveTheSameVolumeInEveryArithmetic) {
+  ReconstructionRequest req;
+  req.input = kPlus + "SpinePhantomFreehand.igs.mha";
+  req.plus_config = kPlus + "PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_NN_MEAN.xml";
+  const std::pair<Interpolation, Compounding> modes[] = {{Interpolation::kNearest, Compounding::kMaximum},
+                                                         {Interpolation::kLinear, Compounding::kMean}};
+  for (const auto& [interp, comp] : modes) {
+    {
+      req.interpolation = interp;
+      req.compounding = comp;
+      req.threads = 1;
+      const auto one = reconstruct(req);
+      req.threads = 3;
+      const auto three = reconstruct(req);
+      EXPECT_EQ(one.volume.voxels, three.volume.voxels) << interpolation_name(interp) << " " << compounding_name(comp);
+      EXPECT_EQ(one.volume.accumulation, three.volume.accumulation) << interpolation_name(interp) << " " << compounding_name(comp);
+      EXPECT_GT(one.voxels_filled, 400000u);
+    }
   }
 }

@@ -489,6 +489,80 @@ __attribute__((always_inline)) inline void insert_linear_body(const Context& c, 
   }
 }
 
+// Linear insertion as PLUS's FULL optimisation splats a pixel: every quantity in 14-bit fixed
+// point (integers i standing for i / 16384). The position is that of insert_nearest_optimised;
+// floor splits it into a voxel and a fraction f (the low 14 bits); the weights are products of
+// f and 1 - f, each product rounded to the nearest 1/16384; MEAN keeps r = acc / 256 and
+// a = w + r in fixed point, the new value is the fixed-point quotient (w in + r v) / a
+// (rounded to the nearest 1/16384, ties to even) rounded to a grey level, the accumulation
+// 256 a rounded (65535 at most); MAXIMUM and LATEST take a pixel whose weight is at least 1/8
+// and set the accumulation to 256 w. Corners are updated from the last to the first.
+template <Compounding kMode>
+void insert_linear_fixed(const Context& c, const FrameToInsert& f, const Eigen::Matrix4d& m, Slab slab) {
+  Volume& v = *c.v;
+  const int nx = v.size[0], ny = v.size[1], nz = v.size[2];
+  const std::size_t sy = static_cast<std::size_t>(nx), sz = static_cast<std::size_t>(nx) * ny;
+  std::uint8_t* out = v.voxels.data();
+  std::uint16_t* acc = v.accumulation.data();
+  constexpr std::int32_t kOne = 16384, kHalf = 8192;
+  constexpr std::int64_t kAccMaxFixed = std::int64_t{kAccumulationMax} << 14;
+  auto mul = [](std::int32_t a, std::int32_t b) { return (a * b + kHalf) >> 14; };  // |a|, |b| <= 1
+  auto round_fixed = [](std::int64_t q) { return static_cast<int>((q + kHalf) >> 14); };
+  std::int32_t fx[3], fy[3], ft[3];
+  for (int k = 0; k < 3; ++k) {
+    fx[k] = to_fixed14(m(k, 0));
+    fy[k] = to_fixed14(m(k, 1));
+    ft[k] = to_fixed14(m(k, 3));
+  }
+  for (int y = c.clip_y0; y <= c.clip_y1; ++y) {
+    const std::uint8_t* row = f.pixels + static_cast<std::size_t>(y) * c.width;
+    std::int32_t rf[3];
+    for (int k = 0; k < 3; ++k) rf[k] = wrap_add(ft[k], wrap_mul(y, fy[k]));
+    for (int x = c.clip_x0; x <= c.clip_x1; ++x) {
+      if (c.fan && !in_fan(c, x, y)) continue;
+      if (c.mask && !c.mask[static_cast<std::size_t>(y) * c.width + x]) continue;
+      if (c.reject && row[x] < c.reject_threshold) continue;
+      const int in = row[x];
+      int i0[3], e[3];
+      std::int32_t fr[3];
+      for (int k = 0; k < 3; ++k) {
+        const std::int32_t p = wrap_add(rf[k], wrap_mul(x, fx[k]));
+        i0[k] = p >> 14;
+        fr[k] = p - static_cast<std::int32_t>(static_cast<std::uint32_t>(i0[k]) << 14);
+        e[k] = fr[k] != 0;
+      }
+      if ((i0[0] | (nx - 1 - i0[0] - e[0]) | i0[1] | (ny - 1 - i0[1] - e[1]) | i0[2] | (nz - 1 - i0[2] - e[2])) < 0) continue;
+      if (i0[2] + e[2] < slab.z0 || i0[2] >= slab.z1) continue;
+      const std::int32_t rx = kOne - fr[0], ry = kOne - fr[1], rz = kOne - fr[2];
+      const std::int32_t ryrz = mul(ry, rz), ryfz = mul(ry, fr[2]), fyrz = mul(fr[1], rz), fyfz = mul(fr[1], fr[2]);
+      const std::int32_t w[8] = {mul(rx, ryrz),    mul(rx, ryfz),    mul(rx, fyrz),    mul(rx, fyfz),
+                                 mul(fr[0], ryrz), mul(fr[0], ryfz), mul(fr[0], fyrz), mul(fr[0], fyfz)};
+      for (int j = 7; j >= 0; --j) {
+        if (w[j] == 0) continue;
+        const int dx = j >> 2 & 1, dy = j >> 1 & 1, dz = j & 1;
+        const int cz = i0[2] + dz * e[2];
+        if (cz < slab.z0 || cz >= slab.z1) continue;
+        const std::size_t idx = static_cast<std::size_t>(i0[0] + dx * e[0]) + static_cast<std::size_t>(i0[1] + dy * e[1]) * sy +
+                                static_cast<std::size_t>(cz) * sz;
+        const std::int64_t a_old = acc[idx];
+        std::int64_t a = a_old << 14;
+        if (kMode == Compounding::kMean) {
+          const std::int64_t r = a_old * 64;  // acc / 256 in fixed point (exact)
+          const std::int64_t sum = w[j] + r;
+          const std::int64_t num = std::int64_t{w[j]} * in + r * out[idx];
+          const std::int64_t q = static_cast<std::int64_t>(std::nearbyint(double(num) / double(sum) * 16384.0));
+          out[idx] = static_cast<std::uint8_t>(round_fixed(q));
+          a = sum * kWholePixel;
+        } else if (w[j] >= 2048 && (kMode == Compounding::kLatest || in > out[idx])) {
+          out[idx] = static_cast<std::uint8_t>(in);
+          a = std::int64_t{w[j]} * kWholePixel;
+        }
+        acc[idx] = static_cast<std::uint16_t>(a < kAccMaxFixed ? round_fixed(a) : kAccumulationMax);
+      }
+    }
+  }
+}
+
 template <Compounding kMode, bool kPixelChecks>
 void insert_linear_mode(const Context& c, const FrameToInsert& f, const Eigen::Matrix4d& m, Slab slab) {
   insert_linear_body<kMode, kPixelChecks, false>(c, f, m, slab);
@@ -502,6 +576,13 @@ __attribute__((target("avx2"))) void insert_linear_mean_avx2(const Context& c, c
 }
 
 void insert_linear(const Context& c, const FrameToInsert& f, const Eigen::Matrix4d& m, Slab slab) {
+  if (c.o->arithmetic == PlusArithmetic::kFull) {
+    switch (c.o->compounding) {
+      case Compounding::kMean: return insert_linear_fixed<Compounding::kMean>(c, f, m, slab);
+      case Compounding::kMaximum: return insert_linear_fixed<Compounding::kMaximum>(c, f, m, slab);
+      case Compounding::kLatest: return insert_linear_fixed<Compounding::kLatest>(c, f, m, slab);
+    }
+  }
   const bool checks = c.fan || c.mask || c.reject;
   if (c.o->compounding == Compounding::kMean && use_avx2()) return insert_linear_mean_avx2(c, f, m, slab, checks);
   switch (c.o->compounding) {
@@ -575,8 +656,6 @@ Volume output_geometry(const std::vector<FrameToInsert>& frames, int width, int 
 
 void insert_frames(Volume* v, const std::vector<FrameToInsert>& frames, int width, int height, const CompoundOptions& o,
                    const std::function<void(std::size_t)>& progress) {
-  if (o.interpolation == Interpolation::kLinear && o.arithmetic == PlusArithmetic::kFull)
-    throw RuntimeFailure("linear interpolation with PLUS's FULL optimisation (its fixed-point splat) is not reproduced");
   if (v->voxels.empty()) {
     v->voxels.assign(v->count(), 0);
     v->accumulation.assign(v->count(), 0);

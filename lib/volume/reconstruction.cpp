@@ -64,7 +64,6 @@ ReconstructionResult reconstruct(const ReconstructionRequest& req,
   CompoundOptions& o = res.options;
   HoleFillingOptions hole;
   std::vector<PlusHoleKernel> plus_kernels;  // a PLUS configuration's hole filling, PLUS's rules
-  std::string optimization_where;            // where the configuration's Optimization comes from
   bool fill = false;
   int skip = 1;
   std::string image_frame = "Image", reference_frame;
@@ -82,7 +81,6 @@ ReconstructionResult reconstruct(const ReconstructionRequest& req,
     const std::string at = "line " + std::to_string(r.line) + ": <VolumeReconstruction> ";
     // PLUS's arithmetic and its own extent corners, so that the configuration gives PLUS's volume.
     o.extent_rule = ExtentRule::kPlus;
-    optimization_where = r.optimization_given ? at : at + "(no Optimization attribute: PLUS's default) ";
     o.arithmetic = r.optimization == "NONE" ? PlusArithmetic::kNone
                    : r.optimization == "PARTIAL" ? PlusArithmetic::kPartial : PlusArithmetic::kFull;
     if (r.fan_angles_auto_detect)
@@ -163,10 +161,6 @@ ReconstructionResult reconstruct(const ReconstructionRequest& req,
     hole.kernel = *req.hole_kernel;
     plus_kernels.clear();  // robus's own kernel, as asked
   }
-  if (o.interpolation == Interpolation::kLinear && o.arithmetic == PlusArithmetic::kFull)
-    throw InputError(req.plus_config, optimization_where + "Optimization=\"FULL\" with linear interpolation: PLUS's "
-                                      "fixed-point trilinear splat is not reproduced by robus; set Optimization=\"NONE\" or "
-                                      "\"PARTIAL\" in <VolumeReconstruction>");
   if (req.image_frame) image_frame = *req.image_frame;
   if (req.reference_frame) reference_frame = *req.reference_frame;
   o.threads = req.threads;

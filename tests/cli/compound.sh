@@ -107,8 +107,9 @@ open(f"{w}/broken.xml", "w").write(x.replace("</CoordinateDefinitions>", ""))
 open(f"{w}/mode.xml", "w").write(x.replace('CompoundingMode="MEAN"', 'CompoundingMode="MEDIAN"'))
 open(f"{w}/singular.xml", "w").write(re.sub(r'Matrix="-0.0094[^"]*"', 'Matrix="0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1"', x))
 open(f"{w}/norecon.xml", "w").write(re.sub(r"<VolumeReconstruction[^>]*/>", "", x))
-# PLUS configurations robus cannot reproduce exactly: LINEAR with the FULL optimisation (given,
-# or PLUS's default when absent) and an optimised fan clipping.
+# LINEAR with the FULL optimisation (given, or PLUS's default when absent) runs PLUS's
+# fixed-point splat; a PLUS configuration robus cannot reproduce exactly is refused: an
+# optimised fan clipping, an OutputExtent not starting at 0.
 open(f"{w}/linfull.xml", "w").write(x.replace('Optimization="NONE"', 'Optimization="FULL"'))
 open(f"{w}/lindefault.xml", "w").write(x.replace('Optimization="NONE" ', ''))
 open(f"{w}/extent.xml", "w").write(x.replace('OutputSpacing="0.5 0.5 0.5"', 'OutputSpacing="0.5 0.5 0.5" OutputOrigin="-30 -140 -60" OutputExtent="2 100 0 100 0 70"'))
@@ -122,9 +123,20 @@ expect_exit 2 "$WORK/b5.mha" "broken.xml: line" -- "$C" "$CUT" --plus-config "$W
 expect_exit 2 "$WORK/b6.mha" "CompoundingMode=\"MEDIAN\" is not one of" -- "$C" "$CUT" --plus-config "$WORK/mode.xml" -o "$WORK/b6.mha"
 expect_exit 2 "$WORK/b7.mha" "singular.xml: line" -- "$C" "$CUT" --plus-config "$WORK/singular.xml" -o "$WORK/b7.mha"
 expect_exit 2 "$WORK/b8.mha" "no <VolumeReconstruction> element" -- "$C" "$CUT" --plus-config "$WORK/norecon.xml" -o "$WORK/b8.mha"
-expect_exit 2 "$WORK/b16.mha" "linfull.xml: line 53: <VolumeReconstruction> Optimization=\"FULL\" with linear interpolation" -- "$C" "$CUT" --plus-config "$WORK/linfull.xml" -o "$WORK/b16.mha"
-expect_exit 2 "$WORK/b17.mha" "lindefault.xml: line 53: <VolumeReconstruction> (no Optimization attribute: PLUS's default) Optimization=\"FULL\"" -- "$C" "$CUT" --plus-config "$WORK/lindefault.xml" -o "$WORK/b17.mha"
 expect_exit 2 "$WORK/b18.mha" "fanpartial.xml: line" -- "$C" "$CUT" --plus-config "$WORK/fanpartial.xml" -o "$WORK/b18.mha"
+"$C" "$CUT" --plus-config "$WORK/linfull.xml" -o "$WORK/lf1.mha" -q && pass || fail "LINEAR FULL"
+"$C" "$CUT" --plus-config "$WORK/lindefault.xml" -o "$WORK/lf2.mha" -q && pass || fail "LINEAR without Optimization"
+"$C" "$CUT" --plus-config "$CFG" -o "$WORK/lf0.mha" -q && pass || fail "LINEAR NONE on the cut"
+/usr/bin/python3 - "$WORK/lf1.mha" "$WORK/lf2.mha" "$WORK/lf0.mha" <<'PY' && pass || fail "LINEAR FULL: the default, close to NONE"
+import sys, numpy as np
+sys.path.insert(0, sys.argv[1].rsplit("/", 1)[0]); from vol import read
+full, default, none = (read(p)[0].astype(int) for p in sys.argv[1:])
+assert (full == default).all(), "no Optimization attribute is FULL"
+d = np.abs(full - none)
+# Fixed-point weights move few voxels, mostly by a grey level or two (a weight below 1/32768
+# rounds to 0 in fixed point: such a pixel leaves an otherwise unreached voxel empty).
+assert (d > 0).any() and (d > 0).mean() < 0.02 and np.median(d[d > 0]) <= 2, ((d > 0).mean(), np.median(d[d > 0]))
+PY
 expect_exit 2 "$WORK/b19.mha" "extent.xml: line 53: <VolumeReconstruction> OutputExtent=\"2 100 0 100 0 70\" does not start at 0" -- "$C" "$CUT" --plus-config "$WORK/extent.xml" -o "$WORK/b19.mha"
 expect_exit 2 "$WORK/b9.mha" "absent.xml: cannot open" -- "$C" "$CUT" --plus-config "$WORK/absent.xml" -o "$WORK/b9.mha"
 expect_exit 2 "$WORK/b10.mha" "lies outside the 820x616 frames" -- "$C" "$CUT" --plus-config "$CFG" -o "$WORK/b10.mha" --clip 900,10,20,20
