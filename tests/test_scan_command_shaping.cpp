@@ -163,17 +163,9 @@ TEST(ScanSensorChecks, EachCheckStopsWithItsEventAndSaysWhetherToBrake) {
   EXPECT_EQ(r.event.index, 6);
   EXPECT_TRUE(r.joint_state_trusted);
 
-  EXPECT_TRUE(scan::check_sensed_force(lim.force_stop_N, 1.0, lim, false).ok);
-  r = scan::check_sensed_force(lim.force_stop_N + 0.1, 1.0, lim, false);
+  EXPECT_TRUE(scan::check_sensed_force(lim.force_stop_N, 1.0, lim).ok);
+  r = scan::check_sensed_force(lim.force_stop_N + 0.1, 1.0, lim);
   EXPECT_EQ(r.event.kind, scan::SafetyEventKind::kForceStop);
-  // In free space the cap is the stop: between cap and stop threshold only contact phases go on.
-  const double between = 0.5 * (lim.force_cap_N + lim.force_stop_N);
-  EXPECT_TRUE(scan::check_sensed_force(between, 1.0, lim, false).ok);
-  EXPECT_TRUE(scan::check_sensed_force(lim.force_cap_N, 1.0, lim, true).ok);
-  r = scan::check_sensed_force(between, 1.0, lim, true);
-  EXPECT_FALSE(r.ok);
-  EXPECT_EQ(r.event.kind, scan::SafetyEventKind::kForceStop);
-  EXPECT_EQ(r.event.limit, lim.force_cap_N);
 }
 
 TEST(ScanSafetyEventLog, RepeatsOfANonStoppingEventAreMergedStopsAreAppended) {

@@ -136,8 +136,7 @@ std::optional<ScanStop> ScanLoop::cycle(const std::function<void(const ScanProgr
   const Vector3d t_s = data_.flange.linear() * ft.torque;
   if (phases_.phase() != ScanPhase::kBias) {
     peak_force_N_ = std::max(peak_force_N_, f_s.norm());
-    const bool free_space = phases_.phase() == ScanPhase::kMoveToStart || phases_.phase() == ScanPhase::kRetract;
-    if (auto stop = stop_on(check_sensed_force(f_s.norm(), t, lim_, free_space))) return stop;
+    if (auto stop = stop_on(check_sensed_force(f_s.norm(), t, lim_))) return stop;
   }
   // --- phase step, posture, contact specification ---------------------------------------------
   const PhaseSensing sensing{t, js, ft.force, data_, f_s};

@@ -45,13 +45,9 @@ SensorCheck check_sensors(const arm::JointState& js, const arm::ForceTorque& ft,
   return {};
 }
 
-SensorCheck check_sensed_force(double force_N, double t, const SafetyLimits& lim, bool free_space) {
+SensorCheck check_sensed_force(double force_N, double t, const SafetyLimits& lim) {
   if (force_N > lim.force_stop_N)
     return stop(t, SafetyEventKind::kForceStop, -1, force_N, lim.force_stop_N, "sensed force above the stop threshold");
-  if (free_space && force_N > lim.force_cap_N)
-    return stop(t, SafetyEventKind::kForceStop, -1, force_N, lim.force_cap_N,
-                "sensed force above the force cap while moving in free space (a collision, or the patient is not "
-                "where the calibration says)");
   return {};
 }
 

@@ -12,9 +12,6 @@
 //      then |dq| above joint_velocity_fraction of the URDF limit    -> kJointVelocityStop
 // check_sensed_force (after the F/T bias and the kinematics, outside the bias phase):
 //   |F_s| above force_stop_N                       -> kForceStop
-//   |F_s| above force_cap_N in a free-space phase  -> kForceStop (moving to the start or retracting,
-//      the probe should touch nothing: a force there is a collision or a phantom that is not where
-//      the calibration says, and pressing on up to the stop threshold would exceed the cap)
 #include <string>
 
 #include "arm/arm_interface.h"
@@ -34,8 +31,7 @@ struct SensorCheck {
 SensorCheck check_sensors(const arm::JointState& js, const arm::ForceTorque& ft, double previous_state_t,
                           const JointCaps& caps, const SafetyLimits& limits);
 
-// force_N: the magnitude of the sensed force on the tissue (bias removed); free_space: the phase
-// should touch nothing (move to the start, retract).
-SensorCheck check_sensed_force(double force_N, double t, const SafetyLimits& limits, bool free_space);
+// force_N: the magnitude of the sensed force on the tissue (bias removed).
+SensorCheck check_sensed_force(double force_N, double t, const SafetyLimits& limits);
 
 }  // namespace robus::scan

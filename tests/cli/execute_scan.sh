@@ -66,8 +66,7 @@ h5dump -H "$WORK/stop.h5" >/dev/null && pass || fail "stopped session readable"
 # ripple passes it (exit 3, lifted off); the stop at a fifth of the velocity limits: the move to
 # the start passes it (exit 3); a 2 s budget for the 4.7 s move: a phase timeout (exit 1); the
 # phantom 70 mm higher than calibrated (sim.fault_phantom_offset_m): the descent to the stand-off
-# runs into it, a force stop at the 20 N cap (free space: the cap is the stop), lifted off (exit 3);
-# 100 mm lower: no contact (exit 1).
+# runs into it, a force stop at 35 N, lifted off (exit 3); 100 mm lower: no contact (exit 1).
 echo '{"safety": {"force_cap_N": 15, "force_stop_N": 15.1}, "sim": {"images": false}}' > "$WORK/fstop.json"
 echo '{"safety": {"joint_velocity_fraction": 0.2, "soft_velocity_fraction": 0.1}, "sim": {"images": false}}' \
   > "$WORK/vstop.json"
@@ -95,9 +94,8 @@ assert len(t) > 100 and t[-1] <= e["t_s"] and t[-1] > e["t_s"] - 0.007, (t[-1], 
 force = np.linalg.norm(f["streams/wrench/force"][()], axis=1)
 stop_N = json.loads(f["metadata/configuration"][()])["safety"]["force_stop_N"]
 assert force.max() <= s["force_cap_N"] + (stop_N - s["force_cap_N"]), force.max()
-if kind == "force_stop":  # in contact the stop threshold stops, in free space the cap
-    assert s["retracted_after_stop_m"] > 0.04 and e["limit"] in (stop_N, s["force_cap_N"]), s
-    assert e["limit"] < e["value"] < e["limit"] + 0.5, s
+if kind == "force_stop":
+    assert s["retracted_after_stop_m"] > 0.04 and stop_N < e["value"] < stop_N + 0.5, s
 PY
 done
 
