@@ -88,6 +88,18 @@ std::vector<Eigen::Isometry3d> board_poses(int count, std::mt19937& rng) {
   return poses;
 }
 
+// The rendered board's options, read with the given ArUco dictionary.
+StereoCalibrationOptions charuco_options(const std::string& dictionary) {
+  StereoCalibrationOptions o;
+  o.board.pattern = BoardPattern::kCharuco;
+  o.board.cols = kSquaresX;
+  o.board.rows = kSquaresY;
+  o.board.square_m = kSquareM;
+  o.board.marker_m = kMarkerM;
+  o.board.dictionary = dictionary;
+  return o;
+}
+
 TEST(VisionCharucoCalibration, RecoversTheRigFromRenderedBoards) {
   const auto dir = test::scratch_dir("charuco");
   std::mt19937 rng(7);
@@ -111,13 +123,7 @@ TEST(VisionCharucoCalibration, RecoversTheRigFromRenderedBoards) {
   left.push_back(left.front());
   right.push_back(blank);
 
-  StereoCalibrationOptions o;
-  o.board.pattern = BoardPattern::kCharuco;
-  o.board.cols = kSquaresX;
-  o.board.rows = kSquaresY;
-  o.board.square_m = kSquareM;
-  o.board.marker_m = kMarkerM;
-  o.board.dictionary = "DICT_5X5_100";
+  StereoCalibrationOptions o = charuco_options("DICT_5X5_100");
   std::vector<std::string> warnings;
   const StereoCalibration c = calibrate_stereo(left, right, o, [&](const std::string& w) { warnings.push_back(w); });
   std::printf("ChArUco: %d pairs, RMS %.3f px, baseline %.3f mm (truth %.1f), fx %.2f px (truth %.1f)\n",
@@ -152,13 +158,7 @@ TEST(VisionCharucoCalibration, AnotherDictionaryFindsNoBoard) {
     ASSERT_TRUE(cv::imwrite(left.back(), render_view(board, poses[i])));
     ASSERT_TRUE(cv::imwrite(right.back(), render_view(board, poses[i])));
   }
-  StereoCalibrationOptions o;
-  o.board.pattern = BoardPattern::kCharuco;
-  o.board.cols = kSquaresX;
-  o.board.rows = kSquaresY;
-  o.board.square_m = kSquareM;
-  o.board.marker_m = kMarkerM;
-  o.board.dictionary = "DICT_6X6_250";
+  StereoCalibrationOptions o = charuco_options("DICT_6X6_250");
   o.min_pairs = 3;
   EXPECT_THROW(calibrate_stereo(left, right, o), InputError);
 }

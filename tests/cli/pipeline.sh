@@ -50,7 +50,7 @@ export STAND_IN_LOG=$WORK/log
 # 1. The demo: every file of the layout (docs/sessions.md) is made, each tool once per file set.
 D=$WORK/demo
 : >"$STAND_IN_LOG"
-run_make "$D" demo >"$WORK/demo.out" 2>&1 && pass || fail "demo with stand-ins: $(cat "$WORK/demo.out")"
+run_make "$D" demo VISION=stereo >"$WORK/demo.out" 2>&1 && pass || fail "demo with stand-ins: $(cat "$WORK/demo.out")"
 for f in replay/freehand.h5 replay/pod.h5 replay/pod.json replay/trimmed.h5 replay/trim.json replay/replay.h5 \
          replay/replay.json replay/compare.json replay/compare.png replay/replay-tracked.h5 replay/replay-sync.json \
          replay/replay-volume.mha replay/replay-compound.json replay/replay-lesion.mha replay/replay-lesion.json \
@@ -133,9 +133,10 @@ run_make "$WORK/side" -j2 seeds SEEDS="1 2" >/dev/null 2>&1
 FAIL_TOOL=trim-scan run_make "$WORK/fail" replay >/dev/null 2>&1 && fail "a failing trim-scan passed" || pass
 [ ! -e "$WORK/fail/replay/trimmed.h5" ] && [ ! -e "$WORK/fail/replay/replay.h5" ] && pass || fail "a failed stage left output"
 
-# 5b. VISION=depth: the depth camera's cloud, no stereo front end in the session; a VISION of neither is refused.
+# 5b. VISION=depth, the default: the depth camera's cloud, no stereo front end in the session; a VISION
+# of neither is refused.
 : >"$STAND_IN_LOG"
-run_make "$WORK/depth" autonomous VISION=depth >"$WORK/depth.out" 2>&1 && pass || fail "VISION=depth: $(cat "$WORK/depth.out")"
+run_make "$WORK/depth" autonomous >"$WORK/depth.out" 2>&1 && pass || fail "VISION=depth: $(cat "$WORK/depth.out")"
 grep -q "phantom-sim seed=1 cloud -o ROOT/autonomous/cloud.pcd" "$WORK/depth/autonomous/cloud.pcd" && pass \
   || fail "VISION=depth: the cloud is not phantom-sim cloud: $(cat "$WORK/depth/autonomous/cloud.pcd")"
 ! grep -q '^stereo-\|^hand-eye\|^register-camera' "$STAND_IN_LOG" && [ ! -e "$WORK/depth/autonomous/stereo" ] && pass \
@@ -144,7 +145,7 @@ run_make "$WORK/bad" autonomous VISION=lidar >"$WORK/bad.out" 2>&1 && fail "VISI
 grep -q "VISION is stereo or depth" "$WORK/bad.out" && [ ! -e "$WORK/bad" ] && pass || fail "VISION=lidar: $(cat "$WORK/bad.out")"
 # A scan configuration places the phantom for the eye-to-hand views and the registration as for the scans.
 : >"$STAND_IN_LOG"
-run_make "$WORK/conf" autonomous CONFIG=examples/scan-config.json >/dev/null 2>&1
+run_make "$WORK/conf" autonomous VISION=stereo CONFIG=examples/scan-config.json >/dev/null 2>&1
 grep -q -- "--config examples/scan-config.json" "$WORK/conf/autonomous/stereo/hand-eye-views.json" \
   && grep -q -- "--config examples/scan-config.json" "$WORK/conf/autonomous/stereo/registration.json" && pass \
   || fail "CONFIG does not reach the eye-to-hand views and the registration"
