@@ -148,6 +148,30 @@ inline void paste_pixel(int in, int& o, int& a) {
   }
 }
 
+// The voxel a run of a row's pixels pastes into, held in registers until the run moves to
+// another voxel (neighbouring pixels mostly land in the same one): written back then, or at
+// the end of the row by flush().
+struct CachedVoxel {
+  static constexpr std::size_t kNone = ~std::size_t{0};
+  std::uint8_t* out;
+  std::uint16_t* acc;
+  std::size_t index = kNone;
+  int value = 0, count = 0;
+
+  void move_to(std::size_t idx) {
+    if (idx == index) return;
+    flush();
+    index = idx;
+    value = out[idx];
+    count = acc[idx];
+  }
+  void flush() {
+    if (index == kNone) return;
+    out[index] = static_cast<std::uint8_t>(value);
+    acc[index] = static_cast<std::uint16_t>(count);
+  }
+};
+
 template <Compounding kMode, bool kPixelChecks, bool kAvx2>
 __attribute__((always_inline)) inline void insert_nearest_body(const Context& c, const FrameToInsert& f,
                                                                const Eigen::Matrix4d& m, Slab slab) {
@@ -160,7 +184,6 @@ __attribute__((always_inline)) inline void insert_nearest_body(const Context& c,
   const double m10 = m(1, 0), m11 = m(1, 1), m13 = m(1, 3);
   const double m20 = m(2, 0), m21 = m(2, 1), m23 = m(2, 3);
   const bool whole = slab.z0 == 0 && slab.z1 == nz;
-  constexpr std::size_t kNone = ~std::size_t{0};
   std::vector<std::int32_t> row_idx(kAvx2 ? static_cast<std::size_t>(c.width + 8) : 0);
   const double mrow[3] = {m00, m10, m20};
   const int dims[3] = {nx, ny, nz};
@@ -196,8 +219,7 @@ __attribute__((always_inline)) inline void insert_nearest_body(const Context& c,
       }
       continue;
     }
-    std::size_t cur = kNone;
-    int o = 0, a = 0;  // the cached voxel's value and accumulation
+    CachedVoxel voxel{out, acc};
     for (int x = lo; x <= hi; ++x) {
       if (kPixelChecks) {
         if (c.fan && !in_fan(c, x, y)) continue;
@@ -219,21 +241,10 @@ __attribute__((always_inline)) inline void insert_nearest_body(const Context& c,
         if (iz < slab.z0 || iz >= slab.z1) continue;
         idx = static_cast<std::size_t>(ix) + iy * sy + iz * sz;
       }
-      if (idx != cur) {
-        if (cur != kNone) {
-          out[cur] = static_cast<std::uint8_t>(o);
-          acc[cur] = static_cast<std::uint16_t>(a);
-        }
-        cur = idx;
-        o = out[idx];
-        a = acc[idx];
-      }
-      paste_pixel<kMode>(in, o, a);
+      voxel.move_to(idx);
+      paste_pixel<kMode>(in, voxel.value, voxel.count);
     }
-    if (cur != kNone) {
-      out[cur] = static_cast<std::uint8_t>(o);
-      acc[cur] = static_cast<std::uint16_t>(a);
-    }
+    voxel.flush();
   }
 }
 
@@ -277,7 +288,6 @@ void insert_nearest_optimised(const Context& c, const FrameToInsert& f, const Ei
     fy[k] = to_fixed14(m(k, 1));
     ft[k] = to_fixed14(m(k, 3));
   }
-  constexpr std::size_t kNone = ~std::size_t{0};
   for (int y = c.clip_y0; y <= c.clip_y1; ++y) {
     const std::uint8_t* row = f.pixels + static_cast<std::size_t>(y) * c.width;
     std::int32_t rf[3];
@@ -286,8 +296,7 @@ void insert_nearest_optimised(const Context& c, const FrameToInsert& f, const Ei
       rf[k] = wrap_add(ft[k], wrap_mul(y, fy[k]));
       rd[k] = m(k, 3) + y * m(k, 1);
     }
-    std::size_t cur = kNone;
-    int o = 0, a = 0;
+    CachedVoxel voxel{out, acc};
     for (int x = c.clip_x0; x <= c.clip_x1; ++x) {
       if (c.fan && !in_fan(c, x, y)) continue;
       if (c.mask && !c.mask[static_cast<std::size_t>(y) * c.width + x]) continue;
@@ -299,24 +308,13 @@ void insert_nearest_optimised(const Context& c, const FrameToInsert& f, const Ei
       if ((i[0] | (nx - 1 - i[0]) | i[1] | (ny - 1 - i[1]) | i[2] | (nz - 1 - i[2])) < 0) continue;
       if (i[2] < slab.z0 || i[2] >= slab.z1) continue;
       const std::size_t idx = static_cast<std::size_t>(i[0]) + i[1] * sy + i[2] * sz;
-      if (idx != cur) {
-        if (cur != kNone) {
-          out[cur] = static_cast<std::uint8_t>(o);
-          acc[cur] = static_cast<std::uint16_t>(a);
-        }
-        cur = idx;
-        o = out[idx];
-        a = acc[idx];
-      }
-      paste_pixel<kMode>(row[x], o, a);
+      voxel.move_to(idx);
+      paste_pixel<kMode>(row[x], voxel.value, voxel.count);
       // PLUS's optimised MAXIMUM and LATEST mark a voxel with one whole pixel, not a sum
       // (GAUSSIAN_ACCUMULATION hole filling weighs by it).
-      if (kMode != Compounding::kMean) a = kWholePixel;
+      if (kMode != Compounding::kMean) voxel.count = kWholePixel;
     }
-    if (cur != kNone) {
-      out[cur] = static_cast<std::uint8_t>(o);
-      acc[cur] = static_cast<std::uint16_t>(a);
-    }
+    voxel.flush();
   }
 }
 
