@@ -274,6 +274,21 @@ inline std::int32_t wrap_mul(int a, std::int32_t b) {
   return static_cast<std::int32_t>(static_cast<std::uint32_t>(a) * static_cast<std::uint32_t>(b));
 }
 
+// The columns of the index-from-image matrix PLUS's optimised paths use, in 14-bit fixed point:
+// x and y (per pixel step) and the translation t.
+struct FixedColumns {
+  std::int32_t x[3], y[3], t[3];
+};
+inline FixedColumns fixed_columns(const Eigen::Matrix4d& m) {
+  FixedColumns f{};
+  for (int k = 0; k < 3; ++k) {
+    f.x[k] = to_fixed14(m(k, 0));
+    f.y[k] = to_fixed14(m(k, 1));
+    f.t[k] = to_fixed14(m(k, 3));
+  }
+  return f;
+}
+
 template <Compounding kMode>
 void insert_nearest_optimised(const Context& c, const FrameToInsert& f, const Eigen::Matrix4d& m, Slab slab) {
   Volume& v = *c.v;
@@ -282,12 +297,10 @@ void insert_nearest_optimised(const Context& c, const FrameToInsert& f, const Ei
   std::uint8_t* out = v.voxels.data();
   std::uint16_t* acc = v.accumulation.data();
   const bool full = c.o->arithmetic == PlusArithmetic::kFull;
-  std::int32_t fx[3], fy[3], ft[3];
-  for (int k = 0; k < 3; ++k) {
-    fx[k] = to_fixed14(m(k, 0));
-    fy[k] = to_fixed14(m(k, 1));
-    ft[k] = to_fixed14(m(k, 3));
-  }
+  const FixedColumns fixed = fixed_columns(m);
+  const std::int32_t* fx = fixed.x;
+  const std::int32_t* fy = fixed.y;
+  const std::int32_t* ft = fixed.t;
   for (int y = c.clip_y0; y <= c.clip_y1; ++y) {
     const std::uint8_t* row = f.pixels + static_cast<std::size_t>(y) * c.width;
     std::int32_t rf[3];
@@ -506,12 +519,10 @@ void insert_linear_fixed(const Context& c, const FrameToInsert& f, const Eigen::
   constexpr std::int64_t kAccMaxFixed = std::int64_t{kAccumulationMax} << 14;
   auto mul = [](std::int32_t a, std::int32_t b) { return (a * b + kHalf) >> 14; };  // |a|, |b| <= 1
   auto round_fixed = [](std::int64_t q) { return static_cast<int>((q + kHalf) >> 14); };
-  std::int32_t fx[3], fy[3], ft[3];
-  for (int k = 0; k < 3; ++k) {
-    fx[k] = to_fixed14(m(k, 0));
-    fy[k] = to_fixed14(m(k, 1));
-    ft[k] = to_fixed14(m(k, 3));
-  }
+  const FixedColumns fixed = fixed_columns(m);
+  const std::int32_t* fx = fixed.x;
+  const std::int32_t* fy = fixed.y;
+  const std::int32_t* ft = fixed.t;
   for (int y = c.clip_y0; y <= c.clip_y1; ++y) {
     const std::uint8_t* row = f.pixels + static_cast<std::size_t>(y) * c.width;
     std::int32_t rf[3];
