@@ -40,6 +40,30 @@ find_library(HIREDIS_LIBRARY hiredis REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 
+# ROBUS_SANITIZE: a comma-separated list of GCC/Clang sanitizers ("address,undefined", "thread",
+# ...) applied to every target of the build, libraries, tools, tests and benchmarks alike
+# (docs/testing.md). -O1 -g keeps the reports' stacks readable at a bearable speed (it comes after
+# the build type's -O3, so it wins); UBSan does not recover, so that a finding fails its test
+# instead of only printing. Third-party libraries stay uninstrumented (Debian's builds).
+set(ROBUS_SANITIZE "" CACHE STRING "Sanitizers for every target, e.g. address,undefined or thread (empty: none)")
+if(ROBUS_SANITIZE)
+  string(REPLACE "," ";" robus_sanitizers "${ROBUS_SANITIZE}")
+  foreach(sanitizer ${robus_sanitizers})
+    if(NOT sanitizer MATCHES "^(address|undefined|thread|leak)$")
+      message(FATAL_ERROR "ROBUS_SANITIZE: unknown sanitizer '${sanitizer}' (address, undefined, thread, leak)")
+    endif()
+  endforeach()
+  if("thread" IN_LIST robus_sanitizers AND ("address" IN_LIST robus_sanitizers OR "leak" IN_LIST robus_sanitizers))
+    message(FATAL_ERROR "ROBUS_SANITIZE: thread cannot be combined with address or leak")
+  endif()
+  add_compile_options(-fsanitize=${ROBUS_SANITIZE} -fno-omit-frame-pointer -O1 -g)
+  add_link_options(-fsanitize=${ROBUS_SANITIZE})
+  if("undefined" IN_LIST robus_sanitizers)
+    add_compile_options(-fno-sanitize-recover=undefined)
+  endif()
+  message(STATUS "robus: sanitizers ${ROBUS_SANITIZE}")
+endif()
+
 configure_file(lib/core/version.h.in ${CMAKE_BINARY_DIR}/generated/robus_version.h @ONLY)
 
 # JSON Schemas are compiled into the library (lib/io/json_schema.cpp looks them up by name).
@@ -151,6 +175,28 @@ foreach(layer ${ROBUS_LAYERS})
   target_link_libraries(robus INTERFACE robus_${layer})
 endforeach()
 
+# robus_included_layers(OUT files...): the layer targets (robus_<layer>) that the files include
+# ("layer/header.h"), and those that the local headers they include ("name.h", beside the file)
+# include in turn.
+function(robus_included_layers out)
+  set(layers "")
+  foreach(src ${ARGN})
+    get_filename_component(dir ${src} DIRECTORY)
+    file(STRINGS ${src} lines REGEX "^#include \"[a-z0-9_/]+\\.h\"")
+    foreach(line ${lines})
+      string(REGEX REPLACE "^#include \"([a-z0-9_/]+\\.h)\".*" "\\1" header "${line}")
+      if(header MATCHES "^([a-z0-9_]+)/" AND CMAKE_MATCH_1 IN_LIST ROBUS_LAYERS)
+        list(APPEND layers robus_${CMAKE_MATCH_1})
+      elseif(NOT header MATCHES "/" AND EXISTS ${dir}/${header})
+        robus_included_layers(local ${dir}/${header})
+        list(APPEND layers ${local})
+      endif()
+    endforeach()
+  endforeach()
+  list(REMOVE_DUPLICATES layers)
+  set(${out} ${layers} PARENT_SCOPE)
+endfunction()
+
 # One executable per tools/<name>.cpp; the binary is named after the file. A tool links the
 # layers it includes.
 file(GLOB ROBUS_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/*.cpp)
@@ -158,15 +204,7 @@ set(ROBUS_TOOLS "")
 foreach(src ${ROBUS_TOOL_SOURCES})
   get_filename_component(tool ${src} NAME_WE)
   add_executable(${tool} ${src})
-  file(STRINGS ${src} includes REGEX "^#include \"[a-z0-9_]+/")
-  set(layers "")
-  foreach(line ${includes})
-    string(REGEX REPLACE "^#include \"([a-z0-9_]+)/.*" "\\1" layer "${line}")
-    if(layer IN_LIST ROBUS_LAYERS)
-      list(APPEND layers robus_${layer})
-    endif()
-  endforeach()
-  list(REMOVE_DUPLICATES layers)
+  robus_included_layers(layers ${src})
   target_link_libraries(${tool} PRIVATE ${layers})
   set_target_properties(${tool} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
   list(APPEND ROBUS_TOOLS ${tool})

@@ -6,8 +6,31 @@ file(GLOB_RECURSE ROBUS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DI
 # The PCL-written PCD fixtures (tests/test_io_pcd_pcl.cpp) are written and read back with PCL itself:
 # a program of their own, so that PCL's heavy headers and flags stay out of the other suites.
 list(FILTER ROBUS_TEST_SOURCES EXCLUDE REGEX "/test_io_pcd_pcl\\.cpp$")
+# ROBUS_TEST_SUITES: a regular expression over the suites' file names (e.g. "^test_(core|record)_"):
+# robus_tests is then made of the matching suites only and links only the layers they include,
+# so that a slow build (a sanitizer's on a loaded machine, docs/testing.md) can build and run a
+# part of the suite without compiling every layer. Empty: every suite, every layer.
+set(ROBUS_TEST_SUITES "" CACHE STRING "Regex over tests/test_*.cpp file names to build (empty: all)")
+set(ROBUS_TEST_LAYERS robus)
+if(ROBUS_TEST_SUITES)
+  set(selected "")
+  foreach(src ${ROBUS_TEST_SOURCES})
+    get_filename_component(file ${src} NAME)
+    if(file MATCHES "${ROBUS_TEST_SUITES}")
+      list(APPEND selected ${src})
+    endif()
+  endforeach()
+  if(NOT selected)
+    message(FATAL_ERROR "ROBUS_TEST_SUITES '${ROBUS_TEST_SUITES}' matches no tests/test_*.cpp")
+  endif()
+  # The test binary's operator new (the allocation counter some suites use) is always in.
+  set(ROBUS_TEST_SOURCES ${selected} ${CMAKE_CURRENT_SOURCE_DIR}/test_allocation_counter.cpp)
+  list(REMOVE_DUPLICATES ROBUS_TEST_SOURCES)
+  robus_included_layers(ROBUS_TEST_LAYERS ${ROBUS_TEST_SOURCES})
+  message(STATUS "robus_tests: ${ROBUS_TEST_SUITES}: ${ROBUS_TEST_LAYERS}")
+endif()
 add_executable(robus_tests ${ROBUS_TEST_SOURCES})
-target_link_libraries(robus_tests PRIVATE robus GTest::gtest GTest::gtest_main)
+target_link_libraries(robus_tests PRIVATE ${ROBUS_TEST_LAYERS} GTest::gtest GTest::gtest_main)
 # CGAL (header-only) is the exact-geodesic reference of the geodesic tests; it needs GMP/MPFR.
 find_library(GMP_LIBRARY gmp REQUIRED)
 find_library(MPFR_LIBRARY mpfr REQUIRED)
@@ -25,10 +48,21 @@ target_compile_definitions(robus_tests PRIVATE
   ROBUS_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 # The OpenIGTLink tests read the live server with libopenigtlink itself (tests/igtl_test_client.h).
 target_link_libraries(robus_tests PRIVATE ${OPENIGTLINK_LIBRARY})
+# Two suites run tools of bin/: building robus_tests alone (scripts/sanitize.sh --unit) builds them too.
+foreach(pair "test_vision_hand_eye_session.cpp hand-eye" "test_vision_stereo_sequence.cpp stereo-cloud")
+  separate_arguments(pair)
+  list(GET pair 0 suite)
+  list(GET pair 1 tool)
+  if("${CMAKE_CURRENT_SOURCE_DIR}/${suite}" IN_LIST ROBUS_TEST_SOURCES)
+    add_dependencies(robus_tests ${tool})
+  endif()
+endforeach()
 gtest_discover_tests(robus_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
-add_executable(robus_pcd_pcl_tests ${CMAKE_CURRENT_SOURCE_DIR}/test_io_pcd_pcl.cpp)
-target_link_libraries(robus_pcd_pcl_tests PRIVATE robus_io robus_pcl GTest::gtest GTest::gtest_main)
-gtest_discover_tests(robus_pcd_pcl_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+if(NOT ROBUS_TEST_SUITES OR "test_io_pcd_pcl.cpp" MATCHES "${ROBUS_TEST_SUITES}")
+  add_executable(robus_pcd_pcl_tests ${CMAKE_CURRENT_SOURCE_DIR}/test_io_pcd_pcl.cpp)
+  target_link_libraries(robus_pcd_pcl_tests PRIVATE robus_io robus_pcl GTest::gtest GTest::gtest_main)
+  gtest_discover_tests(robus_pcd_pcl_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endif()
 
 # igtl-test-client: the same libopenigtlink client as a program, for the CLI tests (not installed).
 add_executable(igtl-test-client ${CMAKE_CURRENT_SOURCE_DIR}/igtl_test_client_main.cpp)
