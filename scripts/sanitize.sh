@@ -64,7 +64,9 @@ trap 'rm -rf "$logs"' EXIT
 # lands in $logs, whatever the test made of the exit code. Suppressions are for third-party
 # code only (scripts/sanitizers/*.supp say why for each line).
 export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:check_initialization_order=1:strict_init_order=1:log_path=$logs/asan"
-export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:suppressions=$SUPP/ubsan.supp:log_path=$logs/ubsan"
+# GCC 12's UBSan runtime does not honour log_path (checked: its reports go to stderr whatever
+# UBSAN_OPTIONS or ASAN_OPTIONS say); its "runtime error:" lines are looked for in ctest's log.
+export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:suppressions=$SUPP/ubsan.supp"
 export LSAN_OPTIONS="suppressions=$SUPP/lsan.supp:print_suppressions=0"
 export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$SUPP/tsan.supp:log_path=$logs/tsan"
 
@@ -72,6 +74,12 @@ start=$(date +%s)
 scripts/with-test-redis.sh ctest --test-dir "$dir" --output-on-failure -j"$jobs" "${ctest_args[@]}"
 rc=$?
 echo "sanitize: ctest ($kind) finished with $rc in $(($(date +%s) - start)) s" >&2
+ubsan=$(grep -h -B2 -A12 ': runtime error: ' "$dir"/Testing/Temporary/LastTest*.log 2>/dev/null)
+if [ -n "$ubsan" ]; then
+  echo "sanitize: UndefinedBehaviorSanitizer reports in the tests' output:" >&2
+  echo "$ubsan" >&2
+  rc=1
+fi
 reports=$(ls "$logs" 2>/dev/null)
 if [ -n "$reports" ]; then
   echo "sanitize: $(echo "$reports" | wc -l) sanitizer report(s):" >&2
