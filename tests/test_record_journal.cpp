@@ -138,25 +138,30 @@ TEST(RecordCalibration, RawReadingsBecomeProbePoseAndTissueForceInThePhantomFram
   T_phantom_probe.translation() = Eigen::Vector3d(0.1, 0.2, 0.3);
   const Eigen::Isometry3d T_tracker_marker = tr.inverse() * T_phantom_probe * m;
 
-  JournalContents j;
-  j.header = {{"calibration", cal.to_json()}, {"ft_force_sign", -1.0}};
-  RawPose p;
-  p.t_host = 0.0;
-  p.valid = true;
-  const Eigen::Quaterniond q(T_tracker_marker.linear());
-  p.orientation = {q.w(), q.x(), q.y(), q.z()};
-  for (int k = 0; k < 3; ++k) p.position[k] = T_tracker_marker.translation()[k] * 1000.0;  // mm
-  j.poses.push_back(p);
-  p.t_host = 1.0;
-  j.poses.push_back(p);
-  // A force of 10 N along probe +z and 0.5 N along probe x on the tissue, applied at the face:
-  // the sensor feels the reaction, and the sideways part as a moment about its own origin.
-  RawWrench w;
-  w.t_host = 0.5;
-  w.t_device = std::nan("");
-  w.ft = {-0.5, 0.0, -10.0, 0.0, -0.5 * 0.08, 0.0};
-  j.wrenches.push_back(w);
-  const io::Session session = journal_to_session(j);
+  const auto journal = scratch("calibration.journal");
+  {
+    JournalWriter j(journal, {{"calibration", cal.to_json()}, {"ft_force_sign", -1.0}}, {}, true);
+    RawPose p;
+    p.t_host = 0.0;
+    p.valid = true;
+    const Eigen::Quaterniond q(T_tracker_marker.linear());
+    p.orientation = {q.w(), q.x(), q.y(), q.z()};
+    for (int k = 0; k < 3; ++k) p.position[k] = T_tracker_marker.translation()[k] * 1000.0;  // mm
+    j.add(p);
+    // A force of 10 N along probe +z and 0.5 N along probe x on the tissue, applied at the face:
+    // the sensor feels the reaction, and the sideways part as a moment about its own origin.
+    // Journaled before the later pose it is interpolated towards, as sources interleave.
+    RawWrench w;
+    w.t_host = 0.5;
+    w.t_device = std::nan("");
+    w.ft = {-0.5, 0.0, -10.0, 0.0, -0.5 * 0.08, 0.0};
+    j.add(w);
+    p.t_host = 1.0;
+    j.add(p);
+  }
+  const auto path = scratch("calibration.h5");
+  convert_journal(journal, path, true);
+  const io::Session session = io::read_session(path);
   ASSERT_TRUE(session.probe_pose && session.wrench);
   EXPECT_EQ(session.wrench->frame, "phantom");
   EXPECT_NEAR((session.probe_pose->position[0] - T_phantom_probe.translation()).norm(), 0.0, 1e-9);

@@ -25,6 +25,10 @@ nlohmann::json report_json(const record::RecordingResult* r, const record::Conve
   j["annotations"] = c.annotations;
   j["events"] = c.events;
   j["last_sample_t_s"] = c.last_t_s;
+  j["pose_invalid_entries"] = c.invalid_poses;
+  j["pose_dropout_entries"] = c.pose_dropout_entries;
+  j["conversion_s"] = c.seconds;
+  j["conversion_cpu_s"] = c.cpu_seconds;
   j["clean_stop"] = c.clean_stop;
   if (!c.tail_problem.empty()) j["journal_tail"] = c.tail_problem;
   if (r) {
@@ -72,9 +76,10 @@ int main(int argc, char** argv) {
   return cmd.main(argc, argv, [&] {
     if (!report_path.empty()) check_output_writable(report_path, cmd.force());
     if (!recover.empty()) {
-      const auto c = record::recover_journal(recover, cmd.output(), cmd.force());
+      stop_on_signals();  // Ctrl-C stops the conversion cleanly: no partial session, the journal as it was
+      const auto c = record::recover_journal(recover, cmd.output(), cmd.force(), !cmd.quiet());
       log::info("recovered ", cmd.output(), ": ", c.wrench_samples, " force samples, ", c.pose_samples, " poses, ",
-                c.images, " images up to t = ", c.last_t_s, " s", c.tail_problem.empty() ? "" : " (" + c.tail_problem + ")");
+                c.images, " images up to t = ", c.last_t_s, " s in ", c.seconds, " s", c.tail_problem.empty() ? "" : " (" + c.tail_problem + ")");
       if (!report_path.empty()) io::write_json_output(report_path, report_json(nullptr, c, cmd.output()), "record-freehand-report", cmd.force());
       return;
     }
@@ -105,7 +110,8 @@ int main(int argc, char** argv) {
 
     const auto r = record::record_freehand(o, stop_on_signals());
     log::info("wrote ", o.output, ": ", r.duration_s, " s, ", r.report.wrench_samples, " force samples, ",
-              r.report.pose_samples, " poses, ", r.report.images, " images, ", r.report.annotations, " annotations; ",
+              r.report.pose_samples, " poses (", r.report.invalid_poses, " INVALID), ", r.report.images, " images, ",
+              r.report.annotations, " annotations (converted in ", r.report.seconds, " s); ",
               "dropped ft ", r.counters["ft"]["dropped"].get<std::uint64_t>(), ", events ", r.report.events);
     if (!report_path.empty()) io::write_json_output(report_path, report_json(&r, r.report, o.output), "record-freehand-report", cmd.force());
   });

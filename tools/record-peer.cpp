@@ -6,6 +6,7 @@
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <memory>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -14,6 +15,7 @@
 #include "core/errors.h"
 #include "core/stop_signals.h"
 #include "record/peers.h"
+#include "volume/tracked_frames.h"
 
 using namespace robus;
 
@@ -27,6 +29,7 @@ int main(int argc, char** argv) {
   io.image_rate_hz = 30.0;
   double duration = 0.0;
   std::string send_log;
+  std::string frames_from;
   bool no_ft = false, no_igtl = false;
   cli.add_option("--rdt-port", ro.port, "UDP port of the Net F/T (0 = any free)")->capture_default_str();
   cli.add_option("--igtl-port", io.port, "TCP port of the OpenIGTLink server (0 = any free)")->capture_default_str();
@@ -35,6 +38,8 @@ int main(int argc, char** argv) {
   cli.add_option("--image-rate", io.image_rate_hz, "Images per second (0 = none)")->capture_default_str()->check(CLI::Range(0.0, 200.0));
   cli.add_option("--image-width", io.image_width, "Image width (px)")->capture_default_str()->check(CLI::Range(8, 4096));
   cli.add_option("--image-height", io.image_height, "Image height (px)")->capture_default_str()->check(CLI::Range(8, 4096));
+  cli.add_option("--frames-from", frames_from, "Send the frames of this PLUS sequence (.mha/.nrrd) in a loop instead of "
+                                               "the moving pattern (sets the image size)");
   cli.add_option("--probe-name", io.pose_name, "TRANSFORM device name")->capture_default_str();
   cli.add_flag("--tdata", io.use_tdata, "Send TDATA instead of TRANSFORM");
   cli.add_flag("--status-messages", io.send_status_messages, "Interleave STATUS messages");
@@ -64,10 +69,23 @@ int main(int argc, char** argv) {
       T.translation() = Eigen::Vector3d(0.05 * std::cos(0.4 * M_PI * t), 0.05 * std::sin(0.4 * M_PI * t), 0.3);
       return T;
     };
+    // Real frames (e.g. PLUS's 820x616 spine phantom sweep) compress as B-mode does; the pattern
+    // compresses far better.
+    std::shared_ptr<const volume::TrackedFrames> real;
+    if (!frames_from.empty()) {
+      real = std::make_shared<const volume::TrackedFrames>(volume::read_plus_sequence(frames_from));
+      if (real->size() == 0) throw InputError(frames_from, "no frames");
+      io.image_width = real->width;
+      io.image_height = real->height;
+    }
     const int w = io.image_width, h = io.image_height;
-    auto image = [w, h](double, std::uint64_t k, std::uint8_t* px) {
-      for (int r = 0; r < h; ++r)
-        for (int c = 0; c < w; ++c) px[r * w + c] = static_cast<std::uint8_t>((r + c + 3 * k) & 0xff);
+    auto image = [w, h, real](double, std::uint64_t k, std::uint8_t* px) {
+      if (real) {
+        std::memcpy(px, real->frame(k % real->size()), static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
+      } else {
+        for (int r = 0; r < h; ++r)
+          for (int c = 0; c < w; ++c) px[r * w + c] = static_cast<std::uint8_t>((r + c + 3 * k) & 0xff);
+      }
       std::memcpy(px, &k, sizeof k);
     };
     std::unique_ptr<record::RdtSensorPeer> ft;

@@ -5,8 +5,10 @@
 #include "core/errors.h"
 #include "core/log.h"
 #include "core/provenance.h"
+#include "image/image_set.h"
 #include "io/json_schema.h"
 #include "io/session.h"
+#include "io/session_writer.h"
 #include "scan/trim.h"
 
 using namespace robus;
@@ -54,13 +56,17 @@ int main(int argc, char** argv) {
     check_output_writable(cmd.output(), cmd.force());
     if (!report_path.empty()) check_output_writable(report_path, cmd.force());
     o.angle_tolerance_rad = angle_deg * 3.14159265358979323846 / 180.0;
+    // The frames are streamed: hashed a batch at a time, then copied a batch at a time.
     io::SessionRequirements req;
     req.probe_pose = req.wrench = true;
+    req.skip_pixels = true;
     const io::Session s = io::read_session(input, req);
+    const auto hashes = s.ultrasound && s.ultrasound->size() ? image::hash_sources(image::expand_sources({input}))
+                                                              : std::vector<image::Hash64>{};
     const auto areas = annotations_path.empty() ? std::vector<io::Annotation>{} : scan::read_annotations(annotations_path);
-    auto r = scan::trim_scan(s, areas, o, input);
+    auto r = scan::trim_scan(s, areas, o, input, hashes);
     r.trimmed.metadata["trim"]["source"] = input;
-    io::write_session(cmd.output(), r.trimmed, cmd.force());
+    io::write_session(cmd.output(), r.trimmed, cmd.force(), io::frames_from_session(input, r.frame_sources));
     log::info(input, ": ", r.full_time_s, " s -> ", r.trimmed_time_s, " s, ", r.full_distance_m, " m -> ",
               r.trimmed_distance_m, " m; kept ", r.kept.size(), ", removed ", r.removed.size(), ", bridges ", r.bridges.size());
     if (!report_path.empty()) {

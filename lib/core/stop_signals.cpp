@@ -6,7 +6,11 @@ namespace robus {
 namespace {
 
 std::atomic<bool> g_stop{false};
-extern "C" void on_stop_signal(int) { g_stop = true; }
+std::atomic<std::uint64_t> g_signals{0};
+extern "C" void on_stop_signal(int) {
+  g_stop = true;
+  g_signals.fetch_add(1);
+}
 
 }  // namespace
 
@@ -18,5 +22,7 @@ const std::atomic<bool>& stop_on_signals() {
   sigaction(SIGTERM, &sa, nullptr);
   return g_stop;
 }
+
+std::uint64_t stop_signal_count() { return g_signals.load(); }
 
 }  // namespace robus

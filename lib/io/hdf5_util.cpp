@@ -63,20 +63,11 @@ void write_nd(H5::Group& g, const std::string& name, const T* data, std::size_t 
   hsize_t total = 1;
   for (hsize_t d : shape) total *= d;
   if (total != count) throw std::logic_error("write " + name + ": data size does not match shape");
-  std::vector<hsize_t> maxdims = shape;
-  maxdims[0] = H5S_UNLIMITED;
-  H5::DataSpace space(static_cast<int>(shape.size()), shape.data(), maxdims.data());
-  H5::DSetCreatPropList props;
-  std::vector<hsize_t> chunk = shape;
-  chunk[0] = std::max<hsize_t>(1, std::min<hsize_t>(chunk_rows, std::max<hsize_t>(shape[0], 1)));
-  for (std::size_t i = 1; i < chunk.size(); ++i) chunk[i] = std::max<hsize_t>(1, chunk[i]);
-  props.setChunk(static_cast<int>(chunk.size()), chunk.data());
-  props.setShuffle();
-  props.setDeflate(4);
-  // No modification times in object headers: the same data gives byte-identical files.
-  H5Pset_obj_track_times(props.getId(), false);
-  H5::DataSet ds = g.createDataSet(name, type, space, props);
-  if (count) ds.write(data, type);
+  const std::vector<hsize_t> row_shape(shape.begin() + 1, shape.end());
+  RowAppender out(g, name, type, row_shape, std::min<hsize_t>(chunk_rows, std::max<hsize_t>(shape[0], 1)),
+                  /*deflate_level=*/4, /*shuffle=*/true);
+  out.append(data, shape[0]);
+  out.flush();
 }
 
 }  // namespace
@@ -89,6 +80,85 @@ void write_f64(H5::Group& g, const std::string& name, const std::vector<double>&
 void write_u8(H5::Group& g, const std::string& name, const std::vector<std::uint8_t>& data,
               const std::vector<hsize_t>& shape, hsize_t chunk_rows) {
   write_nd(g, name, data.data(), data.size(), shape, chunk_rows, H5::PredType::NATIVE_UINT8);
+}
+
+RowAppender::RowAppender(H5::Group& g, const std::string& name, const H5::PredType& type,
+                         std::vector<hsize_t> row_shape, hsize_t chunk_rows, int deflate_level, bool shuffle)
+    : type_(type), row_shape_(std::move(row_shape)), chunk_rows_(std::max<hsize_t>(1, chunk_rows)) {
+  std::vector<hsize_t> dims{0}, maxdims{H5S_UNLIMITED}, chunk{chunk_rows_};
+  std::size_t row_elements = 1;
+  for (hsize_t d : row_shape_) {
+    dims.push_back(d);
+    maxdims.push_back(d);
+    chunk.push_back(std::max<hsize_t>(1, d));
+    row_elements *= static_cast<std::size_t>(d);
+  }
+  row_bytes_ = row_elements * type.getSize();
+  H5::DataSpace space(static_cast<int>(dims.size()), dims.data(), maxdims.data());
+  H5::DSetCreatPropList props;
+  props.setChunk(static_cast<int>(chunk.size()), chunk.data());
+  if (shuffle) props.setShuffle();
+  if (deflate_level > 0) props.setDeflate(deflate_level);
+  // No modification times in object headers: the same data gives byte-identical files.
+  H5Pset_obj_track_times(props.getId(), false);
+  ds_ = g.createDataSet(name, type, space, props);
+}
+
+void RowAppender::append(const void* rows, hsize_t n) {
+  const auto* p = static_cast<const unsigned char*>(rows);
+  // Whole chunks straight from the caller's memory when nothing is buffered (frames, whole arrays).
+  if (buffered_ == 0 && n >= chunk_rows_) {
+    const hsize_t whole = n - n % chunk_rows_;
+    write_block(p, whole);
+    p += whole * row_bytes_;
+    n -= whole;
+  }
+  while (n > 0) {
+    const hsize_t take = std::min(n, chunk_rows_ - buffered_);
+    buffer_.insert(buffer_.end(), p, p + take * row_bytes_);
+    buffered_ += take;
+    p += take * row_bytes_;
+    n -= take;
+    if (buffered_ == chunk_rows_) flush();
+  }
+}
+
+void RowAppender::flush() {
+  if (buffered_ == 0) return;
+  const hsize_t n = buffered_;
+  buffered_ = 0;
+  write_block(buffer_.data(), n);
+  buffer_.clear();
+}
+
+void RowAppender::append_compressed_row(const void* chunk, std::size_t bytes) {
+  if (chunk_rows_ != 1) throw std::logic_error("append_compressed_row: the dataset holds more than one row per chunk");
+  flush();
+  std::vector<hsize_t> size{written_ + 1}, start{written_};
+  for (hsize_t d : row_shape_) {
+    size.push_back(d);
+    start.push_back(0);
+  }
+  ds_.extend(size.data());
+  if (H5Dwrite_chunk(ds_.getId(), H5P_DEFAULT, 0, start.data(), bytes, chunk) < 0)
+    throw H5::DataSetIException("append_compressed_row", "H5Dwrite_chunk failed");
+  ++written_;
+}
+
+void RowAppender::write_block(const void* rows, hsize_t n) {
+  if (n == 0) return;
+  std::vector<hsize_t> size{written_ + n}, start{written_}, count{n};
+  for (hsize_t d : row_shape_) {
+    size.push_back(d);
+    start.push_back(0);
+    count.push_back(d);
+  }
+  ds_.extend(size.data());
+  H5::DataSpace file_space = ds_.getSpace();
+  file_space.selectHyperslab(H5S_SELECT_SET, count.data(), start.data());
+  H5::DataSpace memory_space(static_cast<int>(count.size()), count.data());
+  ds_.write(rows, type_, memory_space, file_space);
+  written_ += n;
 }
 
 void write_strings(H5::Group& g, const std::string& name, const std::vector<std::string>& data) {

@@ -25,6 +25,38 @@ void write_f64(H5::Group& g, const std::string& name, const std::vector<double>&
 void write_u8(H5::Group& g, const std::string& name, const std::vector<std::uint8_t>& data,
               const std::vector<hsize_t>& shape, hsize_t chunk_rows = 4096);
 void write_strings(H5::Group& g, const std::string& name, const std::vector<std::string>& data);
+
+// A chunked, deflate-compressed dataset of `row_shape` rows with an unlimited first dimension,
+// grown as rows arrive: a long recording is written as it is read, holding at most one chunk of
+// rows in memory. Rows are buffered and written a chunk at a time; flush() (or the destructor's
+// caller, before closing the file) writes the rest.
+class RowAppender {
+ public:
+  // `type` is the element type in memory and in the file; `chunk_rows` rows per chunk;
+  // `deflate_level` 0 (none) to 9; `shuffle` byte-shuffles before deflating (multi-byte types).
+  RowAppender(H5::Group& g, const std::string& name, const H5::PredType& type, std::vector<hsize_t> row_shape,
+              hsize_t chunk_rows, int deflate_level, bool shuffle);
+  // Appends `n` rows laid out contiguously (row-major, elements of `type`).
+  void append(const void* rows, hsize_t n);
+  void flush();
+  // Appends one row already compressed by the dataset's filter pipeline (a zlib stream of the
+  // row, for a dataset of one row per chunk, deflate and no shuffle): stored as the row's chunk
+  // without compressing again. Rows appended before are flushed first.
+  void append_compressed_row(const void* chunk, std::size_t bytes);
+  hsize_t rows() const { return written_ + buffered_; }
+  H5::DataSet& dataset() { return ds_; }
+
+ private:
+  void write_block(const void* rows, hsize_t n);
+
+  H5::DataSet ds_;
+  H5::PredType type_;
+  std::vector<hsize_t> row_shape_;
+  std::size_t row_bytes_ = 0;
+  hsize_t chunk_rows_ = 1;
+  hsize_t written_ = 0, buffered_ = 0;
+  std::vector<unsigned char> buffer_;
+};
 void write_string(H5::Group& g, const std::string& name, const std::string& text);
 
 // Readers check rank and (where given, non-zero) trailing dimensions; `file` is used in the

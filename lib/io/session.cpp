@@ -3,37 +3,18 @@
 #include <cmath>
 #include <sstream>
 
-#include "core/atomic_output.h"
 #include "core/errors.h"
 #include "io/hdf5_util.h"
+#include "io/session_writer.h"
 
 namespace robus::io {
 namespace {
 
 using h5::read_f64;
 
-std::string version_string() {
-  return std::to_string(kSessionVersionMajor) + "." + std::to_string(kSessionVersionMinor);
-}
-
-std::vector<double> flatten3(const std::vector<Eigen::Vector3d>& v) {
-  std::vector<double> out;
-  out.reserve(v.size() * 3);
-  for (const auto& p : v) out.insert(out.end(), {p.x(), p.y(), p.z()});
-  return out;
-}
-
 std::vector<Eigen::Vector3d> unflatten3(const std::vector<double>& d) {
   std::vector<Eigen::Vector3d> out(d.size() / 3);
   for (std::size_t i = 0; i < out.size(); ++i) out[i] = {d[3 * i], d[3 * i + 1], d[3 * i + 2]};
-  return out;
-}
-
-std::vector<double> row_major(const Eigen::MatrixXd& m) {
-  std::vector<double> out(static_cast<std::size_t>(m.size()));
-  for (Eigen::Index r = 0; r < m.rows(); ++r)
-    for (Eigen::Index c = 0; c < m.cols(); ++c)
-      out[static_cast<std::size_t>(r * m.cols() + c)] = m(r, c);
   return out;
 }
 
@@ -43,26 +24,6 @@ Eigen::MatrixXd from_row_major(const std::vector<double>& d, hsize_t rows, hsize
     for (hsize_t c = 0; c < cols; ++c)
       m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) = d[r * cols + c];
   return m;
-}
-
-void write_time(H5::Group& g, const std::vector<double>& t) {
-  h5::write_f64(g, "t", t, {t.size()});
-  H5::DataSet ds = g.openDataSet("t");
-  h5::set_attr(ds, "units", "s");
-}
-
-void write_units(H5::Group& g, const std::string& name, const std::string& units) {
-  H5::DataSet ds = g.openDataSet(name);
-  h5::set_attr(ds, "units", units);
-}
-
-// The device's own clock (optional): kept beside the host-clock `t` of recordings.
-void write_device_time(H5::Group& g, const std::vector<double>& t_device) {
-  if (t_device.empty()) return;
-  h5::write_f64(g, "t_device", t_device, {t_device.size()});
-  H5::DataSet ds = g.openDataSet("t_device");
-  h5::set_attr(ds, "units", "s");
-  h5::set_attr(ds, "meaning", "timestamp of the device's own clock; NaN when the device gave none");
 }
 
 std::vector<double> read_device_time(const H5::Group& g, const std::string& file, std::size_t n,
@@ -174,117 +135,7 @@ std::string validate(const Session& s) {
 }
 
 void write_session(const std::string& path, const Session& s, bool force) {
-  const std::string problem = validate(s);
-  if (!problem.empty()) throw RuntimeFailure(path + ": refusing to write an invalid session: " + problem);
-  AtomicOutput out(path, force);
-  {
-    H5::H5File file(out.temp_path(), H5F_ACC_TRUNC);
-    H5::Group root = file.openGroup("/");
-    h5::set_attr(root, "format", kSessionFormat);
-    h5::set_attr(root, "format_version", version_string());
-    h5::set_attr(root, "provenance", provenance().to_json().dump());
-
-    H5::Group root_g = file.openGroup("/");
-    H5::Group meta = h5::create_group(root_g, "metadata");
-    for (const auto& [name, doc] : s.metadata) h5::write_string(meta, name, doc.dump());
-
-    H5::Group streams = h5::create_group(root_g, "streams");
-    if (s.probe_pose) {
-      const auto& p = *s.probe_pose;
-      H5::Group g = h5::create_group(streams, "probe_pose");
-      h5::set_attr(g, "frame", p.frame);
-      h5::set_attr(g, "body", p.body);
-      write_time(g, p.t);
-      h5::write_f64(g, "position", flatten3(p.position), {p.size(), 3});
-      write_units(g, "position", "m");
-      std::vector<double> q;
-      q.reserve(p.size() * 4);
-      for (const auto& o : p.orientation) q.insert(q.end(), {o.w(), o.x(), o.y(), o.z()});
-      h5::write_f64(g, "orientation", q, {p.size(), 4});
-      {
-        H5::DataSet ds = g.openDataSet("orientation");
-        h5::set_attr(ds, "units", "1");
-        h5::set_attr(ds, "component_order", "w,x,y,z");
-      }
-      h5::write_u8(g, "status", p.status, {p.size()});
-      {
-        H5::DataSet ds = g.openDataSet("status");
-        h5::set_attr(ds, "meaning", "1 = valid pose, 0 = missing or invalid");
-      }
-      write_device_time(g, p.t_device);
-    }
-    if (s.wrench) {
-      const auto& w = *s.wrench;
-      H5::Group g = h5::create_group(streams, "wrench");
-      h5::set_attr(g, "frame", w.frame);
-      h5::set_attr(g, "convention", "force applied by the probe on the tissue");
-      write_time(g, w.t);
-      h5::write_f64(g, "force", flatten3(w.force), {w.size(), 3});
-      write_units(g, "force", "N");
-      h5::write_f64(g, "torque", flatten3(w.torque), {w.size(), 3});
-      write_units(g, "torque", "N m");
-      write_device_time(g, w.t_device);
-      if (!w.sequence.empty()) {
-        std::vector<double> seq(w.sequence.begin(), w.sequence.end());
-        h5::write_f64(g, "sequence", seq, {seq.size()});
-        write_units(g, "sequence", "1");
-      }
-    }
-    if (s.ultrasound) {
-      const auto& u = *s.ultrasound;
-      H5::Group g = h5::create_group(streams, "ultrasound");
-      write_time(g, u.t);
-      const auto h = static_cast<hsize_t>(u.height), w = static_cast<hsize_t>(u.width);
-      h5::write_u8(g, "frames", u.pixels, {u.size(), h, w}, /*chunk_rows=*/1);
-      h5::set_attr(g, "pixel_spacing_m", std::vector<double>{u.spacing_x_m, u.spacing_y_m});
-      std::vector<double> m(16);
-      for (int r = 0; r < 4; ++r)
-        for (int c = 0; c < 4; ++c) m[static_cast<std::size_t>(r * 4 + c)] = u.image_to_probe(r, c);
-      h5::set_attr(g, "image_to_probe", m);
-      write_device_time(g, u.t_device);
-    }
-    if (s.joint_state) {
-      const auto& j = *s.joint_state;
-      H5::Group g = h5::create_group(streams, "joint_state");
-      write_time(g, j.t);
-      const hsize_t n = j.size(), dof = static_cast<hsize_t>(j.q.cols());
-      h5::write_f64(g, "q", row_major(j.q), {n, dof});
-      write_units(g, "q", "rad");
-      h5::write_f64(g, "dq", row_major(j.dq), {n, dof});
-      write_units(g, "dq", "rad/s");
-      h5::write_f64(g, "tau", row_major(j.tau), {n, dof});
-      write_units(g, "tau", "N m");
-    }
-    if (s.commands) {
-      const auto& c = *s.commands;
-      H5::Group g = h5::create_group(streams, "commands");
-      write_time(g, c.t);
-      for (const auto& [name, m] : c.channels) {
-        h5::write_f64(g, name, row_major(m), {c.size(), static_cast<hsize_t>(m.cols())});
-        auto it = c.units.find(name);
-        write_units(g, name, it == c.units.end() ? "" : it->second);
-      }
-    }
-    if (!s.annotations.empty()) {
-      H5::Group g = h5::create_group(root_g, "annotations");
-      std::vector<double> t0, t1;
-      std::vector<std::string> organ, plane, text;
-      for (const auto& a : s.annotations) {
-        t0.push_back(a.t_start);
-        t1.push_back(a.t_end);
-        organ.push_back(a.organ);
-        plane.push_back(a.plane);
-        text.push_back(a.text);
-      }
-      h5::write_f64(g, "t_start", t0, {t0.size()});
-      h5::write_f64(g, "t_end", t1, {t1.size()});
-      h5::write_strings(g, "organ", organ);
-      h5::write_strings(g, "plane", plane);
-      h5::write_strings(g, "text", text);
-    }
-    file.close();
-  }
-  out.commit();
+  write_session(path, s, force, [&s](std::size_t i) { return s.ultrasound->frame(i); });
 }
 
 namespace {
@@ -349,9 +200,14 @@ Session read_session(const std::string& path, const SessionRequirements& req) {
       p.orientation.resize(p.t.size());
       for (std::size_t i = 0; i < p.t.size(); ++i)
         p.orientation[i] = Eigen::Quaterniond(q[4 * i], q[4 * i + 1], q[4 * i + 2], q[4 * i + 3]);
-      p.status = h5::read_u8(g, "status", path, &shape);
-      if (shape.size() != 1) throw InputError(path, "/streams/probe_pose/status: expected 1-D");
-      expect_rows(shape, p.t.size(), path, "/streams/probe_pose/status");
+      // Sessions written before the status dataset existed: every pose was OK.
+      if (h5::exists(g, "status")) {
+        p.status = h5::read_u8(g, "status", path, &shape);
+        if (shape.size() != 1) throw InputError(path, "/streams/probe_pose/status: expected 1-D");
+        expect_rows(shape, p.t.size(), path, "/streams/probe_pose/status");
+      } else {
+        p.status.assign(p.t.size(), 1);
+      }
       if (g.attrExists("frame")) p.frame = h5::get_attr_string(g, "frame", path, "/streams/probe_pose");
       if (g.attrExists("body")) p.body = h5::get_attr_string(g, "body", path, "/streams/probe_pose");
       p.t_device = read_device_time(g, path, p.t.size(), "/streams/probe_pose");

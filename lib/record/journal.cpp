@@ -11,7 +11,6 @@
 #include <cstring>
 
 #include "core/errors.h"
-#include "core/whole_file.h"
 
 namespace robus::record {
 namespace {
@@ -221,108 +220,171 @@ void JournalWriter::close() {
   if (!write_error_.empty()) throw RuntimeFailure(path_ + ": " + write_error_);
 }
 
-JournalContents read_journal(const std::string& path) {
-  const std::string file = read_whole_file(path);
-  // The records are unsigned bytes to the CRC and the cursor.
-  const auto* const data = reinterpret_cast<const std::uint8_t*>(file.data());
-  const std::size_t size = file.size();
-  JournalContents j;
-  j.bytes_total = size;
-  if (size < 8 || std::memcmp(data, kJournalMagic, 8) != 0)
+JournalReader::JournalReader(const std::string& path) : path_(path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) throw InputError(path, std::string("cannot open: ") + std::strerror(errno));
+  if (S_ISDIR(st.st_mode)) throw InputError(path, "is a directory");
+  file_ = std::fopen(path.c_str(), "rb");
+  if (!file_) throw InputError(path, std::string("cannot open: ") + std::strerror(errno));
+  std::setvbuf(file_, nullptr, _IOFBF, 1 << 20);
+  bytes_total_ = static_cast<std::uint64_t>(st.st_size);
+  char magic[8];
+  if (!read_exact(magic, 8) || std::memcmp(magic, kJournalMagic, 8) != 0) {
+    std::fclose(file_);
+    file_ = nullptr;
     throw InputError(path, "not a robus recording journal (bad magic)");
-  std::size_t pos = 8;
-  bool have_header = false;
-  while (pos < size) {
-    if (size - pos < 12) {
-      j.tail_problem = "truncated record header at byte " + std::to_string(pos);
+  }
+  position_ = 8;
+  JournalRecord first;
+  if (!next(&first, record_bit(RecordType::kHeader)) || first.type != RecordType::kHeader || records_ != 1) {
+    std::fclose(file_);
+    file_ = nullptr;
+    throw InputError(path, "journal has no header record");
+  }
+  header_ = std::move(first.document);
+}
+
+JournalReader::~JournalReader() {
+  if (file_) std::fclose(file_);
+}
+
+bool JournalReader::read_exact(void* data, std::size_t n) {
+  return n == 0 || std::fread(data, 1, n, file_) == n;
+}
+
+bool JournalReader::next(JournalRecord* record, std::uint32_t wanted) {
+  while (!ended_) {
+    const std::uint64_t left = bytes_total_ - std::min(bytes_total_, position_);
+    if (left == 0) break;
+    if (left < 12) {
+      tail_problem_ = "truncated record header at byte " + std::to_string(position_);
       break;
     }
+    std::uint8_t head[8];
     std::uint32_t type, len;
-    std::memcpy(&type, data + pos, 4);
-    std::memcpy(&len, data + pos + 4, 4);
-    if (size - pos - 12 < len) {
-      j.tail_problem = "truncated record at byte " + std::to_string(pos);
+    if (!read_exact(head, 8)) {
+      tail_problem_ = "truncated record header at byte " + std::to_string(position_);
+      break;
+    }
+    std::memcpy(&type, head, 4);
+    std::memcpy(&len, head + 4, 4);
+    if (left - 12 < len) {
+      tail_problem_ = "truncated record at byte " + std::to_string(position_);
+      break;
+    }
+    buffer_.resize(static_cast<std::size_t>(len) + 4);
+    if (!read_exact(buffer_.data(), buffer_.size())) {
+      tail_problem_ = "truncated record at byte " + std::to_string(position_);
       break;
     }
     std::uint32_t crc;
-    std::memcpy(&crc, data + pos + 8 + len, 4);
-    if (crc != static_cast<std::uint32_t>(crc32(0L, data + pos, 8 + len))) {
-      j.tail_problem = "corrupt record (CRC mismatch) at byte " + std::to_string(pos);
+    std::memcpy(&crc, buffer_.data() + len, 4);
+    uLong expect = crc32(0L, head, 8);
+    expect = crc32(expect, buffer_.data(), len);
+    if (crc != static_cast<std::uint32_t>(expect)) {
+      tail_problem_ = "corrupt record (CRC mismatch) at byte " + std::to_string(position_);
       break;
     }
-    Cursor c(data + pos + 8, len);
+    const std::uint64_t at = position_;
+    position_ += 12 + static_cast<std::uint64_t>(len);
+    ++records_;
+    if (wanted != 0 && (type >= 32 || !(wanted & (1u << type)))) {
+      if (type < static_cast<std::uint32_t>(RecordType::kHeader) || type > static_cast<std::uint32_t>(RecordType::kStats))
+        throw InputError(path_, "record at byte " + std::to_string(at) + ": unknown record type " + std::to_string(type));
+      continue;
+    }
     try {
-      switch (static_cast<RecordType>(type)) {
-        case RecordType::kHeader:
-          j.header = nlohmann::json::parse(c.rest());
-          have_header = true;
-          break;
-        case RecordType::kWrench: {
-          RawWrench w;
-          w.t_host = c.get<double>();
-          w.t_device = c.get<double>();
-          w.sequence = c.get<std::uint32_t>();
-          w.status = c.get<std::uint32_t>();
-          for (auto& v : w.ft) v = c.get<double>();
-          j.wrenches.push_back(w);
-          break;
-        }
-        case RecordType::kPose: {
-          RawPose p;
-          p.t_host = c.get<double>();
-          p.t_device = c.get<double>();
-          p.valid = c.get<std::uint8_t>() != 0;
-          for (auto& v : p.position) v = c.get<double>();
-          for (auto& v : p.orientation) v = c.get<double>();
-          j.poses.push_back(p);
-          break;
-        }
-        case RecordType::kImage: {
-          RawImage img;
-          img.t_host = c.get<double>();
-          img.t_device = c.get<double>();
-          img.width = c.get<std::int32_t>();
-          img.height = c.get<std::int32_t>();
-          img.spacing_x_m = c.get<double>();
-          img.spacing_y_m = c.get<double>();
-          if (img.width <= 0 || img.height <= 0 || img.width > 16384 || img.height > 16384)
-            throw std::runtime_error("image record with impossible size");
-          uLongf n = static_cast<uLongf>(img.width) * static_cast<uLongf>(img.height);
-          img.pixels.resize(n);
-          const std::size_t packed = c.left();
-          if (uncompress(img.pixels.data(), &n, c.take(packed), static_cast<uLong>(packed)) != Z_OK ||
-              n != img.pixels.size())
-            throw std::runtime_error("image record does not inflate to its size");
-          j.images.push_back(std::move(img));
-          break;
-        }
-        case RecordType::kAnnotation: {
-          const double t = c.get<double>();
-          j.annotations.push_back({t, c.rest()});
-          break;
-        }
-        case RecordType::kEvent: {
-          const double t = c.get<double>();
-          auto e = nlohmann::json::parse(c.rest());
-          e["t"] = t;
-          j.events.push_back(e);
-          break;
-        }
-        case RecordType::kStats:
-          j.stats = nlohmann::json::parse(c.rest());
-          break;
-        default:
-          throw std::runtime_error("unknown record type " + std::to_string(type));
-      }
+      decode(type, buffer_.data(), len, record);
     } catch (const std::exception& e) {
       // A record that passed its CRC but does not parse was written by a different version.
-      throw InputError(path, "record at byte " + std::to_string(pos) + ": " + e.what());
+      throw InputError(path_, "record at byte " + std::to_string(at) + ": " + e.what());
     }
-    ++j.records;
-    pos += 12 + len;
+    return true;
   }
-  j.bytes_used = pos;
-  if (!have_header) throw InputError(path, "journal has no header record");
+  ended_ = true;
+  return false;
+}
+
+void JournalReader::decode(std::uint32_t type, const std::uint8_t* payload, std::size_t size, JournalRecord* out) {
+  Cursor c(payload, size);
+  out->type = static_cast<RecordType>(type);
+  switch (out->type) {
+    case RecordType::kHeader:
+    case RecordType::kStats:
+      out->document = nlohmann::json::parse(c.rest());
+      break;
+    case RecordType::kWrench: {
+      RawWrench& w = out->wrench;
+      w.t_host = c.get<double>();
+      w.t_device = c.get<double>();
+      w.sequence = c.get<std::uint32_t>();
+      w.status = c.get<std::uint32_t>();
+      for (auto& v : w.ft) v = c.get<double>();
+      break;
+    }
+    case RecordType::kPose: {
+      RawPose& p = out->pose;
+      p.t_host = c.get<double>();
+      p.t_device = c.get<double>();
+      p.valid = c.get<std::uint8_t>() != 0;
+      for (auto& v : p.position) v = c.get<double>();
+      for (auto& v : p.orientation) v = c.get<double>();
+      break;
+    }
+    case RecordType::kImage: {
+      RawImage& img = out->image;
+      img.t_host = c.get<double>();
+      img.t_device = c.get<double>();
+      img.width = c.get<std::int32_t>();
+      img.height = c.get<std::int32_t>();
+      img.spacing_x_m = c.get<double>();
+      img.spacing_y_m = c.get<double>();
+      if (img.width <= 0 || img.height <= 0 || img.width > 16384 || img.height > 16384)
+        throw std::runtime_error("image record with impossible size");
+      uLongf n = static_cast<uLongf>(img.width) * static_cast<uLongf>(img.height);
+      img.pixels.resize(n);
+      const std::size_t packed = c.left();
+      const std::uint8_t* stream = c.take(packed);
+      if (uncompress(img.pixels.data(), &n, stream, static_cast<uLong>(packed)) != Z_OK || n != img.pixels.size())
+        throw std::runtime_error("image record does not inflate to its size");
+      img.deflated.assign(stream, stream + packed);
+      break;
+    }
+    case RecordType::kAnnotation:
+      out->note.t = c.get<double>();
+      out->note.text = c.rest();
+      break;
+    case RecordType::kEvent: {
+      const double t = c.get<double>();
+      out->document = nlohmann::json::parse(c.rest());
+      out->document["t"] = t;
+      break;
+    }
+    default:
+      throw std::runtime_error("unknown record type " + std::to_string(type));
+  }
+}
+
+JournalContents read_journal(const std::string& path) {
+  JournalReader reader(path);
+  JournalContents j;
+  j.header = reader.header();
+  JournalRecord r;
+  while (reader.next(&r)) {
+    switch (r.type) {
+      case RecordType::kHeader: j.header = r.document; break;
+      case RecordType::kWrench: j.wrenches.push_back(r.wrench); break;
+      case RecordType::kPose: j.poses.push_back(r.pose); break;
+      case RecordType::kImage: j.images.push_back(r.image); break;
+      case RecordType::kAnnotation: j.annotations.push_back(r.note); break;
+      case RecordType::kEvent: j.events.push_back(r.document); break;
+      case RecordType::kStats: j.stats = r.document; break;
+    }
+  }
+  j.records = reader.records();
+  j.bytes_used = reader.position();
+  j.bytes_total = reader.bytes_total();
+  j.tail_problem = reader.tail_problem();
   return j;
 }
 

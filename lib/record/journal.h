@@ -14,6 +14,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
+#include <cstdio>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -59,6 +60,9 @@ struct RawImage {
   int width = 0, height = 0;
   double spacing_x_m = 0.0, spacing_y_m = 0.0;  // 0 = unknown (calibration supplies it)
   std::vector<std::uint8_t> pixels;             // height x width, 8-bit grey
+  // As read back from a journal: the record's zlib stream of `pixels` (the bytes a deflate-
+  // compressed HDF5 chunk holds, so the conversion stores them without compressing again).
+  std::vector<std::uint8_t> deflated;
 };
 
 struct JournalOptions {
@@ -123,8 +127,59 @@ struct JournalContents {
   std::string tail_problem;             // "" when the file ends on a record boundary
 };
 
-// Reads every intact record. InputError (exit 2) when the file is not a journal at all;
-// a damaged tail is reported in tail_problem, not thrown.
+// One record of a journal, as JournalReader::next() gives it: `type` says which member holds it.
+struct JournalRecord {
+  RecordType type = RecordType::kHeader;
+  RawWrench wrench;
+  RawPose pose;
+  RawImage image;              // pixels reused from record to record
+  JournalContents::Note note;  // kAnnotation
+  nlohmann::json document;     // kHeader, kEvent (with "t"), kStats
+};
+
+// Reads a journal record by record, holding one record at a time (a journal of any length is
+// converted in constant memory). Every record's CRC is checked; the reader stops at the first
+// truncated or corrupt record and says why in tail_problem(): that is the tail a crash leaves.
+class JournalReader {
+ public:
+  // Opens `path` and reads the header record. InputError (exit 2) when the file is not a journal
+  // or does not begin with its header.
+  explicit JournalReader(const std::string& path);
+  ~JournalReader();
+  JournalReader(const JournalReader&) = delete;
+  JournalReader& operator=(const JournalReader&) = delete;
+
+  const nlohmann::json& header() const { return header_; }
+  // The next intact record of one of `wanted` (a bit mask of 1 << RecordType; 0 = every type).
+  // Records of other types are checked but not decoded (images are not inflated). False at
+  // the end of the intact records. InputError when a record passes its CRC but does not parse
+  // (written by a different version).
+  bool next(JournalRecord* record, std::uint32_t wanted = 0);
+
+  std::uint64_t position() const { return position_; }        // bytes of intact records read so far
+  std::uint64_t bytes_total() const { return bytes_total_; }  // file size
+  std::uint64_t records() const { return records_; }          // intact records read, the header included
+  const std::string& tail_problem() const { return tail_problem_; }
+  const std::string& path() const { return path_; }
+
+ private:
+  bool read_exact(void* data, std::size_t n);
+  void decode(std::uint32_t type, const std::uint8_t* payload, std::size_t size, JournalRecord* record);
+
+  std::string path_;
+  std::FILE* file_ = nullptr;
+  nlohmann::json header_;
+  std::vector<std::uint8_t> buffer_;
+  std::uint64_t position_ = 0, bytes_total_ = 0, records_ = 0;
+  std::string tail_problem_;
+  bool ended_ = false;
+};
+
+inline constexpr std::uint32_t record_bit(RecordType type) { return 1u << static_cast<std::uint32_t>(type); }
+
+// Reads every intact record into memory (tests and small journals; the recorder streams with
+// JournalReader). InputError (exit 2) when the file is not a journal at all; a damaged tail is
+// reported in tail_problem, not thrown.
 JournalContents read_journal(const std::string& path);
 
 }  // namespace robus::record

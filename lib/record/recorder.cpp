@@ -3,8 +3,12 @@
 #include <poll.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
+#include <memory>
 #include <iostream>
 #include <sstream>
 #include <thread>
@@ -13,6 +17,8 @@
 #include "core/atomic_output.h"
 #include "core/errors.h"
 #include "core/log.h"
+#include "core/progress.h"
+#include "core/stop_signals.h"
 #include "io/session.h"
 
 namespace robus::record {
@@ -84,13 +90,41 @@ void configure_sources(RecorderOptions& o, const SourceUrls& u) {
                      {"probe_name", o.igtl ? o.igtl->probe_name : ""}, {"images", u.images}, {"simulate", false}};
 }
 
-ConversionReport recover_journal(const std::string& journal, const std::string& output, bool force) {
-  check_output_writable(output, force);
-  const JournalContents j = read_journal(journal);
-  ConversionReport report;
-  io::Session s = journal_to_session(j, &report);
-  io::write_session(output, s, force);
+namespace {
+
+ConversionOptions conversion_options(bool progress_bar) {
+  // The frames keep the journal's zlib streams (level 1) as their HDF5 chunks: nothing is compressed twice.
+  ConversionOptions c;
+  // A signal that arrives once the conversion has begun stops it; the journal stays.
+  const std::uint64_t signals_before = stop_signal_count();
+  c.interrupted = [signals_before] { return stop_signal_count() != signals_before; };
+  if (progress_bar) {
+    auto bar = std::make_shared<std::unique_ptr<ProgressBar>>();
+    c.progress = [bar](std::uint64_t done, std::uint64_t total) {
+      const auto mb = [](std::uint64_t bytes) { return static_cast<std::size_t>(bytes / 1000000); };
+      if (!*bar) *bar = std::make_unique<ProgressBar>("converting the journal (MB)", std::max<std::size_t>(1, mb(total)));
+      (*bar)->set(std::min(mb(done), std::max<std::size_t>(1, mb(total))));
+      if (done >= total) (*bar)->finish();
+    };
+  }
+  return c;
+}
+
+ConversionReport convert_logged(const std::string& journal, const std::string& output, bool force, bool progress_bar) {
+  log::info("converting the journal ", journal, " into ", output);
+  const auto start = std::chrono::steady_clock::now();
+  const std::clock_t cpu_start = std::clock();  // the sources' threads have ended: this is the conversion's
+  ConversionReport report = convert_journal(journal, output, force, conversion_options(progress_bar));
+  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  report.cpu_seconds = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
   return report;
+}
+
+}  // namespace
+
+ConversionReport recover_journal(const std::string& journal, const std::string& output, bool force, bool progress_bar) {
+  check_output_writable(output, force);
+  return convert_logged(journal, output, force, progress_bar);
 }
 
 RecordingResult record_freehand(const RecorderOptions& o, const std::atomic<bool>& external_stop) {
@@ -190,9 +224,9 @@ RecordingResult record_freehand(const RecorderOptions& o, const std::atomic<bool
                  {"stopped_by_signal", result.stopped_by_signal}});
   journal.close();
 
-  const JournalContents contents = read_journal(journal_path);
-  io::Session session = journal_to_session(contents, &result.report);
-  io::write_session(o.output, session, o.force);
+  // The journal goes only once the session is in place: a failed, interrupted or killed
+  // conversion leaves it for --recover.
+  result.report = convert_logged(journal_path, o.output, o.force, o.status_line);
   std::remove(journal_path.c_str());
   if (!failures.empty()) throw RuntimeFailure("a source failed (the session was written): " + failures.front());
   return result;

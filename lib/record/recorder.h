@@ -63,11 +63,15 @@ struct SourceUrls {
 // per force/torque come from o.calibration.
 void configure_sources(RecorderOptions& o, const SourceUrls& urls);
 
-// Records until `external_stop` (set by a signal handler) or the duration, then writes the
-// session. The journal stays behind if conversion fails.
+// Records until `external_stop` (set by a signal handler) or the duration, then converts the
+// journal into the session by streaming. The journal stays behind if the conversion fails or a
+// further SIGINT/SIGTERM interrupts it (core/stop_signals.h counts them).
 RecordingResult record_freehand(const RecorderOptions& options, const std::atomic<bool>& external_stop);
 
-// Converts a journal a crash left behind into a session file.
-ConversionReport recover_journal(const std::string& journal, const std::string& output, bool force);
+// Converts a journal a crash left behind into a session file (streaming, record/journal_to_session.h),
+// with a progress bar on stderr when `progress_bar`. A SIGINT/SIGTERM during the conversion stops
+// it (RuntimeFailure) and leaves the journal as it was.
+ConversionReport recover_journal(const std::string& journal, const std::string& output, bool force,
+                                 bool progress_bar = true);
 
 }  // namespace robus::record

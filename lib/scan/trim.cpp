@@ -154,12 +154,16 @@ struct Streams {
   const io::UltrasoundStream* ultrasound;
 };
 
-Streams checked_streams(const io::Session& s, const std::string& path) {
+// The images count when they are loaded or hashed (`hash_count` of them).
+Streams checked_streams(const io::Session& s, std::size_t hash_count, const std::string& path) {
   if (!s.probe_pose || s.probe_pose->size() < 2)
     throw InputError(path, "/streams/probe_pose: missing (trim-scan needs it)");
   if (!s.wrench || s.wrench->size() < 2) throw InputError(path, "/streams/wrench: missing (trim-scan needs it)");
+  const std::size_t frames = s.ultrasound ? s.ultrasound->size() : 0;
+  if (hash_count && hash_count != frames)
+    throw InputError(path, std::to_string(hash_count) + " frame hashes for " + std::to_string(frames) + " frames");
   const io::UltrasoundStream* u =
-      s.ultrasound && s.ultrasound->size() && !s.ultrasound->pixels.empty() ? &*s.ultrasound : nullptr;
+      frames && (hash_count || !s.ultrasound->pixels.empty()) ? &*s.ultrasound : nullptr;
   return {*s.probe_pose, *s.wrench, u};
 }
 
@@ -184,10 +188,10 @@ TimeSpan recorded_span(const Streams& in) {
   return {t0, t1};
 }
 
-// dHash of every frame (the 9x8 Lanczos reduction is cheap next to reading the frames).
+// dHash of every loaded frame (the 9x8 Lanczos reduction is cheap next to reading the frames).
 std::vector<image::Hash64> frame_hashes(const io::UltrasoundStream* u) {
   std::vector<image::Hash64> hashes;
-  if (!u) return hashes;
+  if (!u || u->pixels.empty()) return hashes;
   image::DHasher hasher;
   hashes.reserve(u->size());
   for (std::size_t i = 0; i < u->size(); ++i) {
@@ -557,7 +561,8 @@ void add_bridge(const Bridge& b, const Segment& prev, const Segment& next, doubl
 }
 
 // The segment's recorded samples, shifted by `shift`.
-void append_segment_samples(const Streams& in, const Segment& g, double shift, io::Session& out) {
+void append_segment_samples(const Streams& in, const Segment& g, double shift, io::Session& out,
+                            std::vector<std::size_t>& frame_sources) {
   const io::PoseStream& P = in.pose;
   const io::WrenchStream& W = in.wrench;
   for (std::size_t i = 0; i < P.size(); ++i) {
@@ -581,7 +586,8 @@ void append_segment_samples(const Streams& in, const Segment& g, double shift, i
     for (std::size_t i = 0; i < U.size(); ++i) {
       if (U.t[i] < g.a || U.t[i] >= g.b) continue;
       out.ultrasound->t.push_back(U.t[i] + shift);
-      out.ultrasound->pixels.insert(out.ultrasound->pixels.end(), U.frame(i), U.frame(i) + px);
+      frame_sources.push_back(i);
+      if (!U.pixels.empty()) out.ultrasound->pixels.insert(out.ultrasound->pixels.end(), U.frame(i), U.frame(i) + px);
     }
   }
 }
@@ -600,7 +606,7 @@ double segment_smoothed_length(const io::PoseStream& P, const Segment& g) {
 
 // The kept segment into the trimmed session at `T`, which it advances.
 void add_segment(const Streams& in, const Segment& g, const io::Annotation& area, double& T, TrimResult& r) {
-  append_segment_samples(in, g, T - g.a, r.trimmed);
+  append_segment_samples(in, g, T - g.a, r.trimmed, r.frame_sources);
   r.scan_distance_smoothed_m += segment_smoothed_length(in.pose, g);
   r.trimmed.annotations.push_back({T, T + (g.b - g.a), area.organ, area.plane, area.text});
   for (auto& kept : r.kept)
@@ -682,8 +688,8 @@ nlohmann::json trim_metadata(const TrimResult& r, const TrimOptions& o, double T
 }  // namespace
 
 TrimResult trim_scan(const io::Session& s, const std::vector<io::Annotation>& given, const TrimOptions& o,
-                     const std::string& path) {
-  const Streams in = checked_streams(s, path);
+                     const std::string& path, const std::vector<image::Hash64>& given_hashes) {
+  const Streams in = checked_streams(s, given_hashes.size(), path);
   const std::vector<io::Annotation> areas = areas_of_interest(s, given, path);
 
   TrimResult r;
@@ -692,7 +698,7 @@ TrimResult trim_scan(const io::Session& s, const std::vector<io::Annotation>& gi
   r.full_distance_m = path_length(in.pose);
   r.full_contact_distance_m = path_length(in.pose, &in.wrench, o.contact_force_N);
 
-  const std::vector<image::Hash64> hashes = frame_hashes(in.ultrasound);
+  const std::vector<image::Hash64> hashes = given_hashes.empty() ? frame_hashes(in.ultrasound) : given_hashes;
   r.removed = transitions(areas, span);
   const std::vector<Window> windows = section_windows(areas, o.section_s);
   Verdicts verdicts = judge_windows(in, hashes, windows, areas, o);

@@ -16,6 +16,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "image/dhash.h"
 #include "io/session.h"
 
 namespace robus::scan {
@@ -59,7 +60,11 @@ struct OrganCoverage {
 };
 
 struct TrimResult {
+  // The trimmed session. Its ultrasound frames carry pixels only when the input session's were
+  // loaded; `frame_sources` says which input frame each trimmed frame is, so a tool can copy the
+  // frames from the input file one batch at a time (io::frames_from_session).
   io::Session trimmed;
+  std::vector<std::size_t> frame_sources;
   std::vector<Section> kept, removed, bridges;
   std::vector<OrganCoverage> coverage;
   double full_time_s = 0.0, trimmed_time_s = 0.0, scan_time_s = 0.0;
@@ -70,10 +75,14 @@ struct TrimResult {
   nlohmann::json report() const;           // the trim-report document (without provenance)
 };
 
-// `annotations` replaces the session's own when non-empty. Throws InputError(path) when the
-// session lacks pose/wrench or has no annotated areas of interest.
+// `annotations` replaces the session's own when non-empty. `frame_hashes` is the dHash of every
+// ultrasound frame of the session (image::hash_sources streams them from the file, so a long
+// session's pixels need not be loaded); empty: the session's loaded pixels are hashed, and without
+// pixels the pose test alone decides. Throws InputError(path) when the session lacks pose/wrench,
+// has no annotated areas of interest, or the hashes do not match its frames.
 TrimResult trim_scan(const io::Session& session, const std::vector<io::Annotation>& annotations,
-                     const TrimOptions& options, const std::string& path);
+                     const TrimOptions& options, const std::string& path,
+                     const std::vector<image::Hash64>& frame_hashes = {});
 
 // Path length of the valid pose track (consecutive valid samples less than 0.1 s apart); with
 // `contact_only`, only steps where the interpolated |F| exceeds `contact_force_N`.
