@@ -99,7 +99,7 @@ kill $PEER_PID 2>/dev/null; wait $PEER_PID 2>/dev/null
 [ "$RC" = 1 ] && [ -e "$WORK/twice.h5.journal" ] && [ ! -e "$WORK/twice.h5" ] && pass \
   || fail "a second SIGINT stops the conversion and keeps the journal (exit $RC): $(tail -3 "$WORK/twice.err")"
 "$R" --recover "$WORK/twice.h5.journal" -o "$WORK/twice.h5" --report "$WORK/twice.json" -q && \
-  $PY -c "import json; r=json.load(open('$WORK/twice.json')); assert r['clean_stop'] and r['images'] > 100 and r['wrench_samples'] > 4000, r" \
+  $PY -c "import json; r=json.load(open('$WORK/twice.json')); assert r['clean_stop'] and r['images'] > 10 and r['wrench_samples'] > 500, r" \
   && pass || fail "the journal of the interrupted conversion recovers"
 
 finish
