@@ -20,6 +20,7 @@
 #include "sim/arm_recording.h"
 #include "sim/bmode.h"
 #include "sim/expert.h"
+#include "sim/lesion_list.h"
 #include "sim/phantom.h"
 #include "sim/rib_truth.h"
 #include "sim/preview.h"
@@ -177,6 +178,10 @@ int main(int argc, char** argv) {
   cmd.add_output("Output file (see each subcommand)");
   std::uint64_t seed = 1;
   cli.add_option("--seed", seed, "Seed of every random process")->capture_default_str();
+  std::string lesions_path;
+  cli.add_option("--lesions", lesions_path,
+                 "Lesion list JSON (schemas/lesion-list.schema.json: kind, diameter_m, center_m, organ) placed "
+                 "instead of the default five lesions, for every subcommand");
 
   // cloud
   auto* cloud = cli.add_subcommand("cloud", "Stereo-camera point cloud of the phantom on its table (.pcd or .ply)");
@@ -332,7 +337,9 @@ int main(int argc, char** argv) {
   preview->add_option("--press", ia.press_mm, "Indentation of the sample frame (mm, default 10)");
 
   return cmd.main(argc, argv, [&] {
-    const sim::Phantom phantom;
+    sim::PhantomOptions phantom_options;
+    if (!lesions_path.empty()) phantom_options.lesions = sim::read_lesion_list(lesions_path);
+    const sim::Phantom phantom(phantom_options);
     check_output_writable(cmd.output(), cmd.force());
     if (cloud->parsed()) {
       const std::string ext = file_extension(cmd.output());
@@ -551,6 +558,7 @@ int main(int argc, char** argv) {
                                               [&](double f) { bar.set(static_cast<std::size_t>(f * 1000)); });
       bar.finish();
       exam.session.metadata["phantom"] = {{"truth", "phantom-sim truth"}, {"seed", seed}};
+      if (!lesions_path.empty()) exam.session.metadata["phantom"]["lesions"] = sim::lesion_list_json(phantom.lesions());
       io::write_session(cmd.output(), exam.session, cmd.force());
       log::info("wrote ", cmd.output(), ": ", exam.duration_s, " s, ", exam.session.wrench->size(), " force samples, ",
                 exam.session.probe_pose->size(), " poses, ",

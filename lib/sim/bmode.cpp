@@ -308,7 +308,7 @@ bool BModeSimulator::form_beam(int j, const Eigen::Isometry3d& pose) {
   const float spec_gain = static_cast<float>(p_.specular_gain);
   const float bone_refl = static_cast<float>(p_.bone_reflection);
   const float bone_trans = static_cast<float>(std::pow(10.0, p_.bone_transmission_db / 20.0));
-  float T = 1.0f, pending = 0.0f;
+  float T = 1.0f, pending = 0.0f, gain_before = 0.0f;
   int prev = 0;  // the probe face couples like gel: the first tissue gives a skin echo
   Eigen::Vector3d p = e;
   const Eigen::Vector3d step = dr_ * d;
@@ -317,6 +317,7 @@ bool BModeSimulator::form_beam(int j, const Eigen::Isometry3d& pose) {
     const int tk = tis[i];
     float coherent = pending, loss = 1.0f;
     pending = 0.0f;
+    const float gain = T * tgc_[static_cast<std::size_t>(i)];
     if (tk != prev) {
       if (bone_[tk]) {
         if (!bone_[prev]) {  // soft tissue -> bone: strong echo, little gets through
@@ -324,10 +325,17 @@ bool BModeSimulator::form_beam(int j, const Eigen::Isometry3d& pose) {
           pending = 0.5f * bone_refl;
           loss = bone_trans;
         }
-      } else if (!bone_[prev]) {  // border echo from the echogenicity contrast
-        const float sp = spec_gain * std::abs(echo_[tk] - echo_[prev]);
-        coherent += sp;
-        pending = 0.5f * sp;
+      } else if (!bone_[prev]) {
+        // Border echo from the echogenicity contrast, centred on the interface (between
+        // samples i - 1 and i): half on each side, so that a lesion's near and far walls both
+        // lie on its true surface (docs/bmode.md).
+        const float sp = 0.75f * spec_gain * std::abs(echo_[tk] - echo_[prev]);
+        if (i > 0) {
+          re[i - 1] += gain_before * sp;
+          coherent += sp;
+        } else {
+          coherent += 2.0f * sp;
+        }
       }
       prev = tk;
     }
@@ -338,9 +346,9 @@ bool BModeSimulator::form_beam(int j, const Eigen::Isometry3d& pose) {
       sr *= echo_[tk];
       si *= echo_[tk];
     }
-    const float gain = T * tgc_[static_cast<std::size_t>(i)];
     re[i] = gain * (sr + coherent);
     im[i] = gain * si;
+    gain_before = gain;
     T *= step_[tk] * loss;
   }
   for (; i < ns; ++i) re[i] = im[i] = 0.0f;  // beyond the body: air returns nothing

@@ -86,7 +86,12 @@ Phantom::Phantom(const PhantomOptions& options) : o_(options) {
       {"aorta", Tissue::kAorta, -0.016, 0.060, 0.011, -o_.half_length, 0.12},
       {"ivc", Tissue::kIvc, 0.020, 0.062, 0.012, -o_.half_length, 0.11},
   };
-  lesions_ = {
+  lesions_ = o_.lesions ? *o_.lesions : default_lesions();
+}
+
+std::vector<Lesion> Phantom::default_lesions() {
+  using V = Eigen::Vector3d;
+  return {
       {"hepatic_metastasis", "echogenic", "liver", Tissue::kLesionEchogenic, V(0.068, 0.088, 0.026), 0.020},
       {"hepatic_cyst", "cyst", "liver", Tissue::kCyst, V(0.095, 0.100, 0.105), 0.012},
       {"renal_cyst", "cyst", "left_kidney", Tissue::kCyst, V(-0.078, 0.060, 0.018), 0.014},

@@ -106,6 +106,9 @@ struct PhantomOptions {
   Eigen::Vector2d deformable_center{-0.05, -0.08};  // (x, z)
   double deformable_radius = 0.04;
   double deformable_softening = 0.35;  // fraction of k_soft removed at its centre
+  // The lesions (spheres): unset, the default five (Phantom::default_lesions()); a lesion list
+  // (sim/lesion_list.h, phantom-sim --lesions) replaces them, an empty one leaves none.
+  std::optional<std::vector<Lesion>> lesions;
 };
 
 struct RayHit {
@@ -174,6 +177,9 @@ class Phantom {
   const std::vector<Ellipsoid>& organs() const { return organs_; }
   const std::vector<Vessel>& vessels() const { return vessels_; }
   const std::vector<Lesion>& lesions() const { return lesions_; }
+  // The phantom's five lesions: a 20 mm echogenic hepatic metastasis, a 12 mm hepatic and a
+  // 14 mm renal cyst, a 15 mm hypoechoic hepatic and a 12 mm hypoechoic pancreatic lesion.
+  static std::vector<Lesion> default_lesions();
 
   // Bounding box of the body (m).
   Eigen::Vector3d box_min() const;

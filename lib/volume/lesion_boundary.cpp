@@ -123,12 +123,49 @@ struct EdgeSearch {
   double contrast = 0;          // overall interior - surroundings
   double start_mm = 0;          // edges beyond this
   double strongest_within_mm = 0;  // of the falls within this the strongest step; 0: the first fall
+  // A dark lesion (the profile inverted): its border echo -- a cyst's wall -- is brighter than
+  // the surroundings, so it lies beyond the fall, a trough below the surroundings' level.
+  bool dark = false;
 };
 
 struct Edges {
   std::vector<double> radius;  // NaN: no edge
   int border_echo = 0, none = 0;
 };
+
+// The sample position (fractional, parabolic refinement) of the extremum at k of profile p:
+// sign +1 a maximum, -1 a minimum.
+double refined_extremum(const double* p, int k, double sign) {
+  const double den = sign * (p[k - 1] - 2 * p[k] + p[k + 1]);
+  return k + (den < 0 ? std::clamp(0.5 * sign * (p[k - 1] - p[k + 1]) / den, -0.5, 0.5) : 0.0);
+}
+
+// A bright lesion's border echo: the highest local maximum within k_crest samples inside the
+// fall at `edge`, at least `margin` above the interior level. NaN: none.
+double echo_inside(const double* p, int edge, int k_crest, double inside, double margin) {
+  const int lo = std::max(1, edge - k_crest);
+  int crest = -1;
+  for (int k = lo + 1; k < edge; ++k)
+    if (std::isfinite(p[k]) && (crest < 0 || p[k] > p[crest])) crest = k;
+  if (crest > lo && std::isfinite(p[crest - 1]) && std::isfinite(p[crest + 1]) && p[crest] >= p[crest - 1] &&
+      p[crest] >= p[crest + 1] && p[crest] - inside >= margin)
+    return refined_extremum(p, crest, 1.0);
+  return kNaN;
+}
+
+// A dark lesion's wall (the profile inverted: a trough): the lowest local minimum within
+// k_crest samples beyond the fall at `edge`, at least `margin` below the surroundings' level
+// `around`. NaN: none.
+double wall_beyond(const double* p, int m, int edge, int k_crest, double around, double margin) {
+  const int hi = std::min(m - 2, edge + k_crest);
+  int trough = -1;
+  for (int k = edge; k <= hi; ++k)
+    if (std::isfinite(p[k]) && (trough < 0 || p[k] < p[trough])) trough = k;
+  if (trough >= edge && trough < hi && std::isfinite(p[trough - 1]) && std::isfinite(p[trough + 1]) &&
+      p[trough] <= p[trough - 1] && p[trough] <= p[trough + 1] && around - p[trough] >= margin)
+    return refined_extremum(p, trough, -1.0);
+  return kNaN;
+}
 
 Edges find_edges(const Fan& f, const EdgeSearch& e, const RadialBoundaryOptions& o) {
   const int n = static_cast<int>(e.outside.size()), m = f.samples;
@@ -164,16 +201,10 @@ Edges find_edges(const Fan& f, const EdgeSearch& e, const RadialBoundaryOptions&
     double t_edge = edge * o.step_mm;
     if (std::isfinite(p[edge - 1]) && p[edge - 1] > p[edge])
       t_edge = (edge - 1 + std::clamp((p[edge - 1] - half) / (p[edge - 1] - p[edge]), 0.0, 1.0)) * o.step_mm;
-    // Border echo: a local maximum inside the fall, well above the interior.
-    const int lo = std::max(1, edge - k_crest);
-    int crest = -1;
-    for (int k = lo + 1; k < edge; ++k)
-      if (std::isfinite(p[k]) && (crest < 0 || p[k] > p[crest])) crest = k;
-    if (crest > lo && std::isfinite(p[crest - 1]) && std::isfinite(p[crest + 1]) && p[crest] >= p[crest - 1] &&
-        p[crest] >= p[crest + 1] && p[crest] - e.inside >= o.border_echo_fraction * (e.inside - around)) {
-      const double den = p[crest - 1] - 2 * p[crest] + p[crest + 1];
-      const double shift = den < 0 ? std::clamp(0.5 * (p[crest - 1] - p[crest + 1]) / den, -0.5, 0.5) : 0.0;
-      r.radius[static_cast<std::size_t>(i)] = (crest + shift) * o.step_mm;
+    const double crest = e.dark ? wall_beyond(p, m, edge, k_crest, around, o.border_echo_fraction * (e.inside - around))
+                                : echo_inside(p, edge, k_crest, e.inside, o.border_echo_fraction * (e.inside - around));
+    if (std::isfinite(crest)) {
+      r.radius[static_cast<std::size_t>(i)] = crest * o.step_mm;
       ++r.border_echo;
     } else {
       r.radius[static_cast<std::size_t>(i)] = t_edge;
@@ -279,6 +310,7 @@ RadialBoundary refine_boundary_radially(const io::ImageFile& v, bool bright, con
           if (std::isfinite(val)) ((g.point(x, y, z) - seed).norm() <= o.seed_radius_mm ? in : out).push_back(val);
         }
     EdgeSearch e;
+    e.dark = !bright;
     e.inside = median_of(in);
     const double around = median_of(out);
     e.contrast = e.inside - around;
@@ -304,6 +336,7 @@ RadialBoundary refine_boundary_radially(const io::ImageFile& v, bool bright, con
     // 2.5-6 mm beyond R), the overall surroundings from the mean profile there.
     std::vector<double> interior, around_all, local;
     EdgeSearch e;
+    e.dark = !bright;
     e.outside.resize(static_cast<std::size_t>(n));
     for (int k = 0; k < f.samples; ++k) {
       const double t = k * o.step_mm;
