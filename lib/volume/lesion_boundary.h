@@ -29,7 +29,11 @@
 //     crossing, at least `border_echo_fraction` of the contrast above the interior, is a
 //     border echo: a specular echo is centred on the interface that causes it (half a pulse
 //     inside at the near wall, half a pulse outside at the far wall), so the edge is the crest;
-//     otherwise the half-level crossing, where a symmetric blur puts a plain edge;
+//     otherwise the half-level crossing, where a symmetric blur puts a plain edge. A dark
+//     lesion's border echo (a cyst's wall) is brighter than the surroundings and lies just
+//     beyond the crossing: the brightest local maximum within `crest_search_mm` outside it, at
+//     least `border_echo_fraction` of the contrast above the surroundings, is the edge (the
+//     half-level of a dark lesion lies 1-1.8 mm inside it: log compression of the blurred edge);
 //  4. the radii are median-filtered over the pooling cone and the mask is every voxel within
 //     the interpolated radius of its direction; then once more (`passes`) from its centroid.
 // Rays on which no edge is found take their neighbours' radius; when more than half have none
