@@ -14,6 +14,10 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(ROBUS_BUILD_TESTS "Build the GoogleTest suites and CLI tests" ON)
 option(ROBUS_BUILD_BENCH "Build the Google Benchmark programs" ON)
+# libFuzzer harnesses (fuzz/, docs/fuzzing.md): needs clang; every layer is then compiled with
+# ASan+UBSan and fuzzer coverage, so use a build directory of its own.
+option(ROBUS_BUILD_FUZZERS "Build the libFuzzer harnesses of the readers (clang only)" OFF)
+set(ROBUS_FUZZ_SMOKE_SECONDS 10 CACHE STRING "Budget of each harness's ctest smoke run (s)")
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
@@ -30,6 +34,7 @@ find_package(PCL 1.10 REQUIRED COMPONENTS common io filters sample_consensus seg
 # link the library directly; its headers are in /usr/include/mujoco.
 find_library(MUJOCO_LIBRARY mujoco REQUIRED)
 find_library(URDFDOM_MODEL_LIBRARY urdfdom_model REQUIRED)  # URDF parsing of the robot model
+find_library(TINYXML2_LIBRARY tinyxml2 REQUIRED)  # PLUS configuration XML (lib/volume/plus_config.cpp)
 find_package(Threads REQUIRED)
 # The OpenMP runtime only (robus compiles nothing with -fopenmp): cloud2mesh sets the thread count
 # of the OpenMP regions inside Open3D and PCL.
@@ -39,6 +44,13 @@ find_library(OPENIGTLINK_LIBRARY OpenIGTLink REQUIRED)
 find_library(HIREDIS_LIBRARY hiredis REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+if(ROBUS_BUILD_FUZZERS)
+  # Every layer: AddressSanitizer, UndefinedBehaviorSanitizer (any report aborts, so libFuzzer
+  # keeps the input) and libFuzzer's coverage instrumentation without its main.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fsanitize=fuzzer-no-link
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 configure_file(lib/core/version.h.in ${CMAKE_BINARY_DIR}/generated/robus_version.h @ONLY)
 
@@ -126,7 +138,7 @@ robus_layer(control PUBLIC robot PRIVATE core ${MUJOCO_LIBRARY})
 robus_layer(arm PUBLIC Eigen3::Eigen)
 robus_layer(sai PUBLIC arm nlohmann_json::nlohmann_json PRIVATE core ${HIREDIS_LIBRARY})
 robus_layer(ribs PUBLIC mesh robus_opencv PRIVATE core io plan)
-robus_layer(volume PUBLIC io PRIVATE core image robus_opencv)
+robus_layer(volume PUBLIC io PRIVATE core image robus_opencv ${TINYXML2_LIBRARY})
 robus_layer(record PUBLIC io PRIVATE core image arm robus_opencv ZLIB::ZLIB Threads::Threads
             ${OPENIGTLINK_LIBRARY} ${HIREDIS_LIBRARY})
 robus_layer(scan PUBLIC arm control image io ribs robot PRIVATE core force mesh plan volume)
@@ -151,13 +163,9 @@ foreach(layer ${ROBUS_LAYERS})
   target_link_libraries(robus INTERFACE robus_${layer})
 endforeach()
 
-# One executable per tools/<name>.cpp; the binary is named after the file. A tool links the
-# layers it includes.
-file(GLOB ROBUS_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/*.cpp)
-set(ROBUS_TOOLS "")
-foreach(src ${ROBUS_TOOL_SOURCES})
-  get_filename_component(tool ${src} NAME_WE)
-  add_executable(${tool} ${src})
+# robus_link_included_layers(TARGET SOURCE): TARGET links the layers SOURCE includes
+# (`#include "LAYER/..."`); the tools and the fuzz harnesses are linked so.
+function(robus_link_included_layers target src)
   file(STRINGS ${src} includes REGEX "^#include \"[a-z0-9_]+/")
   set(layers "")
   foreach(line ${includes})
@@ -167,7 +175,16 @@ foreach(src ${ROBUS_TOOL_SOURCES})
     endif()
   endforeach()
   list(REMOVE_DUPLICATES layers)
-  target_link_libraries(${tool} PRIVATE ${layers})
+  target_link_libraries(${target} PRIVATE ${layers})
+endfunction()
+# One executable per tools/<name>.cpp; the binary is named after the file. A tool links the
+# layers it includes.
+file(GLOB ROBUS_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/*.cpp)
+set(ROBUS_TOOLS "")
+foreach(src ${ROBUS_TOOL_SOURCES})
+  get_filename_component(tool ${src} NAME_WE)
+  add_executable(${tool} ${src})
+  robus_link_included_layers(${tool} ${src})
   set_target_properties(${tool} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
   list(APPEND ROBUS_TOOLS ${tool})
 endforeach()
@@ -179,4 +196,10 @@ if(ROBUS_BUILD_TESTS)
 endif()
 if(ROBUS_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(ROBUS_BUILD_FUZZERS)
+  if(NOT ROBUS_BUILD_TESTS)
+    enable_testing()  # the smoke runs (fuzz/CMakeLists.txt) are ctest tests
+  endif()
+  add_subdirectory(fuzz)
 endif()

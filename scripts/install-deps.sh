@@ -11,6 +11,8 @@ PACKAGES=(
   # libraries
   libeigen3-dev libcli11-dev nlohmann-json3-dev libvalijson-dev
   libhdf5-dev hdf5-tools zlib1g-dev libopencv-dev
+  # PLUS configuration XML
+  libtinyxml2-dev
   # meshing (screened Poisson with densities) and exact geodesics for the tests
   libopen3d-dev libcgal-dev libgmp-dev libmpfr-dev
   # PCD reading and writing (every kind PCL reads)
@@ -21,8 +23,8 @@ PACKAGES=(
   libopenigtlink-dev libhiredis-dev redis-server redis-tools
   # the test runner's process checks (pgrep: scripts/with-test-redis.sh, not in a minimal image)
   procps
-  # tests and benchmarks
-  libgtest-dev libgmock-dev libbenchmark-dev
+  # tests and benchmarks; clang builds the libFuzzer harnesses (fuzz/, ROBUS_BUILD_FUZZERS)
+  libgtest-dev libgmock-dev libbenchmark-dev clang
   # reference implementations and fixture scripts (Debian's python3, not a virtualenv's)
   python3 python3-numpy python3-pil python3-h5py
   # scan-report's page test and screenshots (headless)

@@ -6,6 +6,7 @@ file(GLOB_RECURSE ROBUS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DI
 # The PCL-written PCD fixtures (tests/test_io_pcd_pcl.cpp) are written and read back with PCL itself:
 # a program of their own, so that PCL's heavy headers and flags stay out of the other suites.
 list(FILTER ROBUS_TEST_SOURCES EXCLUDE REGEX "/test_io_pcd_pcl\\.cpp$")
+list(FILTER ROBUS_TEST_SOURCES EXCLUDE REGEX "/test_fuzz_regressions\\.cpp$")
 add_executable(robus_tests ${ROBUS_TEST_SOURCES})
 target_link_libraries(robus_tests PRIVATE robus GTest::gtest GTest::gtest_main)
 # CGAL (header-only) is the exact-geodesic reference of the geodesic tests; it needs GMP/MPFR.
@@ -26,6 +27,15 @@ target_compile_definitions(robus_tests PRIVATE
 # The OpenIGTLink tests read the live server with libopenigtlink itself (tests/igtl_test_client.h).
 target_link_libraries(robus_tests PRIVATE ${OPENIGTLINK_LIBRARY})
 gtest_discover_tests(robus_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+# The inputs the fuzzers found, replayed in the ordinary build through the fuzz harnesses
+# themselves (fuzz/harness_*.cpp, docs/fuzzing.md): a program of its own, with fuzz/ on its
+# include path.
+file(GLOB ROBUS_FUZZ_HARNESSES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/fuzz/harness_*.cpp)
+add_executable(robus_fuzz_regression_tests ${CMAKE_CURRENT_SOURCE_DIR}/test_fuzz_regressions.cpp ${ROBUS_FUZZ_HARNESSES})
+target_include_directories(robus_fuzz_regression_tests PRIVATE ${CMAKE_SOURCE_DIR}/fuzz)
+target_link_libraries(robus_fuzz_regression_tests PRIVATE robus ${OPENIGTLINK_LIBRARY} GTest::gtest GTest::gtest_main)
+target_compile_definitions(robus_fuzz_regression_tests PRIVATE ROBUS_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+gtest_discover_tests(robus_fuzz_regression_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 add_executable(robus_pcd_pcl_tests ${CMAKE_CURRENT_SOURCE_DIR}/test_io_pcd_pcl.cpp)
 target_link_libraries(robus_pcd_pcl_tests PRIVATE robus_io robus_pcl GTest::gtest GTest::gtest_main)
 gtest_discover_tests(robus_pcd_pcl_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)

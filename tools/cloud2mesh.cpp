@@ -5,6 +5,7 @@
 #include "core/errors.h"
 #include "core/log.h"
 #include "core/provenance.h"
+#include "io/crop_box.h"
 #include "io/json_schema.h"
 #include "io/mesh_io.h"
 #include "io/point_cloud.h"
@@ -56,10 +57,9 @@ int main(int argc, char** argv) {
       o.crop_min = Eigen::Vector3d(crop[0], crop[1], crop[2]);
       o.crop_max = Eigen::Vector3d(crop[3], crop[4], crop[5]);
     } else if (!crop_json.empty()) {
-      const auto j = io::read_json_file(crop_json);
-      io::validate_input_json(j, "crop-box", crop_json);
-      o.crop_min = vec3(j["min"].get<std::vector<double>>(), "min");
-      o.crop_max = vec3(j["max"].get<std::vector<double>>(), "max");
+      const io::CropBox box = io::read_crop_box(crop_json);
+      o.crop_min = box.min;
+      o.crop_max = box.max;
     }
     if (o.crop_min && (o.crop_min->array() >= o.crop_max->array()).any())
       throw UsageError("crop box: every min must be below its max");

@@ -47,18 +47,42 @@ std::vector<double> parse_numbers(const std::string& path, const std::string& ke
   return out;
 }
 
+// Deflate cannot compress better than about 1032:1, so a stream of `size` bytes that would have to
+// expand to much more is refused before anything is allocated for it (a few bytes declaring a
+// huge image must not make the reader allocate gigabytes).
+constexpr std::size_t kMaxDeflateRatio = 1032;
+
+// Inflates a zlib or gzip stream to exactly `expected` bytes after discarding its first `skip`
+// decompressed bytes (NRRD's byte skip of gzip data).
 std::vector<std::uint8_t> inflate_all(const std::string& path, const char* data, std::size_t size,
-                                      std::size_t expected) {
+                                      std::size_t expected, std::size_t skip = 0) {
+  const std::size_t total = expected + skip;
+  if (total / kMaxDeflateRatio > size + 64)
+    throw InputError(path, "compressed data of " + std::to_string(size) + " bytes cannot hold the " +
+                               std::to_string(total) + " bytes the header declares (truncated or corrupt)");
   std::vector<std::uint8_t> out(expected);
+  std::vector<std::uint8_t> discard(std::min<std::size_t>(skip, 1 << 16));
   z_stream zs{};
   // 32 + MAX_WBITS: accept both zlib (MetaImage) and gzip (NRRD) streams.
   if (inflateInit2(&zs, 32 + MAX_WBITS) != Z_OK) throw RuntimeFailure("zlib initialisation failed");
   zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(data));
-  zs.avail_in = static_cast<uInt>(size);
-  zs.next_out = out.data();
-  zs.avail_out = static_cast<uInt>(expected);
-  const int rc = inflate(&zs, Z_FINISH);
-  const std::size_t produced = expected - zs.avail_out;
+  zs.avail_in = static_cast<uInt>(std::min<std::size_t>(size, std::numeric_limits<uInt>::max()));
+  int rc = Z_OK;
+  for (std::size_t left = skip; left > 0 && rc == Z_OK;) {
+    const std::size_t n = std::min(left, discard.size());
+    zs.next_out = discard.data();
+    zs.avail_out = static_cast<uInt>(n);
+    rc = inflate(&zs, Z_NO_FLUSH);
+    left -= n - zs.avail_out;
+    if (rc == Z_BUF_ERROR && zs.avail_out == n) break;  // no progress: the input ran out
+  }
+  std::size_t produced = 0;
+  if (rc == Z_OK) {
+    zs.next_out = out.data();
+    zs.avail_out = static_cast<uInt>(expected);
+    rc = inflate(&zs, Z_FINISH);
+    produced = expected - zs.avail_out;
+  }
   inflateEnd(&zs);
   if (rc == Z_STREAM_END && produced != expected)
     throw InputError(path, "compressed data is corrupt or truncated (" + std::to_string(produced) + " of " +
@@ -105,12 +129,28 @@ void check_size(const std::string& path, const ImageFile& im) {
   if (n > 4.0e9) throw InputError(path, "image of " + fmt(n) + " voxels is too large");
 }
 
-// Data block of an attached-data file starting at `offset`.
-std::vector<std::uint8_t> read_data(const std::string& path, const std::string& bytes, std::size_t offset,
+// Where the data block of a file begins: `offset` bytes in (after the header, or a header size to
+// skip), or, with `at_end`, the last `expected` bytes of the file (MetaImage `HeaderSize = -1`,
+// NRRD `byte skip: -1`; raw data only, as both formats define it).
+struct DataPlacement {
+  std::size_t offset = 0;
+  bool at_end = false;
+};
+
+// The data block of `bytes` placed as above; `compressed` inflates it to `expected` bytes.
+std::vector<std::uint8_t> read_data(const std::string& path, const std::string& bytes, DataPlacement where,
                                     bool compressed, std::size_t expected) {
-  if (offset > bytes.size()) throw InputError(path, "file ends before its data");
-  const char* p = bytes.data() + offset;
-  const std::size_t n = bytes.size() - offset;
+  if (where.at_end) {
+    if (compressed) throw InputError(path, "data at the end of the file (skip -1) needs raw, uncompressed data");
+    if (bytes.size() < where.offset + expected)
+      throw InputError(path, "data is truncated: " + std::to_string(bytes.size() - std::min(bytes.size(), where.offset)) +
+                                 " of " + std::to_string(expected) + " bytes present");
+    const char* p = bytes.data() + bytes.size() - expected;
+    return std::vector<std::uint8_t>(p, p + expected);
+  }
+  if (where.offset > bytes.size()) throw InputError(path, "file ends before its data");
+  const char* p = bytes.data() + where.offset;
+  const std::size_t n = bytes.size() - where.offset;
   if (compressed) return inflate_all(path, p, n, expected);
   if (n < expected)
     throw InputError(path, "data is truncated: " + std::to_string(n) + " of " + std::to_string(expected) +
@@ -118,11 +158,57 @@ std::vector<std::uint8_t> read_data(const std::string& path, const std::string& 
   return std::vector<std::uint8_t>(p, p + expected);
 }
 
+// A header's byte or line count to skip: a non-negative integer, or -1 when `allow_end` (the
+// data are the last bytes of the file). InputError naming the field otherwise.
+long long parse_skip(const std::string& path, const std::string& key, const std::string& value, bool allow_end) {
+  const auto v = parse_numbers(path, key, value);
+  if (v.size() != 1 || v[0] != std::floor(v[0]) || v[0] < (allow_end ? -1 : 0) || v[0] > 4.0e9)
+    throw InputError(path, key + " '" + value + "' is not " +
+                               (allow_end ? "a byte count (or -1: data at the end of the file)" : "a count"));
+  return static_cast<long long>(v[0]);
+}
+
+// The voxels a MetaImage header points at: after the header (ElementDataFile = LOCAL, where
+// HeaderSize may only be 0 or -1) or in a data file named relative to the header's directory,
+// HeaderSize bytes in (-1: its last bytes). LIST and file patterns (several data files, one per
+// slice) are refused with InputError, as is a data file that is not a regular file (a device such
+// as /dev/zero would never end).
+std::vector<std::uint8_t> read_metaimage_data(const std::string& path, const std::string& bytes, std::size_t header_end,
+                                              const std::string& data_file, long long header_size, bool compressed,
+                                              std::size_t expected) {
+  const std::string list = lower(data_file.substr(0, 4));
+  if (list == "list" && (data_file.size() == 4 || std::isspace(static_cast<unsigned char>(data_file[4]))))
+    throw InputError(path, "ElementDataFile = LIST (one data file per slice) is not supported; "
+                           "write the image as one .mha (ElementDataFile = LOCAL) or one .raw file");
+  if (data_file.find('%') != std::string::npos)
+    throw InputError(path, "ElementDataFile '" + data_file + "' is a file pattern (one file per slice), "
+                           "which is not supported; write the image as one .mha or one .raw file");
+  if (data_file.empty()) throw InputError(path, "ElementDataFile is empty");
+  DataPlacement where;
+  where.at_end = header_size < 0;
+  if (data_file == "LOCAL") {
+    if (header_size > 0)
+      throw InputError(path, "HeaderSize " + std::to_string(header_size) +
+                                 " with ElementDataFile = LOCAL is not supported (only 0, or -1: data at the end)");
+    where.offset = header_end;
+    return read_data(path, bytes, where, compressed, expected);
+  }
+  if (header_size > 0) where.offset = static_cast<std::size_t>(header_size);
+  const auto raw = (std::filesystem::path(path).parent_path() / data_file).string();
+  std::error_code ec;
+  const auto kind = std::filesystem::status(raw, ec).type();
+  if (kind != std::filesystem::file_type::not_found && kind != std::filesystem::file_type::regular &&
+      kind != std::filesystem::file_type::directory)
+    throw InputError(path, "ElementDataFile " + raw + " is not a regular file");
+  return read_data(raw, read_whole_file(raw), where, compressed, expected);
+}
+
 ImageFile read_metaimage(const std::string& path, const std::string& bytes) {
   ImageFile im;
   std::size_t pos = 0;
   bool compressed = false, have_dims = false, have_type = false, found_data = false;
   int ndims = 0, channels = 1;
+  long long header_size = 0;  // HeaderSize: bytes before the data in the data file; -1 = at its end
   std::string data_file;
   while (pos < bytes.size()) {
     const auto eol = bytes.find('\n', pos);
@@ -134,8 +220,12 @@ ImageFile read_metaimage(const std::string& path, const std::string& bytes) {
     if (eq == std::string::npos) throw InputError(path, "header line '" + t.substr(0, 60) + "' has no '='");
     const std::string key = trim(t.substr(0, eq));
     const std::string value = trim(t.substr(eq + 1));
+    if (key == "HeaderSize") {
+      header_size = parse_skip(path, key, value, true);
+      continue;
+    }
     if (key == "ObjectType" || key == "BinaryData" || key == "BinaryDataByteOrderMSB" ||
-        key == "CompressedDataSize" || key == "CenterOfRotation" || key == "HeaderSize") {
+        key == "CompressedDataSize" || key == "CenterOfRotation") {
       if (key == "ObjectType" && value != "Image") throw InputError(path, "ObjectType is '" + value + "', expected Image");
       if (key == "BinaryData" && lower(value) != "true") throw InputError(path, "ASCII MetaImage data is not supported");
       continue;
@@ -177,7 +267,11 @@ ImageFile read_metaimage(const std::string& path, const std::string& bytes) {
         throw InputError(path, key + " needs 4 or 9 values");
       }
     } else if (key == "ElementType") {
-      if (value != "MET_UCHAR" && value != "MET_CHAR")
+      // MET_CHAR is signed: read as unsigned its negative values would turn into bright ones.
+      if (value == "MET_CHAR")
+        throw InputError(path, "ElementType MET_CHAR (signed 8-bit) is not supported: robus reads unsigned 8-bit "
+                               "images (MET_UCHAR); convert the image first");
+      if (value != "MET_UCHAR")
         throw InputError(path, "ElementType " + value + " is not supported (robus reads 8-bit images: MET_UCHAR)");
       have_type = true;
     } else if (key == "ElementNumberOfChannels") {
@@ -201,13 +295,7 @@ ImageFile read_metaimage(const std::string& path, const std::string& bytes) {
   if (!found_data) throw InputError(path, "header has no ElementDataFile (truncated header?)");
   check_size(path, im);
   const std::size_t expected = im.voxel_count();
-  if (data_file == "LOCAL") {
-    im.voxels = read_data(path, bytes, pos, compressed, expected);
-  } else {
-    const auto raw = (std::filesystem::path(path).parent_path() / data_file).string();
-    const std::string rb = read_whole_file(raw);
-    im.voxels = read_data(raw, rb, 0, compressed, expected);
-  }
+  im.voxels = read_metaimage_data(path, bytes, pos, data_file, header_size, compressed, expected);
   if (!im.direction.allFinite() || std::abs(im.direction.determinant()) < 1e-6)
     throw InputError(path, "TransformMatrix is singular");
   return im;
@@ -232,6 +320,35 @@ std::vector<std::vector<double>> parse_nrrd_vectors(const std::string& path, con
   return out;
 }
 
+// The voxels of an attached-data NRRD whose header ends at `header_end`: `line_skip` lines are
+// skipped first (in the file as stored), then `byte_skip` bytes -- of the decompressed data for
+// gzip, as the NRRD format defines it; -1 (raw only) means the data are the file's last bytes.
+std::vector<std::uint8_t> read_nrrd_data(const std::string& path, const std::string& bytes, std::size_t header_end,
+                                         long long line_skip, long long byte_skip, bool compressed, std::size_t expected) {
+  std::size_t start = header_end;
+  for (long long k = 0; k < line_skip; ++k) {
+    const auto eol = bytes.find('\n', start);
+    if (eol == std::string::npos)
+      throw InputError(path, "line skip " + std::to_string(line_skip) + ": the file ends after " + std::to_string(k) +
+                                 " lines of its data");
+    start = eol + 1;
+  }
+  DataPlacement where;
+  where.offset = start;
+  if (byte_skip < 0) {
+    if (compressed) throw InputError(path, "byte skip -1 (data at the end) needs raw encoding, not gzip");
+    where.at_end = true;
+    return read_data(path, bytes, where, false, expected);
+  }
+  if (!compressed) {
+    where.offset += static_cast<std::size_t>(byte_skip);
+    return read_data(path, bytes, where, false, expected);
+  }
+  if (where.offset > bytes.size()) throw InputError(path, "file ends before its data");
+  return inflate_all(path, bytes.data() + where.offset, bytes.size() - where.offset, expected,
+                     static_cast<std::size_t>(byte_skip));
+}
+
 ImageFile read_nrrd(const std::string& path, const std::string& bytes) {
   ImageFile im;
   std::size_t pos = bytes.find('\n');
@@ -241,6 +358,7 @@ ImageFile read_nrrd(const std::string& path, const std::string& bytes) {
   bool have_sizes = false, have_type = false, compressed = false, header_done = false;
   std::vector<std::vector<double>> directions;
   std::vector<double> spacings;
+  long long line_skip = 0, byte_skip = 0;  // NRRD "line skip" / "byte skip" (-1: data at the end)
   while (pos < bytes.size()) {
     const auto eol = bytes.find('\n', pos);
     if (eol == std::string::npos) break;
@@ -273,6 +391,9 @@ ImageFile read_nrrd(const std::string& path, const std::string& bytes) {
       have_sizes = true;
     } else if (key == "type") {
       const std::string t = lower(value);
+      if (t == "signed char" || t == "int8" || t == "int8_t")
+        throw InputError(path, "type '" + value + "' (signed 8-bit) is not supported: robus reads unsigned 8-bit "
+                               "images (uchar); convert the image first");
       if (t != "uchar" && t != "unsigned char" && t != "uint8" && t != "uint8_t")
         throw InputError(path, "type '" + value + "' is not supported (robus reads 8-bit images: uchar)");
       have_type = true;
@@ -292,6 +413,10 @@ ImageFile read_nrrd(const std::string& path, const std::string& bytes) {
       while (is >> tok) spacings.push_back(tok == "nan" ? 1.0 : std::strtod(tok.c_str(), nullptr));
     } else if (key == "kinds") {
       im.fields.emplace_back("Kinds", value);
+    } else if (key == "line skip" || key == "lineskip") {
+      line_skip = parse_skip(path, key, value, false);
+    } else if (key == "byte skip" || key == "byteskip") {
+      byte_skip = parse_skip(path, key, value, true);
     } else if (key == "data file" || key == "datafile") {
       throw InputError(path, "detached NRRD data ('data file') is not supported; use an attached .nrrd");
     } else if (key == "space" || key == "endian" || key == "space dimension" || key == "content") {
@@ -320,7 +445,7 @@ ImageFile read_nrrd(const std::string& path, const std::string& bytes) {
     for (std::size_t k = 0; k < spacings.size() && k < 3; ++k)
       if (spacings[k] > 0) im.spacing[static_cast<int>(k)] = spacings[k];
   check_size(path, im);
-  im.voxels = read_data(path, bytes, pos, compressed, im.voxel_count());
+  im.voxels = read_nrrd_data(path, bytes, pos, line_skip, byte_skip, compressed, im.voxel_count());
   if (std::abs(im.direction.determinant()) < 1e-6) throw InputError(path, "space directions are singular");
   return im;
 }
@@ -352,8 +477,9 @@ ImageFormat image_output_format(const std::string& path) {
   return format;
 }
 
-ImageFile read_image_file(const std::string& path) {
-  const std::string bytes = read_whole_file(path);
+ImageFile read_image_file(const std::string& path) { return read_image_bytes(read_whole_file(path), path); }
+
+ImageFile read_image_bytes(const std::string& bytes, const std::string& path) {
   if (bytes.empty()) throw InputError(path, "empty file");
   if (bytes.compare(0, 4, "NRRD") == 0) return read_nrrd(path, bytes);
   const auto probe = bytes.substr(0, std::min<std::size_t>(bytes.size(), 4096));

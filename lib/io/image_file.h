@@ -48,7 +48,17 @@ ImageFormat image_output_format(const std::string& path);
 // Read a MetaImage or NRRD file (by content: "NRRD" magic or MetaImage header). Throws
 // InputError(path, what is wrong) on anything malformed: unknown element type, truncated or
 // corrupt data, sizes that disagree, non-finite geometry.
+//
+// What the header may say about where the data are: MetaImage `HeaderSize` (bytes to skip in a
+// separate data file, -1 = the data are its last bytes; with ElementDataFile = LOCAL only -1),
+// NRRD `line skip` and `byte skip` (of the decompressed data for gzip; -1 = the data are the
+// file's last bytes, raw only). Refused with InputError: signed 8-bit data (MET_CHAR, NRRD
+// `signed char`/`int8`), ElementDataFile = LIST and file patterns, detached NRRD data.
 ImageFile read_image_file(const std::string& path);
+
+// The same reader on the file's bytes, already in memory: `path` names the file in messages and
+// is the directory a MetaImage's separate data file (ElementDataFile = NAME) is looked up in.
+ImageFile read_image_bytes(const std::string& bytes, const std::string& path);
 
 // Write atomically (temporary + rename); `compress` = zlib (MetaImage) / gzip (NRRD).
 void write_image_file(const std::string& path, const ImageFile& image, bool force, bool compress = true);

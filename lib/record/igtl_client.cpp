@@ -125,13 +125,13 @@ void IgtlClient::session(int fd, const RecordingContext& ctx, StreamCounters& pc
       if (!found) ++c.unexpected;
     } else {
       igtl::ImageMessage* im = reader.image();
-      int dims[3];
-      im->GetDimensions(dims);
-      if (im->GetScalarType() != igtl::ImageMessage::TYPE_UINT8 || im->GetNumComponents() != 1 || dims[2] != 1 ||
-          dims[0] <= 0 || dims[1] <= 0) {
-        ++c.unexpected;  // only 8-bit grey 2-D B-mode frames are recorded
+      const std::uint8_t* px = igtl_grey_frame_pixels(*im);
+      if (!px) {
+        ++c.unexpected;  // only whole 8-bit grey 2-D B-mode frames are recorded
         continue;
       }
+      int dims[3];
+      im->GetDimensions(dims);
       RawImage img;
       img.t_host = t;
       img.t_device = td_time;
@@ -141,7 +141,6 @@ void IgtlClient::session(int fd, const RecordingContext& ctx, StreamCounters& pc
       im->GetSpacing(sp);
       img.spacing_x_m = sp[0] * 1e-3;  // OpenIGTLink image spacing is in mm
       img.spacing_y_m = sp[1] * 1e-3;
-      const auto* px = static_cast<const std::uint8_t*>(im->GetScalarPointer());
       img.pixels.assign(px, px + static_cast<std::size_t>(dims[0]) * static_cast<std::size_t>(dims[1]));
       ctx.journal.add(img);
       ++c.samples;

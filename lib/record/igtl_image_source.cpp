@@ -146,14 +146,12 @@ void IgtlImageSource::session(int fd, bool& reported_bad_size) {
     igtl::ImageMessage* im = reader.image();
     int dims[3];
     im->GetDimensions(dims);
-    int sub[3], off[3];
-    im->GetSubVolume(sub, off);
     float sp[3];
     im->GetSpacing(sp);
-    // A sub-volume update carries only part of the pixels: not a frame of its own.
-    const bool whole = sub[0] == dims[0] && sub[1] == dims[1] && sub[2] == dims[2];
-    const bool grey_2d = im->GetScalarType() == igtl::ImageMessage::TYPE_UINT8 && im->GetNumComponents() == 1 &&
-                         dims[2] == 1 && whole;
+    // A sub-volume update carries only part of the pixels, not a frame of its own; a body too short
+    // for the dimensions it announces is not one either.
+    const std::uint8_t* pixels = igtl_grey_frame_pixels(*im);
+    const bool grey_2d = pixels != nullptr;
     const bool spacing_ok = std::isfinite(sp[0]) && std::isfinite(sp[1]) && sp[0] > 0.0f && sp[1] > 0.0f;
     if (!grey_2d || !spacing_ok || dims[0] != o_.width || dims[1] != o_.height) {
       // The recording was sized from the announced stream; another size cannot be recorded.
@@ -166,7 +164,7 @@ void IgtlImageSource::session(int fd, bool& reported_bad_size) {
       continue;
     }
     Slot& s = slots_[static_cast<std::size_t>(back_)];
-    std::memcpy(s.pixels.data(), im->GetScalarPointer(), frame_bytes);
+    std::memcpy(s.pixels.data(), pixels, frame_bytes);
     s.t = reader.arrival_t();
     s.index = next_index_++;
     s.spacing_x_m = sp[0] * 1e-3;  // OpenIGTLink spacing is in mm

@@ -69,6 +69,24 @@ double igtl_device_time(igtl::MessageBase* m) {
   return static_cast<double>(sec) + static_cast<double>(frac) / 4294967296.0;
 }
 
+const std::uint8_t* igtl_grey_frame_pixels(igtl::ImageMessage& im) {
+  int dims[3], sub[3], off[3];
+  im.GetDimensions(dims);
+  im.GetSubVolume(sub, off);
+  if (im.GetScalarType() != igtl::ImageMessage::TYPE_UINT8 || im.GetNumComponents() != 1 || dims[2] != 1 ||
+      dims[0] <= 0 || dims[1] <= 0 || sub[0] != dims[0] || sub[1] != dims[1] || sub[2] != dims[2] ||
+      off[0] != 0 || off[1] != 0 || off[2] != 0)
+    return nullptr;
+  const auto* body = static_cast<const std::uint8_t*>(im.GetPackBodyPointer());
+  const auto* pixels = static_cast<const std::uint8_t*>(im.GetScalarPointer());
+  const auto body_size = static_cast<std::uint64_t>(std::max(0, im.GetPackBodySize()));
+  if (!body || !pixels || pixels < body) return nullptr;
+  const auto start = static_cast<std::uint64_t>(pixels - body);
+  const std::uint64_t bytes = static_cast<std::uint64_t>(dims[0]) * static_cast<std::uint64_t>(dims[1]);
+  if (start > body_size || bytes > body_size - start) return nullptr;
+  return pixels;
+}
+
 IgtlStreamReader::IgtlStreamReader(int fd, const std::atomic<bool>& stop, std::function<double()> clock)
     : fd_(fd), stop_(stop), clock_(std::move(clock)), header_(igtl::MessageHeader::New()) {}
 

@@ -34,6 +34,12 @@ enum class IgtlRead {
 // Header timestamp of a message (UNIX-epoch seconds); NaN when the sender left it zero.
 double igtl_device_time(igtl::MessageBase* message);
 
+// The pixels of an unpacked IMAGE message that is one whole 8-bit grey 2-D frame (scalar type
+// uint8, one component, depth 1, no sub-volume, width and height positive) whose body really holds
+// width x height bytes after its image header (the header's dimensions are the sender's word: a
+// body too short for them is refused, never read past). nullptr for any other image.
+const std::uint8_t* igtl_grey_frame_pixels(igtl::ImageMessage& image);
+
 class IgtlStreamReader {
  public:
   // Whether the body of a message of this type and device name is wanted.

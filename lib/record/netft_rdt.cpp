@@ -53,6 +53,10 @@ std::array<std::uint8_t, kRdtRecordSize> encode_rdt_record(const RdtRecord& r) {
   return b;
 }
 
+std::size_t rdt_datagram_records(std::size_t size) {
+  return size % kRdtRecordSize == 0 ? size / kRdtRecordSize : 0;
+}
+
 RdtRecord decode_rdt_record(const std::uint8_t* d) {
   RdtRecord r;
   r.rdt_sequence = get_be32(d);
@@ -134,11 +138,11 @@ void NetFtClient::run(const RecordingContext& ctx, StreamCounters& c) {
       }
       continue;
     }
-    if (n == 0 || n % static_cast<ssize_t>(kRdtRecordSize) != 0) {
+    const std::size_t records = rdt_datagram_records(static_cast<std::size_t>(n));
+    if (records == 0) {
       ++c.garbage;
       continue;
     }
-    const std::size_t records = static_cast<std::size_t>(n) / kRdtRecordSize;
     for (std::size_t i = 0; i < records; ++i) {
       const RdtRecord r = decode_rdt_record(buf + i * kRdtRecordSize);
       if (have_seq) {

@@ -31,7 +31,11 @@ std::array<std::uint8_t, 8> rdt_request(std::uint16_t command, std::uint32_t cou
 // Parses one request; nullopt when it is not a valid 8-byte RDT request.
 std::optional<std::pair<std::uint16_t, std::uint32_t>> parse_rdt_request(const std::uint8_t* data, std::size_t size);
 std::array<std::uint8_t, kRdtRecordSize> encode_rdt_record(const RdtRecord& r);
+// Decodes the 36 bytes at `data` (the caller has checked they are there).
 RdtRecord decode_rdt_record(const std::uint8_t* data);
+// How many records a received datagram of `size` bytes holds (RDT buffering packs several into
+// one); 0 when the size is not a positive multiple of 36 bytes: garbage, nothing in it is used.
+std::size_t rdt_datagram_records(std::size_t size);
 
 struct NetFtOptions {
   std::string host = "192.168.1.1";

@@ -1,29 +1,17 @@
 #pragma once
 // The parts of a PLUS toolkit configuration file (PlusDeviceSet_*.xml) that volume
 // reconstruction needs: the CoordinateDefinitions transforms and the VolumeReconstruction
-// element (with its HoleFilling kernels). A small XML reader (elements and attributes; text,
-// comments and processing instructions are skipped) keeps this free of a new dependency.
+// element (with its HoleFilling kernels). The XML is parsed by tinyxml2 (a UTF-8 byte-order mark,
+// character references and entities as XML defines them; nesting deeper than tinyxml2's limit of
+// 100 elements is refused, so no input can exhaust the stack).
 #include <Eigen/Core>
 #include <map>
-#include <memory>
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
 
 namespace robus::volume {
-
-struct XmlElement {
-  std::string name;
-  std::vector<std::pair<std::string, std::string>> attributes;
-  std::vector<std::unique_ptr<XmlElement>> children;
-  int line = 0;
-  const std::string* attribute(const std::string& key) const;
-  const XmlElement* child(const std::string& name) const;  // first direct child of that name
-  const XmlElement* find(const std::string& name) const;   // first descendant (depth first)
-};
-
-// Parse XML text; throws InputError(path, "line N: ...") when malformed.
-std::unique_ptr<XmlElement> parse_xml(const std::string& text, const std::string& path);
 
 struct PlusHoleFillingKernel {
   std::string type;                 // STICK, GAUSSIAN, GAUSSIAN_ACCUMULATION, DISTANCE_WEIGHT_INVERSE, NEAREST_NEIGHBOR
@@ -62,7 +50,12 @@ struct PlusConfig {
   std::optional<PlusVolumeReconstruction> reconstruction;
 };
 
-// Throws InputError naming the file and the element/attribute at fault.
+// Throws InputError naming the file and the element/attribute at fault (with its line): malformed
+// XML, a root other than <PlusConfiguration>, a missing or non-numeric attribute, a count or
+// pixel index that is not a whole number, a transform that is not rigid/affine.
 PlusConfig read_plus_config(const std::string& path);
+
+// The same on the file's text already in memory; `path` names it in messages.
+PlusConfig parse_plus_config(const std::string& text, const std::string& path);
 
 }  // namespace robus::volume

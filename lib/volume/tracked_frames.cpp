@@ -74,7 +74,10 @@ std::string transform_problem(const Eigen::Matrix4d& m) {
 }
 
 TrackedFrames read_plus_sequence(const std::string& path) {
-  const io::ImageFile im = io::read_image_file(path);
+  return plus_sequence_from_image(io::read_image_file(path), path);
+}
+
+TrackedFrames plus_sequence_from_image(const io::ImageFile& im, const std::string& path) {
   TrackedFrames f;
   f.source = path;
   f.width = im.size[0];
@@ -91,6 +94,9 @@ TrackedFrames read_plus_sequence(const std::string& path) {
     const std::string digits = key.substr(9, us - 9);
     if (digits.find_first_not_of("0123456789") != std::string::npos)
       throw InputError(path, key + ": malformed per-frame field name");
+    // More digits than any frame count has: beyond DimSize (and beyond what stoul converts).
+    if (digits.size() > 9)
+      throw InputError(path, key + ": frame number beyond the " + std::to_string(n) + " frames of DimSize");
     const std::size_t i = std::stoul(digits);
     if (i >= n) throw InputError(path, key + ": frame " + std::to_string(i) + " beyond the " + std::to_string(n) + " frames of DimSize");
     const std::string name = key.substr(us + 1);

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "io/image_file.h"
 #include "io/session.h"
 
 namespace robus::volume {
@@ -49,6 +50,9 @@ std::string transform_problem(const Eigen::Matrix4d& m);
 // PLUS sequence metafile (.mha/.nrrd; `.igs.mha`, `.seq.nrrd`). Throws InputError naming the
 // file, the frame and the field on malformed input (missing timestamps, bad matrices, ...).
 TrackedFrames read_plus_sequence(const std::string& path);
+// The same on an image file already read (io::read_image_file or io::read_image_bytes); `path`
+// names it in messages.
+TrackedFrames plus_sequence_from_image(const io::ImageFile& image, const std::string& path);
 void write_plus_sequence(const std::string& path, const TrackedFrames& frames, bool force);
 
 // Tracked frames from a session whose probe_pose is sampled at the ultrasound times (the

@@ -1,0 +1,1 @@
+<PlusConfiguration><VolumeReconstruction SkipInterval="1e300" /></PlusConfiguration>
