@@ -52,6 +52,9 @@ std::vector<double> parse_numbers(const std::string& path, const std::string& ke
 // huge image must not make the reader allocate gigabytes).
 constexpr std::size_t kMaxDeflateRatio = 1032;
 
+// The largest size along one axis robus reads (voxels).
+constexpr int kMaxAxisSize = 1 << 20;
+
 // Inflates a zlib or gzip stream to exactly `expected` bytes after discarding its first `skip`
 // decompressed bytes (NRRD's byte skip of gzip data).
 std::vector<std::uint8_t> inflate_all(const std::string& path, const char* data, std::size_t size,
@@ -122,7 +125,7 @@ std::string fmt(double v) {
 
 void check_size(const std::string& path, const ImageFile& im) {
   for (int k = 0; k < 3; ++k)
-    if (im.size[k] <= 0 || im.size[k] > (1 << 20))
+    if (im.size[k] <= 0 || im.size[k] > kMaxAxisSize)
       throw InputError(path, "image size " + std::to_string(im.size[k]) + " along axis " + std::to_string(k) +
                                  " is not usable");
   const double n = static_cast<double>(im.size[0]) * im.size[1] * im.size[2];
@@ -238,7 +241,9 @@ ImageFile read_metaimage(const std::string& path, const std::string& bytes) {
       const auto v = parse_numbers(path, key, value);
       if (v.size() < 2 || v.size() > 3) throw InputError(path, "DimSize needs 2 or 3 values, found '" + value + "'");
       for (std::size_t k = 0; k < v.size(); ++k) {
-        if (v[k] != std::floor(v[k]) || v[k] < 1) throw InputError(path, "DimSize '" + value + "' is not a positive integer list");
+        // Bounded before the cast to int (a larger double does not convert: undefined behaviour).
+        if (v[k] != std::floor(v[k]) || v[k] < 1 || v[k] > kMaxAxisSize)
+          throw InputError(path, "DimSize '" + value + "' is not a list of positive sizes up to " + std::to_string(kMaxAxisSize));
         im.size[k] = static_cast<int>(v[k]);
       }
       if (v.size() == 2) im.size[2] = 1;
@@ -384,7 +389,8 @@ ImageFile read_nrrd(const std::string& path, const std::string& bytes) {
       const auto v = parse_numbers(path, key, value);
       if (v.size() < 2 || v.size() > 3) throw InputError(path, "sizes needs 2 or 3 values");
       for (std::size_t k = 0; k < v.size(); ++k) {
-        if (v[k] != std::floor(v[k]) || v[k] < 1) throw InputError(path, "sizes '" + value + "' is not a positive integer list");
+        if (v[k] != std::floor(v[k]) || v[k] < 1 || v[k] > kMaxAxisSize)
+          throw InputError(path, "sizes '" + value + "' is not a list of positive sizes up to " + std::to_string(kMaxAxisSize));
         im.size[k] = static_cast<int>(v[k]);
       }
       if (v.size() == 2) im.size[2] = 1;
