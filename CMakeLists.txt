@@ -14,6 +14,10 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(ROBUS_BUILD_TESTS "Build the GoogleTest suites and CLI tests" ON)
 option(ROBUS_BUILD_BENCH "Build the Google Benchmark programs" ON)
+# libFuzzer harnesses (fuzz/, docs/fuzzing.md): needs clang; every layer is then compiled with
+# ASan+UBSan and fuzzer coverage, so use a build directory of its own.
+option(ROBUS_BUILD_FUZZERS "Build the libFuzzer harnesses of the readers (clang only)" OFF)
+set(ROBUS_FUZZ_SMOKE_SECONDS 10 CACHE STRING "Budget of each harness's ctest smoke run (s)")
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
@@ -30,6 +34,7 @@ find_package(PCL 1.10 REQUIRED COMPONENTS common io filters sample_consensus seg
 # link the library directly; its headers are in /usr/include/mujoco.
 find_library(MUJOCO_LIBRARY mujoco REQUIRED)
 find_library(URDFDOM_MODEL_LIBRARY urdfdom_model REQUIRED)  # URDF parsing of the robot model
+find_library(TINYXML2_LIBRARY tinyxml2 REQUIRED)  # PLUS configuration XML (lib/volume/plus_config.cpp)
 find_package(Threads REQUIRED)
 # The OpenMP runtime only (robus compiles nothing with -fopenmp): cloud2mesh sets the thread count
 # of the OpenMP regions inside Open3D and PCL.
@@ -39,6 +44,13 @@ find_library(OPENIGTLINK_LIBRARY OpenIGTLink REQUIRED)
 find_library(HIREDIS_LIBRARY hiredis REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+if(ROBUS_BUILD_FUZZERS)
+  # Every layer: AddressSanitizer, UndefinedBehaviorSanitizer (any report aborts, so libFuzzer
+  # keeps the input) and libFuzzer's coverage instrumentation without its main.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fsanitize=fuzzer-no-link
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # ROBUS_SANITIZE: a comma-separated list of GCC/Clang sanitizers ("address,undefined", "thread",
 # ...) applied to every target of the build, libraries, tools, tests and benchmarks alike
@@ -150,7 +162,7 @@ robus_layer(control PUBLIC robot PRIVATE core ${MUJOCO_LIBRARY})
 robus_layer(arm PUBLIC Eigen3::Eigen)
 robus_layer(sai PUBLIC arm nlohmann_json::nlohmann_json PRIVATE core ${HIREDIS_LIBRARY})
 robus_layer(ribs PUBLIC mesh robus_opencv PRIVATE core io plan)
-robus_layer(volume PUBLIC io PRIVATE core image robus_opencv)
+robus_layer(volume PUBLIC io PRIVATE core image robus_opencv ${TINYXML2_LIBRARY})
 robus_layer(record PUBLIC io PRIVATE core image arm robus_opencv ZLIB::ZLIB Threads::Threads
             ${OPENIGTLINK_LIBRARY} ${HIREDIS_LIBRARY})
 robus_layer(scan PUBLIC arm control image io ribs robot PRIVATE core force mesh plan volume)
@@ -197,6 +209,13 @@ function(robus_included_layers out)
   set(${out} ${layers} PARENT_SCOPE)
 endfunction()
 
+# robus_link_included_layers(TARGET SOURCE): TARGET links the layers SOURCE includes; the tools
+# and the fuzz harnesses are linked so.
+function(robus_link_included_layers target src)
+  robus_included_layers(layers ${src})
+  target_link_libraries(${target} PRIVATE ${layers})
+endfunction()
+
 # One executable per tools/<name>.cpp; the binary is named after the file. A tool links the
 # layers it includes.
 file(GLOB ROBUS_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/*.cpp)
@@ -204,8 +223,7 @@ set(ROBUS_TOOLS "")
 foreach(src ${ROBUS_TOOL_SOURCES})
   get_filename_component(tool ${src} NAME_WE)
   add_executable(${tool} ${src})
-  robus_included_layers(layers ${src})
-  target_link_libraries(${tool} PRIVATE ${layers})
+  robus_link_included_layers(${tool} ${src})
   set_target_properties(${tool} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
   list(APPEND ROBUS_TOOLS ${tool})
 endforeach()
@@ -217,4 +235,10 @@ if(ROBUS_BUILD_TESTS)
 endif()
 if(ROBUS_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(ROBUS_BUILD_FUZZERS)
+  if(NOT ROBUS_BUILD_TESTS)
+    enable_testing()  # the smoke runs (fuzz/CMakeLists.txt) are ctest tests
+  endif()
+  add_subdirectory(fuzz)
 endif()
