@@ -387,9 +387,12 @@ TEST(ScanSafetyStops, ForceStopOnAPhantomHigherThanCalibratedLiftsTheProbeOff) {
   expect_lifted_off(o);
 }
 
-// A stop threshold 0.1 N above the 15 N cap (and command): the follow's force ripple passes it.
+// A stop threshold 0.1 N above the 15 N cap (and command): the follow's force ripple under the
+// paper's law alone (the disturbance observer, which smooths it, off) passes it.
 TEST(ScanSafetyStops, ForceStopInTheFollowBrakesAndLiftsOff) {
   Provocation s;
+  s.config.compensation.disturbance_observer = false;
+  s.config.compensation.friction_compensation = false;
   s.config.safety.force_cap_N = 15.0;
   s.config.safety.force_stop_N = 15.1;
   const Outcome o = provoke(s, "force-stop-follow");
@@ -615,4 +618,34 @@ TEST(ScanSafetyStops, PhaseTimeoutOfTheWholeRun) {
   EXPECT_LT(e.value, e.limit + 1.5e-3);
   EXPECT_NE(o.result.stop_reason.find("did not finish within"), std::string::npos) << o.result.stop_reason;
   expect_braked(o);
+}
+
+// A 1 kg tool the arm's models do not carry, with every compensation off (the paper's law
+// alone): the lift rests 3-4 mm below its target. The move says so within seconds, naming the
+// likely cause, instead of waiting out its 120 s budget (a runtime failure, exit 1).
+TEST(ScanSafetyStops, MoveThatCannotConvergeSaysTheArmSagsWithinSeconds) {
+  Provocation s;
+  s.sim.payload_error_kg = 1.0;
+  s.config.compensation.disturbance_observer = false;
+  s.config.compensation.friction_compensation = false;
+  const Outcome o = provoke(s, "move-sags");
+  const scan::SafetyEvent& e = expect_stop(o, SafetyEventKind::kPhaseTimeout, 1);
+  EXPECT_EQ(e.index, static_cast<int>(scan::ScanPhase::kMoveToStart));
+  const double move_t0 = o.result.phase_start_s[static_cast<int>(scan::ScanPhase::kMoveToStart)];
+  EXPECT_LT(e.t_s - move_t0, 10.0);
+  EXPECT_GT(e.value, 2e-3);  // mm off its target, more than the lift completes at
+  std::printf("%s\n", o.result.stop_reason.c_str());
+  EXPECT_NE(o.result.stop_reason.find("sags"), std::string::npos) << o.result.stop_reason;
+  EXPECT_NE(o.result.stop_reason.find("tool mass"), std::string::npos) << o.result.stop_reason;
+  expect_braked(o);
+}
+
+// The same tool with the compensation on (the default): the move converges and the scan of
+// the excerpt completes with the sensed force within 1 N of the cap.
+TEST(ScanSafetyStops, TheDisturbanceObserverCarriesAnUnknownToolToTheEnd) {
+  Provocation s;
+  s.sim.payload_error_kg = 1.0;
+  const Outcome o = provoke(s, "unknown-tool");
+  EXPECT_TRUE(o.result.completed) << o.result.stop_reason;
+  EXPECT_LE(o.peak_true_force_N, o.limits.force_cap_N + 1.0);
 }

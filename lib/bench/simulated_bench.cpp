@@ -1,5 +1,6 @@
 #include "bench/simulated_bench.h"
 
+#include <cmath>
 #include <stdexcept>
 #include <vector>
 
@@ -8,24 +9,55 @@
 
 namespace robus::bench {
 
+namespace {
+
+void read_friction_model(const nlohmann::json& doc, const scan::ConfigReader& r, SimulatedBenchConfig& m) {
+  r.joint_values(doc, "sim", "joint_friction", m.joint_friction);
+  if (!doc.contains("sim")) return;
+  const nlohmann::json& js = doc.at("sim");
+  if (js.contains("friction_model") &&
+      !robot::parse_joint_friction_model(js.at("friction_model").get<std::string>().c_str(), m.friction))
+    r.fail("sim.friction_model must be none, panda_identified, sigmoid or stribeck (got '" +
+           js.at("friction_model").get<std::string>() + "')");
+  robot::JointFrictionParameters& f = m.friction;
+  using F = scan::ConfigField;
+  r.joint_values(doc, "sim", "friction_phi1", f.phi1);
+  r.joint_values(doc, "sim", "friction_phi2", f.phi2);
+  r.joint_values(doc, "sim", "friction_phi3", f.phi3, F::kAny);
+  r.joint_values(doc, "sim", "coulomb_friction_Nm", f.coulomb_Nm);
+  r.joint_values(doc, "sim", "static_friction_Nm", f.static_Nm);
+  r.joint_values(doc, "sim", "stribeck_velocity_rad_per_s", f.stribeck_velocity_rad_per_s, F::kPositive);
+  r.joint_values(doc, "sim", "viscous_friction_Nms", f.viscous_Nms);
+  if (f.model == robot::JointFrictionModel::kStribeck && (f.static_Nm - f.coulomb_Nm).minCoeff() < 0.0)
+    r.fail("sim.static_friction_Nm must be at least sim.coulomb_friction_Nm on every joint");
+}
+
+std::vector<double> joint_list(const robot::JointVector& v) { return {v.data(), v.data() + 7}; }
+
+}  // namespace
+
 SimulatedBenchConfig read_bench_config(const scan::ScanConfig& config, const std::string& path) {
   SimulatedBenchConfig m;
   const nlohmann::json& doc = config.source;
   if (!doc.is_object()) return m;
   const scan::ConfigReader r(path);
   using F = scan::ConfigField;
-  double w = m.image_width, h = m.image_height, seed = static_cast<double>(m.seed);
+  double w = m.image_width, h = m.image_height, seed = static_cast<double>(m.seed), latency = 0.0;
   r.numbers(doc, "sim",
             {{"image_rate_hz", &m.image_rate_hz}, {"image_width", &w}, {"image_height", &h},
              {"seed", &seed, F::kNonNegative}, {"joint_damping", &m.joint_damping, F::kNonNegative},
-             {"joint_friction", &m.joint_friction, F::kNonNegative},
-             {"payload_error_kg", &m.payload_error_kg, F::kNonNegative},
+             {"payload_error_kg", &m.payload_error_kg, F::kAny}, {"command_latency_cycles", &latency, F::kNonNegative},
+             {"ft_bias_drift_N_per_s", &m.ft_bias_drift_N_per_s, F::kNonNegative},
              {"torque_noise_Nm", &m.torque_noise_Nm, F::kNonNegative},
              {"fault_ft_nonfinite_at_s", &m.fault_ft_nonfinite_at_s, F::kAny},
              {"fault_ft_freeze_at_s", &m.fault_ft_freeze_at_s, F::kAny}});
   m.image_width = static_cast<int>(w);
   m.image_height = static_cast<int>(h);
   m.seed = static_cast<std::uint64_t>(seed);
+  if (latency > 100.0 || latency != std::floor(latency)) r.fail("sim.command_latency_cycles must be an integer in [0, 100]");
+  m.command_latency_cycles = static_cast<int>(latency);
+  if (m.payload_error_kg < -5.0 || m.payload_error_kg > 5.0) r.fail("sim.payload_error_kg must be in [-5, 5] kg");
+  read_friction_model(doc, r, m);
   if (doc.contains("sim")) {
     const nlohmann::json& js = doc.at("sim");
     if (js.contains("images")) m.images = js.at("images").get<bool>();
@@ -50,8 +82,18 @@ nlohmann::json bench_config_json(const SimulatedBenchConfig& m) {
           {"seed", m.seed},
           {"initial_q_rad", q0},
           {"joint_damping", m.joint_damping},
-          {"joint_friction", m.joint_friction},
+          {"joint_friction", joint_list(m.joint_friction)},
+          {"friction_model", robot::joint_friction_model_name(m.friction)},
+          {"friction_phi1", joint_list(m.friction.phi1)},
+          {"friction_phi2", joint_list(m.friction.phi2)},
+          {"friction_phi3", joint_list(m.friction.phi3)},
+          {"coulomb_friction_Nm", joint_list(m.friction.coulomb_Nm)},
+          {"static_friction_Nm", joint_list(m.friction.static_Nm)},
+          {"stribeck_velocity_rad_per_s", joint_list(m.friction.stribeck_velocity_rad_per_s)},
+          {"viscous_friction_Nms", joint_list(m.friction.viscous_Nms)},
           {"payload_error_kg", m.payload_error_kg},
+          {"command_latency_cycles", m.command_latency_cycles},
+          {"ft_bias_drift_N_per_s", m.ft_bias_drift_N_per_s},
           {"torque_noise_Nm", m.torque_noise_Nm},
           {"fault_ft_nonfinite_at_s", m.fault_ft_nonfinite_at_s},
           {"fault_ft_freeze_at_s", m.fault_ft_freeze_at_s},
@@ -97,7 +139,10 @@ sim::SimulatedArmOptions simulated_arm_options(const scan::ScanConfig& config, c
   so.initial_q_margin_rad = config.safety.joint_position_margin_rad;
   so.joint_damping = bench.joint_damping;
   so.joint_friction = bench.joint_friction;
+  so.friction = bench.friction;
   so.payload_error_kg = bench.payload_error_kg;
+  so.command_latency_cycles = bench.command_latency_cycles;
+  so.ft_bias_drift_N_per_s = bench.ft_bias_drift_N_per_s;
   so.torque_noise_Nm = bench.torque_noise_Nm;
   so.seed = bench.seed;
   so.ft.seed = bench.seed + 11;

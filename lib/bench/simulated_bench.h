@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "arm/arm_interface.h"
+#include "robot/joint_friction.h"
 #include "robot/serial_chain.h"
 #include "scan/scan_config.h"
 #include "sim/phantom.h"
@@ -30,7 +31,16 @@ struct SimulatedBenchConfig {
   // sim.initial_q_rad: the start posture; the default suits the built-in Panda (another arm needs
   // its own, inside its limits: the simulated arm refuses one outside them).
   arm::Vector7d initial_q = (arm::Vector7d() << 0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785).finished();
-  double joint_damping = 0.4, joint_friction = 0.15, payload_error_kg = 0.25, torque_noise_Nm = 0.02;
+  // The plant (sim::SimulatedArmOptions says what each does): sim.joint_friction is a number or
+  // a list of 7 (the Coulomb friction loss, N m), sim.friction_model "none", "panda_identified"
+  // (Gaz et al.'s identified sigmoid), "sigmoid" (sim.friction_phi1/phi2/phi3) or "stribeck"
+  // (sim.coulomb_friction_Nm, static_friction_Nm, stribeck_velocity_rad_per_s,
+  // viscous_friction_Nms), each a number or a list of 7.
+  double joint_damping = 0.4, payload_error_kg = 0.25, torque_noise_Nm = 0.02;
+  robot::JointVector joint_friction = robot::JointVector::Constant(0.15);
+  robot::JointFrictionParameters friction;
+  int command_latency_cycles = 0;
+  double ft_bias_drift_N_per_s = 0.0;
   // Fault injection for tests of the safety stops (negative: never).
   double fault_ft_nonfinite_at_s = -1.0;
   double fault_ft_freeze_at_s = -1.0;

@@ -14,11 +14,32 @@ void ConfigReader::numbers(const nlohmann::json& doc, const char* section,
   for (const ConfigField& f : fields) {
     if (!s.contains(f.key)) continue;
     const double v = s.at(f.key).get<double>();
-    const std::string name = std::string(section) + "." + f.key;
-    if (!std::isfinite(v)) fail(name + " is not finite");
-    if (f.check == ConfigField::kPositive && !(v > 0.0)) fail(name + " must be > 0 (got " + std::to_string(v) + ")");
-    if (f.check == ConfigField::kNonNegative && v < 0.0) fail(name + " must be >= 0 (got " + std::to_string(v) + ")");
+    check_value(std::string(section) + "." + f.key, v, f.check);
     *f.value = v;
+  }
+}
+
+void ConfigReader::check_value(const std::string& name, double v, ConfigField::Check check) const {
+  if (!std::isfinite(v)) fail(name + " is not finite");
+  if (check == ConfigField::kPositive && !(v > 0.0)) fail(name + " must be > 0 (got " + std::to_string(v) + ")");
+  if (check == ConfigField::kNonNegative && v < 0.0) fail(name + " must be >= 0 (got " + std::to_string(v) + ")");
+}
+
+void ConfigReader::joint_values(const nlohmann::json& doc, const char* section, const char* key,
+                                Eigen::Matrix<double, 7, 1>& values, ConfigField::Check check) const {
+  if (!doc.contains(section) || !doc.at(section).contains(key)) return;
+  const nlohmann::json& j = doc.at(section).at(key);
+  const std::string name = std::string(section) + "." + key;
+  if (j.is_number()) {
+    check_value(name, j.get<double>(), check);
+    values.setConstant(j.get<double>());
+    return;
+  }
+  if (!j.is_array() || j.size() != 7) fail(name + " must be a number or a list of 7 numbers (one per joint)");
+  for (int i = 0; i < 7; ++i) {
+    if (!j.at(i).is_number()) fail(name + " must be a number or a list of 7 numbers (one per joint)");
+    check_value(name + "[" + std::to_string(i) + "]", j.at(i).get<double>(), check);
+    values[i] = j.at(i).get<double>();
   }
 }
 

@@ -23,11 +23,17 @@ class ConfigReader {
   explicit ConfigReader(const std::string& path) : path_(path) {}
   // Reads each present field of doc[section] (absent section or field: the value is kept).
   void numbers(const nlohmann::json& doc, const char* section, std::initializer_list<ConfigField> fields) const;
+  // doc[section][key] as one value per joint of a 7-DOF arm: a number (every joint) or a list
+  // of 7 numbers (chain order). Absent section or field: `values` is kept.
+  void joint_values(const nlohmann::json& doc, const char* section, const char* key,
+                    Eigen::Matrix<double, 7, 1>& values, ConfigField::Check check = ConfigField::kNonNegative) const;
   // {"translation_m": [x, y, z], "rotation_wxyz": [w, x, y, z]} (a unit quaternion).
   Eigen::Isometry3d pose(const nlohmann::json& j, const std::string& name) const;
   [[noreturn]] void fail(const std::string& what) const;
 
  private:
+  void check_value(const std::string& name, double v, ConfigField::Check check) const;
+
   std::string path_;
 };
 

@@ -47,6 +47,7 @@ RunnerOptions read_runner_options(const json& doc, const ConfigReader& r) {
              {"reserve_margin_s", &o.reserve_margin_s, ConfigField::kNonNegative}, {"lift_settle_m", &o.lift_settle_m},
              {"standoff_settle_m", &o.standoff_settle_m}, {"standoff_settle_far_m", &o.standoff_settle_far_m},
              {"standoff_settle_s", &o.standoff_settle_s, ConfigField::kNonNegative},
+             {"stall_detect_s", &o.stall_detect_s},
              {"rest_speed_m_per_s", &o.rest_speed_m_per_s},
              {"force_ramp_timeout_s", &o.force_ramp_timeout_s, ConfigField::kNonNegative},
              {"posture_accel_rad_per_s2", &o.posture_accel_rad_per_s2},
@@ -60,6 +61,34 @@ RunnerOptions read_runner_options(const json& doc, const ConfigReader& r) {
   if (o.pose_recenter_rad > 0.5) r.fail("runner.pose_recenter_rad must be at most 0.5");
   return o;
 }
+
+// "compensation": the observer, the friction feed-forward (the sigmoid model only: none,
+// panda_identified or sigmoid with friction_phi1/2/3) and the configured tool.
+void read_compensation(const json& doc, const ConfigReader& r, control::DisturbanceCompensationOptions& o) {
+  r.numbers(doc, "compensation",
+            {{"observer_gain_per_s", &o.observer_gain_per_s},
+             {"observer_limit_fraction", &o.observer_limit_fraction, ConfigField::kNonNegative},
+             {"tool_mass_kg", &o.tool_mass_kg, ConfigField::kNonNegative}});
+  if (!doc.contains("compensation")) return;
+  const json& js = doc.at("compensation");
+  if (js.contains("disturbance_observer")) o.disturbance_observer = js.at("disturbance_observer").get<bool>();
+  if (js.contains("observer_in_contact")) o.observer_in_contact = js.at("observer_in_contact").get<bool>();
+  if (js.contains("friction_compensation")) o.friction_compensation = js.at("friction_compensation").get<bool>();
+  if (js.contains("friction_model")) {
+    const std::string name = js.at("friction_model").get<std::string>();
+    if (name == "stribeck" || !robot::parse_joint_friction_model(name.c_str(), o.friction))
+      r.fail("compensation.friction_model must be none, panda_identified or sigmoid (got '" + name + "')");
+  }
+  r.joint_values(doc, "compensation", "friction_phi1", o.friction.phi1);
+  r.joint_values(doc, "compensation", "friction_phi2", o.friction.phi2);
+  r.joint_values(doc, "compensation", "friction_phi3", o.friction.phi3, ConfigField::kAny);
+  if (js.contains("tool_com_m"))
+    for (int i = 0; i < 3; ++i) o.tool_com_m[i] = js.at("tool_com_m").at(i).get<double>();
+  if (!o.tool_com_m.allFinite()) r.fail("compensation.tool_com_m is not finite");
+  if (o.observer_limit_fraction > 1.0) r.fail("compensation.observer_limit_fraction must be at most 1");
+}
+
+std::vector<double> joint_list(const Eigen::Matrix<double, 7, 1>& v) { return {v.data(), v.data() + 7}; }
 
 }  // namespace
 
@@ -126,6 +155,7 @@ ScanConfig parse_scan_config(const json& doc, const std::string& path) {
              {"max_normal_deviation_rad", &c.replay.max_normal_deviation_rad}});
   c.replay.pod_window = static_cast<int>(window);
   c.runner = read_runner_options(doc, r);
+  read_compensation(doc, r, c.compensation);
   if (doc.contains("tip_link")) c.tip_link = doc.at("tip_link").get<std::string>();
   if (doc.contains("record_rate_hz")) c.record_rate_hz = doc.at("record_rate_hz").get<double>();
 
@@ -145,6 +175,12 @@ ScanConfig parse_scan_config(const json& doc, const std::string& path) {
   if (k.ft_bias_samples < 1) r.fail("contact.ft_bias_samples must be at least 1");
   if (c.replay.pod_window < 3) r.fail("replay.pod_window must be at least 3");
   return c;
+}
+
+control::DisturbanceCompensationOptions ScanConfig::default_compensation() {
+  control::DisturbanceCompensationOptions o;
+  o.friction = robot::JointFrictionParameters::panda_identified();
+  return o;
 }
 
 ScanConfig read_scan_config(const std::string& path) { return parse_scan_config(io::read_json_file(path), path); }
@@ -200,9 +236,22 @@ json scan_config_json(const ScanConfig& c) {
         {"reserve_margin_s", o.reserve_margin_s}, {"lift_settle_m", o.lift_settle_m},
         {"standoff_settle_m", o.standoff_settle_m}, {"standoff_settle_far_m", o.standoff_settle_far_m},
         {"standoff_settle_s", o.standoff_settle_s}, {"rest_speed_m_per_s", o.rest_speed_m_per_s},
+        {"stall_detect_s", o.stall_detect_s},
         {"force_ramp_timeout_s", o.force_ramp_timeout_s}, {"posture_accel_rad_per_s2", o.posture_accel_rad_per_s2},
         {"posture_jerk_rad_per_s3", o.posture_jerk_rad_per_s3}, {"pose_recenter_rad", o.pose_recenter_rad},
         {"brake_min_cycles", o.brake_min_cycles}, {"progress_every_cycles", o.progress_every_cycles}}},
+      {"compensation",
+       {{"disturbance_observer", c.compensation.disturbance_observer},
+        {"observer_gain_per_s", c.compensation.observer_gain_per_s},
+        {"observer_limit_fraction", c.compensation.observer_limit_fraction},
+        {"observer_in_contact", c.compensation.observer_in_contact},
+        {"friction_compensation", c.compensation.friction_compensation},
+        {"friction_model", robot::joint_friction_model_name(c.compensation.friction)},
+        {"friction_phi1", joint_list(c.compensation.friction.phi1)},
+        {"friction_phi2", joint_list(c.compensation.friction.phi2)},
+        {"friction_phi3", joint_list(c.compensation.friction.phi3)},
+        {"tool_mass_kg", c.compensation.tool_mass_kg},
+        {"tool_com_m", io::json_vector(c.compensation.tool_com_m)}}},
       {"tip_link", c.tip_link},
       {"record_rate_hz", c.record_rate_hz}};
 }

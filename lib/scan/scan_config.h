@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "control/disturbance_observer.h"
 #include "control/unified_controller.h"
 
 namespace robus::scan {
@@ -86,6 +87,11 @@ struct RunnerOptions {
   double standoff_settle_far_m = 5e-3;     // ... or this close after standoff_settle_s at rest
   double standoff_settle_s = 2.0;
   double rest_speed_m_per_s = 5e-3;        // at rest: task-point speed below this
+  // The lift or the descent at rest, its generator on target, yet farther from it than the
+  // stage completes at, for this long: the arm cannot get there (it sags under a tool the
+  // models do not know, or sticks on friction); the scan stops with the likely cause instead of
+  // waiting out move_budget_s.
+  double stall_detect_s = 3.0;
   double force_ramp_timeout_s = 3.0;       // the ramp ends unsettled after this + F_d / force rate
   // Null-space posture generator (its speed is safety.posture_speed_rad_per_s).
   double posture_accel_rad_per_s2 = 1.0;
@@ -110,6 +116,9 @@ struct ScanConfig {
   std::optional<Eigen::Isometry3d> image_to_probe;
   control::ControllerGains gains = default_gains();
   control::ForceModulation modulation{50.0, 3.0};  // beta 50 /m: 1 mm of lag blends 5 % toward F_d,min
+  // "compensation": what the controller adds to the paper's law on a real arm (friction
+  // feed-forward, the disturbance observer, a configured tool mass); docs/robot-model.md.
+  control::DisturbanceCompensationOptions compensation = default_compensation();
   SafetyLimits safety;
   ContactOptions contact;
   ReplayOptions replay;
@@ -122,6 +131,8 @@ struct ScanConfig {
   // Gains tuned on the simulated Panda over the transverse serpentine (stiffer motion gains and
   // more force damping than the library defaults).
   static control::ControllerGains default_gains();
+  // The observer and feed-forward on, the feed-forward with the Panda's identified friction.
+  static control::DisturbanceCompensationOptions default_compensation();
 };
 
 // Parse and validate (schema + meaning). Throws InputError(path, ...) on any problem.

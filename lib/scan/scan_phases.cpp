@@ -1,6 +1,7 @@
 #include "scan/scan_phases.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 
 namespace robus::scan {
@@ -124,7 +125,11 @@ std::optional<ScanStop> PhaseMachine::complete(const PhaseSensing& s, const Moti
   if (phase_ != phase_at_start_) return std::nullopt;  // completed in its step: the new phase starts next cycle
   bool completed = false;
   switch (phase_) {
-    case ScanPhase::kMoveToStart: completed = complete_move(s, m); break;
+    case ScanPhase::kMoveToStart:
+      completed = complete_move(s, m);
+      if (!completed)
+        if (auto stop = detect_move_stall(s.t, m)) return stop;
+      break;
     case ScanPhase::kApproach:
       if (auto stop = complete_approach(s, m)) return stop;
       break;
@@ -229,6 +234,28 @@ bool PhaseMachine::complete_move(const PhaseSensing& s, const MotionStatus& m) {
     return true;
   }
   return false;
+}
+
+std::optional<ScanStop> PhaseMachine::detect_move_stall(double t, const MotionStatus& m) {
+  const double done_within = move_stage_ == 0 ? ro_.lift_settle_m : ro_.standoff_settle_far_m;
+  const bool resting_off = move_stage_ != 1 && m.motion_done && m.speed_m_per_s < ro_.rest_speed_m_per_s &&
+                           m.settle_err_m > done_within;
+  stall_clock_ = resting_off ? stall_clock_ + dt_ : 0.0;
+  if (stall_clock_ <= ro_.stall_detect_s) return std::nullopt;
+  events_.note(SafetyEventKind::kPhaseTimeout, t, static_cast<int>(phase_), m.settle_err_m, done_within, true);
+  // A tool the models do not carry pulls the task point down and tilts it; friction holds it
+  // off in any direction: the message names the likelier first.
+  const double sag_m = -m.offset_m.z();
+  const char* tool = "is the tool mass configured (compensation.tool_mass_kg)";
+  const char* friction = "does the joint friction exceed the controller's model (compensation.friction_model)";
+  const bool sags = sag_m > 0.3 * m.settle_err_m;
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "the move to the start cannot converge: the arm %s %.1f mm from its target (%.1f mm below it) at rest "
+                "for %.1f s (stage %d): %s, %s, or is the disturbance observer off (compensation.disturbance_observer)?",
+                sags ? "sags" : "rests", 1e3 * m.settle_err_m, 1e3 * sag_m, stall_clock_, move_stage_,
+                sags ? tool : friction, sags ? friction : tool);
+  return ScanStop{false, buf};
 }
 
 // --- approach: down the probe axis until the contact threshold -------------------------------

@@ -111,6 +111,7 @@ struct MotionStatus {
   bool motion_done = false;  // the generator (pose or joint move) is on its target
   double settle_err_m = 0.0;  // |task position - target|
   double speed_m_per_s = 0.0;  // task-point speed
+  Eigen::Vector3d offset_m = Eigen::Vector3d::Zero();  // task position - target (base frame)
 };
 
 class PhaseMachine {
@@ -150,6 +151,9 @@ class PhaseMachine {
   void enter_move(const PhaseSensing& s);
   void step_move(const PhaseSensing& s);
   bool complete_move(const PhaseSensing& s, const MotionStatus& m);
+  // The lift or the descent resting off its reached target for runner.stall_detect_s: a stop
+  // whose message names the likely cause.
+  std::optional<ScanStop> detect_move_stall(double t, const MotionStatus& m);
   void enter_approach(double t);
   void step_approach(const PhaseSensing& s);
   std::optional<ScanStop> complete_approach(const PhaseSensing& s, const MotionStatus& m);
@@ -198,6 +202,7 @@ class PhaseMachine {
   Eigen::Matrix3d move_R_ = Eigen::Matrix3d::Identity();
   control::RobotData move_data_;                     // forward kinematics of the joint-space move
   double settle_clock_ = 0.0;                        // time at rest near the stand-off
+  double stall_clock_ = 0.0;                         // time at rest off a reached target
   // ramp, follow
   double phase_clock_ = 0.0;                         // time in the force ramp
   double tau_follow_ = 0.0;

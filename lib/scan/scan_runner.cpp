@@ -23,6 +23,12 @@ namespace {
 using control::Vector7d;
 using Eigen::Vector3d;
 
+Vector7d effort_limits(const control::RobotModel& model) {
+  Vector7d e;
+  for (int i = 0; i < 7; ++i) e[i] = model.joint_limits()[i].effort;
+  return e;
+}
+
 // One run of the loop: everything the cycles share, set up before the first one (the buffers
 // reserved, the generators seeded, the phases in bias).
 class ScanLoop {
@@ -76,6 +82,9 @@ class ScanLoop {
   MotionDrives drives_;
   PhaseMachine phases_;
   control::TaskGoal goal_;
+  // Friction feed-forward, disturbance observer, configured tool (config.compensation).
+  control::DisturbanceCompensation compensation_;
+  Vector7d last_command_ = Vector7d::Zero();  // the torque sent the previous cycle
   // The null-space posture follows its target through a slow jerk-limited generator: where the
   // preflight's postures change branch, the arm reconfigures gently instead of whipping round.
   control::JerkLimitedFilter<7> posture_filter_;
@@ -108,6 +117,7 @@ ScanLoop::ScanLoop(const control::RobotModel& model, const ScanConfig& c, const 
       data_(model.make_data()),
       drives_(dt_, c),
       phases_(model, c, ref, preflight, frame_, drives_, events_, dt_, arm.joint_state().t),
+      compensation_(c.compensation, effort_limits(model)),
       posture_filter_(dt_) {
   const double expected_s = ref.duration() + c.runner.reserve_margin_s;
   rec_.reserve(recording_capacity(expected_s, dt_, record_every_, expected_images(images_)));
@@ -148,10 +158,14 @@ std::optional<ScanStop> ScanLoop::cycle(const std::function<void(const ScanProgr
   step_force(command.force_N, t);
   const control::TaskState ts = control::task_state(data_, js.q, js.dq, f_s, arm_.gravity_compensated());
   const control::ControlOutput& out = drives_.controller.compute(ts, goal_, drives_.spec, dt_);
-  const ShapedTorque tau = shape_torque(out.torque, js.dq, caps_, lim_, t);
+  const Vector7d applied = arm_.gravity_compensated() ? last_command_ : Vector7d(last_command_ - data_.g);
+  const Vector3d m_s = t_s + (data_.flange.translation() - data_.position).cross(f_s);  // about the task point
+  const control::DisturbanceCompensationOutput& comp = compensation_.update(data_, applied, f_s, m_s, drives_.spec.in_contact, dt_);
+  const ShapedTorque tau = shape_torque(out.torque + comp.torque, js.dq, caps_, lim_, t);
   note(tau.events);
   // --- completion of the phase on this cycle's motion, its budget --------------------------------
-  const MotionStatus motion{motion_done, (data_.position - command.target_p).norm(), ts.velocity.head<3>().norm()};
+  const MotionStatus motion{motion_done, (data_.position - command.target_p).norm(), ts.velocity.head<3>().norm(),
+                            data_.position - command.target_p};
   if (auto stop = phases_.complete(sensing, motion)) return stop;
   // --- statistics, recording ----------------------------------------------------------------------
   TrackingErrors errors = TrackingErrors::none();
@@ -164,6 +178,7 @@ std::optional<ScanStop> ScanLoop::cycle(const std::function<void(const ScanProgr
   // --- command, advance -----------------------------------------------------------------------------
   try {
     arm_.command(tau.torque);
+    last_command_ = tau.torque;
   } catch (const SafetyStop& e) {
     events_.note(SafetyEventKind::kCommandRefused, t, -1, 0, 0, true);
     return ScanStop{true, e.what()};

@@ -1,10 +1,12 @@
 #include "sim/simulated_arm.h"
 
 #include <cmath>
+#include <algorithm>
 #include <cstdio>
 #include <limits>
 #include <stdexcept>
 
+#include <Eigen/Eigenvalues>
 #include <mujoco/mujoco.h>
 
 #include "core/errors.h"
@@ -62,18 +64,23 @@ SimulatedArm::SimulatedArm(const std::string& urdf_text, const Phantom& phantom,
   if (m_->nv != 7 || m_->nq != 7) throw RuntimeFailure("the simulated arm needs a 7-DOF MuJoCo model");
   m_->opt.timestep = o_.timestep_s;
   m_->opt.disableflags |= mjDSBL_CONTACT;  // the tissue contact is applied as an external wrench
+  const robot::JointFrictionParameters& fr = o_.friction;
+  const bool stribeck = fr.model == robot::JointFrictionModel::kStribeck;
   for (int i = 0; i < m_->nv; ++i) {
-    m_->dof_damping[i] = o_.joint_damping;
-    m_->dof_frictionloss[i] = o_.joint_friction;
+    m_->dof_damping[i] = o_.joint_damping + (stribeck ? fr.viscous_Nms[i] : 0.0);
+    m_->dof_frictionloss[i] = o_.joint_friction[i] + (stribeck ? fr.coulomb_Nm[i] : 0.0);
   }
   body_ = mj_name2id(m_, mjOBJ_BODY, chain_.last_moving_link.c_str());
   if (body_ < 0) throw RuntimeFailure("MuJoCo model has no body " + chain_.last_moving_link);
-  // Payload error: extra mass at an offset, folded into the body's mass and centre of mass.
-  const double m0 = m_->body_mass[body_], dm = o_.payload_error_kg;
-  if (dm > 0.0) {
-    Eigen::Map<Eigen::Vector3d> ipos(m_->body_ipos + 3 * body_);
-    ipos = (m0 * ipos + dm * o_.payload_offset_m) / (m0 + dm);
-    m_->body_mass[body_] = m0 + dm;
+  if (o_.payload_error_kg > 0.0) add_payload(m_, o_.payload_error_kg);
+  if (o_.payload_error_kg < 0.0) add_payload(nominal_, -o_.payload_error_kg);
+  if (o_.command_latency_cycles < 0) throw std::invalid_argument("simulated arm: negative command latency");
+  in_flight_.assign(static_cast<std::size_t>(o_.command_latency_cycles) + 1, arm::Vector7d::Zero());
+  {
+    std::mt19937_64 direction_rng(o_.seed + 101);
+    std::normal_distribution<double> g(0.0, 1.0);
+    Eigen::Vector3d d(g(direction_rng), g(direction_rng), g(direction_rng));
+    if (d.norm() > 1e-9) ft_drift_direction_ = d.normalized();
   }
   d_ = mj_makeData(m_);
   nominal_d_ = mj_makeData(nominal_);
@@ -83,6 +90,58 @@ SimulatedArm::SimulatedArm(const std::string& urdf_text, const Phantom& phantom,
   phantom_from_base_ = o_.base_from_phantom.inverse();
   if (o_.images) bmode_ = std::make_unique<BModeSimulator>(phantom_, o_.probe, o_.seed);
   sense();
+}
+
+// The payload as a solid cylinder (its axis along the body's z) folded into the body: the mass,
+// the centre of mass and the inertia about the new centre (parallel axes), re-diagonalised.
+void SimulatedArm::add_payload(mjModel_* model, double mass_kg) const {
+  const double m0 = model->body_mass[body_];
+  Eigen::Map<Eigen::Vector3d> ipos(model->body_ipos + 3 * body_);
+  const Eigen::Vector3d c0 = ipos, c1 = o_.payload_offset_m;
+  const Eigen::Vector3d com = (m0 * c0 + mass_kg * c1) / (m0 + mass_kg);
+  const Eigen::Quaterniond q0(model->body_iquat[4 * body_], model->body_iquat[4 * body_ + 1],
+                              model->body_iquat[4 * body_ + 2], model->body_iquat[4 * body_ + 3]);
+  const Eigen::Matrix3d R0 = q0.normalized().toRotationMatrix();
+  const Eigen::Vector3d d0(model->body_inertia[3 * body_], model->body_inertia[3 * body_ + 1],
+                           model->body_inertia[3 * body_ + 2]);
+  const double r = o_.payload_radius_m, l = o_.payload_length_m;
+  const double i_radial = mass_kg * (3.0 * r * r + l * l) / 12.0, i_axial = mass_kg * r * r / 2.0;
+  const auto shifted = [](double m, const Eigen::Vector3d& d) {  // parallel-axis term
+    return m * (d.squaredNorm() * Eigen::Matrix3d::Identity() - d * d.transpose());
+  };
+  const Eigen::Matrix3d inertia = R0 * d0.asDiagonal() * R0.transpose() + shifted(m0, c0 - com) +
+                                  Eigen::Vector3d(i_radial, i_radial, i_axial).asDiagonal().toDenseMatrix() +
+                                  shifted(mass_kg, c1 - com);
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(inertia);
+  Eigen::Matrix3d axes = eig.eigenvectors();
+  if (axes.determinant() < 0.0) axes.col(2) = -axes.col(2);
+  const Eigen::Quaterniond q1(axes);
+  model->body_mass[body_] = m0 + mass_kg;
+  ipos = com;
+  for (int k = 0; k < 3; ++k) model->body_inertia[3 * body_ + k] = eig.eigenvalues()[k];
+  model->body_iquat[4 * body_] = q1.w();
+  model->body_iquat[4 * body_ + 1] = q1.x();
+  model->body_iquat[4 * body_ + 2] = q1.y();
+  model->body_iquat[4 * body_ + 3] = q1.z();
+}
+
+arm::Vector7d SimulatedArm::velocity_friction() const {
+  arm::Vector7d dq;
+  for (int i = 0; i < 7; ++i) dq[i] = d_->qvel[i];
+  robot::JointFrictionParameters fr = o_.friction;
+  if (fr.model == robot::JointFrictionModel::kStribeck) {
+    // The Coulomb level and the viscous part are the MuJoCo model's; the Stribeck excess here.
+    fr.coulomb_Nm.setZero();
+    fr.viscous_Nms.setZero();
+    fr.sign_smoothing_rad_per_s = 0.0;
+  }
+  const arm::Vector7d tau_f = robot::joint_friction_torque(fr, dq);
+  arm::Vector7d resisting;
+  for (int i = 0; i < 7; ++i) {
+    const double stop_in_one_step = d_->qM[m_->dof_Madr[i]] * std::abs(dq[i]) / o_.timestep_s;
+    resisting[i] = -std::clamp(tau_f[i], -stop_in_one_step, stop_in_one_step);
+  }
+  return resisting;
 }
 
 SimulatedArm::~SimulatedArm() {
@@ -128,7 +187,8 @@ void SimulatedArm::sense() {
   const Eigen::Vector3d t_env_face = -(R_bp * c.torque_on_probe);
   const Eigen::Vector3d t_env_flange = t_env_face + (probe.translation() - flange.translation()).cross(f_env);
   Wrench w{flange.linear().transpose() * f_env, flange.linear().transpose() * t_env_flange};
-  const Wrench m = ft_.measure(w);
+  Wrench m = ft_.measure(w);
+  m.force += o_.ft_bias_drift_N_per_s * d_->time * ft_drift_direction_;
   if (o_.fault_ft_freeze_at_s >= 0.0 && d_->time >= o_.fault_ft_freeze_at_s) return;  // stale from now on
   wrench_.t = d_->time;
   wrench_.force = m.force;
@@ -172,10 +232,14 @@ void SimulatedArm::wait_cycle() {
   mj_kinematics(nominal_, nominal_d_);
   mj_comPos(nominal_, nominal_d_);
   mj_rne(nominal_, nominal_d_, 0, gravity_);  // qvel = 0, no acceleration: gravity alone
+  // The command sent now is applied command_latency_cycles cycles later.
+  in_flight_[in_flight_next_] = command_;
+  in_flight_next_ = (in_flight_next_ + 1) % in_flight_.size();
+  const arm::Vector7d& motor = in_flight_[in_flight_next_];
+  const arm::Vector7d friction = velocity_friction();
   for (int i = 0; i < 7; ++i) {
-    const double applied =
-        command_[i] + (o_.compensate_gravity ? gravity_[i] : 0.0) + o_.torque_noise_Nm * gauss_(rng_);
-    d_->qfrc_applied[i] = applied;
+    const double applied = motor[i] + (o_.compensate_gravity ? gravity_[i] : 0.0) + o_.torque_noise_Nm * gauss_(rng_);
+    d_->qfrc_applied[i] = applied + friction[i];
     state_.tau[i] = applied;
   }
   mj_step(m_, d_);

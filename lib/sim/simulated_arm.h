@@ -17,6 +17,7 @@
 
 #include "arm/arm_interface.h"
 #include "arm/image_source.h"
+#include "robot/joint_friction.h"
 #include "robot/serial_chain.h"
 #include "sim/bmode.h"
 #include "sim/phantom.h"
@@ -40,10 +41,25 @@ struct SimulatedArmOptions {
   arm::Vector7d initial_q = (arm::Vector7d() << 0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785).finished();
   double initial_q_margin_rad = 0.0;
   double joint_damping = 0.4;        // N m s / rad, every joint (the controller's model has none)
-  double joint_friction = 0.15;      // N m, Coulomb friction loss
-  double payload_error_kg = 0.25;    // extra mass on the last link the controller does not know
+  // N m per joint: Coulomb friction loss with true stiction (MuJoCo's friction constraint).
+  robot::JointVector joint_friction = robot::JointVector::Constant(0.15);
+  // Velocity-dependent friction on top (the identified sigmoid, or Coulomb + viscous + Stribeck):
+  // its viscous part joins the damping (integrated implicitly), its Coulomb level joins the
+  // friction loss, the rest (the sigmoid, the Stribeck excess) is applied as a torque each cycle,
+  // bounded by what would stop the joint in one step (explicit friction never reverses a joint).
+  robot::JointFrictionParameters friction;
+  // Mass on the last link the controller does not know (kg; a wrongly configured tool). Positive:
+  // the plant carries it, as a solid cylinder of payload_radius_m x payload_length_m along the
+  // last link's z with its centre at payload_offset_m (mass and inertia). Negative: the plant is
+  // lighter than the arm's own gravity model believes (that model carries -payload_error_kg).
+  double payload_error_kg = 0.25;
   Eigen::Vector3d payload_offset_m{0.0, 0.0, 0.05};  // its centre of mass in the last link's frame
+  double payload_radius_m = 0.03, payload_length_m = 0.12;
   double torque_noise_Nm = 0.02;     // per joint, per cycle
+  // The torque command reaches the motors this many cycles late (a Redis round trip: 1-2).
+  int command_latency_cycles = 0;
+  // The F/T bias drifts by this much per second (N/s), along a direction fixed by the seed.
+  double ft_bias_drift_N_per_s = 0.0;
   // Like a real Franka or KUKA the arm compensates gravity itself (with its nominal model); false:
   // a driver that does not, whose controller must add g(q) to its torques.
   bool compensate_gravity = true;
@@ -109,6 +125,9 @@ class SimulatedArm : public arm::Arm, public arm::ImageSource {
 
  private:
   void sense();
+  void add_payload(mjModel_* model, double mass_kg) const;
+  // The velocity-dependent friction torque the plant applies this cycle (resisting the motion).
+  arm::Vector7d velocity_friction() const;
 
   robot::SerialChain chain_;  // the plant's own copy of the description
   const Phantom& phantom_;
@@ -124,6 +143,10 @@ class SimulatedArm : public arm::Arm, public arm::ImageSource {
   std::mt19937_64 rng_;
   std::normal_distribution<double> gauss_{0.0, 1.0};
   arm::Vector7d command_ = arm::Vector7d::Zero();
+  // The commands in flight (command_latency_cycles + 1 slots, the oldest applied next).
+  std::vector<arm::Vector7d> in_flight_;
+  std::size_t in_flight_next_ = 0;
+  Eigen::Vector3d ft_drift_direction_ = Eigen::Vector3d::UnitX();
   arm::JointState state_;
   arm::ForceTorque wrench_;
   std::optional<SimulatedImage> image_;
