@@ -115,7 +115,7 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         for name, sim, controller in rows:
             results.append(run_row(args, tmp, name, sim, controller))
-    print("| plant | exit | result | position error mean x/y/z (mm) | force error p95 (N) | peak force (N) | "
+    print("| plant | exit | result | position error mean x/y/z (mm) | force error p95, phantom y (N) | peak force (N) | "
           "follow from (s) | stop |")
     print("|---|---|---|---|---|---|---|---|")
     for r in results:

@@ -18,18 +18,7 @@ using namespace robus;
 
 namespace {
 
-Eigen::Isometry3d probe_tool() {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.translation() = Eigen::Vector3d(0, 0, 0.18);
-  T.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
-  return T;
-}
-
-const control::RobotModel& panda() {
-  static const control::RobotModel m =
-      control::RobotModel::from_urdf_file(ROBUS_EXAMPLES_DIR "/robots/panda_arm.urdf", probe_tool());
-  return m;
-}
+const control::RobotModel& panda() { return test::panda_with_probe(); }
 
 control::Vector7d efforts() {
   control::Vector7d e;

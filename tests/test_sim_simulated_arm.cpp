@@ -15,19 +15,7 @@
 using namespace robus;
 
 namespace {
-Eigen::Isometry3d probe_tool() {
-  // Flange -> probe face centre: 0.18 m out along the flange axis, the probe's n (toward its
-  // tail) pointing back at the flange.
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.translation() = Eigen::Vector3d(0, 0, 0.18);
-  T.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
-  return T;
-}
-const control::RobotModel& panda() {
-  static const control::RobotModel m =
-      control::RobotModel::from_urdf_file(ROBUS_EXAMPLES_DIR "/robots/panda_arm.urdf", probe_tool());
-  return m;
-}
+const control::RobotModel& panda() { return test::panda_with_probe(); }
 }  // namespace
 
 TEST(SimulatedArm, ClockGravityCompensationAndFreeSpaceFT) {
