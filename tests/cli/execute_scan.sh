@@ -62,12 +62,12 @@ h5dump -H "$WORK/stop.h5" >/dev/null && pass || fail "stopped session readable"
 
 # More of the safety events through the tool (tests/test_scan_safety_stops.cpp has every kind):
 # the exit code, the stopping event in the summary and in the session, the samples up to it, the
-# sensed force within the stop threshold. A stop 0.1 N above the 15 N cap: the follow's force
+# sensed force within the stop threshold. A stop 0.1 N above the 15 N cap: under the paper's law alone (no observer) the follow's force
 # ripple passes it (exit 3, lifted off); the stop at a fifth of the velocity limits: the move to
 # the start passes it (exit 3); a 2 s budget for the 4.7 s move: a phase timeout (exit 1); the
 # phantom 70 mm higher than calibrated (sim.fault_phantom_offset_m): the descent to the stand-off
 # runs into it, a force stop at 35 N, lifted off (exit 3); 100 mm lower: no contact (exit 1).
-echo '{"safety": {"force_cap_N": 15, "force_stop_N": 15.1}, "sim": {"images": false}}' > "$WORK/fstop.json"
+echo '{"safety": {"force_cap_N": 15, "force_stop_N": 15.1}, "compensation": {"disturbance_observer": false, "friction_compensation": false}, "sim": {"images": false}}' > "$WORK/fstop.json"
 echo '{"safety": {"joint_velocity_fraction": 0.2, "soft_velocity_fraction": 0.1}, "sim": {"images": false}}' \
   > "$WORK/vstop.json"
 echo '{"runner": {"move_budget_s": 2}, "sim": {"images": false}}' > "$WORK/tstop.json"
