@@ -60,6 +60,7 @@ TEST(VolumePlusModes, FixedPointPlacementIsWhatMatchesTheFullReference) {
   req.plus_config = kPlus + "PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_NN_MEAN.xml";
   const auto ref = robus::io::read_image_file(kPlus + "vtkVolumeReconstructorTestNNMEANvolumeRef.mha");
   req.fill_holes = false;
+  req.keep_accumulation = true;
   const auto full = reconstruct(req);
   // Unfilled, the only differences are PLUS's filled holes: every measured voxel agrees.
   std::size_t measured = 0, measured_differ = 0;
@@ -242,6 +243,7 @@ TEST(VolumePlusModes, ThreadsGiveTheSameVolumeInEveryArithmetic) {
   req.plus_config = kPlus + "PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_NN_MEAN.xml";
   const std::pair<Interpolation, Compounding> modes[] = {{Interpolation::kNearest, Compounding::kMaximum},
                                                          {Interpolation::kLinear, Compounding::kMean}};
+  req.keep_accumulation = true;
   for (const auto& [interp, comp] : modes) {
     {
       req.interpolation = interp;

@@ -93,12 +93,13 @@ int main(int argc, char** argv) {
       req.extent_mm = std::array<double, 6>{e[0], e[1], e[2], e[3], e[4], e[5]};
     }
     std::unique_ptr<robus::ProgressBar> bar;
-    const auto res = robus::volume::reconstruct(req, [&](std::size_t done, std::size_t total) {
+    auto res = robus::volume::reconstruct(req, [&](std::size_t done, std::size_t total) {
       if (!bar) bar = std::make_unique<robus::ProgressBar>("compound", total);
       bar->set(done);
     });
     if (bar) bar->finish();
-    robus::io::write_image_file(cmd.output(), robus::volume::volume_image(res.volume), cmd.force());
+    // The voxels go to the image (not copied); the geometry stays for the log and the report.
+    robus::io::write_image_file(cmd.output(), robus::volume::volume_image(std::move(res.volume)), cmd.force());
     const auto& v = res.volume;
     robus::log::info(res.frames_inserted, " of ", res.frames_total, " frames inserted (", res.frames_skipped,
                      " without a valid ", res.image_frame, "To", res.reference_frame, ", ", res.frames_empty, " empty); volume ", v.size[0], "x",

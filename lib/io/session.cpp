@@ -471,36 +471,60 @@ Session read_session(const std::string& path, const SessionRequirements& req) {
   return s;
 }
 
+struct SessionFrameReader::Dataset {
+  H5::H5File file;
+  H5::DataSet frames;
+};
+
+SessionFrameReader::SessionFrameReader(const std::string& path) : path_(path), dataset_(std::make_unique<Dataset>()) {
+  dataset_->file = h5::open_read(path);
+  try {
+    check_format(dataset_->file, path);
+    if (!h5::exists(dataset_->file.openGroup("/"), "streams/ultrasound/frames"))
+      throw InputError(path, "/streams/ultrasound/frames: missing (this tool needs it)");
+    dataset_->frames = dataset_->file.openDataSet("streams/ultrasound/frames");
+    const auto shape = h5::shape_of(dataset_->frames);
+    if (shape.size() != 3) throw InputError(path, "/streams/ultrasound/frames: expected N x H x W");
+    frames_ = static_cast<std::size_t>(shape[0]);
+    height_ = static_cast<int>(shape[1]);
+    width_ = static_cast<int>(shape[2]);
+  } catch (const H5::Exception& e) {
+    throw InputError(path, "unreadable session file (" + e.getDetailMsg() + ")");
+  }
+}
+
+SessionFrameReader::~SessionFrameReader() = default;
+
+void SessionFrameReader::read(std::size_t first, std::size_t count, std::uint8_t* out) const {
+  if (count == 0) return;
+  if (first + count > frames_ || first + count < first)
+    throw InputError(path_, (count == 1 ? "frame " + std::to_string(first)
+                                        : "frames " + std::to_string(first) + ".." + std::to_string(first + count - 1)) +
+                                " requested, the session has " + std::to_string(frames_) + " frames");
+  try {
+    H5::DataSpace file_space = dataset_->frames.getSpace();
+    const hsize_t start[3] = {first, 0, 0};
+    const hsize_t extent[3] = {count, static_cast<hsize_t>(height_), static_cast<hsize_t>(width_)};
+    file_space.selectHyperslab(H5S_SELECT_SET, extent, start);
+    H5::DataSpace memory_space(3, extent);
+    dataset_->frames.read(out, H5::PredType::NATIVE_UINT8, memory_space, file_space);
+  } catch (const H5::Exception& e) {
+    throw InputError(path_, "/streams/ultrasound/frames: unreadable frames " + std::to_string(first) + ".." +
+                                std::to_string(first + count - 1) + " (" + e.getDetailMsg() + ")");
+  }
+}
+
 std::vector<std::vector<std::uint8_t>> read_frames(const std::string& path,
                                                    const std::vector<std::size_t>& indices,
                                                    int* width, int* height) {
-  H5::H5File file = h5::open_read(path);
+  const SessionFrameReader reader(path);
+  *width = reader.width();
+  *height = reader.height();
   std::vector<std::vector<std::uint8_t>> out;
-  try {
-    check_format(file, path);
-    if (!h5::exists(file.openGroup("/"), "streams/ultrasound/frames"))
-      throw InputError(path, "/streams/ultrasound/frames: missing (this tool needs it)");
-    H5::DataSet ds = file.openDataSet("streams/ultrasound/frames");
-    auto shape = h5::shape_of(ds);
-    if (shape.size() != 3)
-      throw InputError(path, "/streams/ultrasound/frames: expected N x H x W");
-    *height = static_cast<int>(shape[1]);
-    *width = static_cast<int>(shape[2]);
-    H5::DataSpace fspace = ds.getSpace();
-    hsize_t count[3] = {1, shape[1], shape[2]};
-    H5::DataSpace mspace(3, count);
-    for (std::size_t idx : indices) {
-      if (idx >= shape[0])
-        throw InputError(path, "frame " + std::to_string(idx) + " requested, the session has " +
-                                   std::to_string(shape[0]) + " frames");
-      hsize_t start[3] = {idx, 0, 0};
-      fspace.selectHyperslab(H5S_SELECT_SET, count, start);
-      std::vector<std::uint8_t> buf(shape[1] * shape[2]);
-      ds.read(buf.data(), H5::PredType::NATIVE_UINT8, mspace, fspace);
-      out.push_back(std::move(buf));
-    }
-  } catch (const H5::Exception& e) {
-    throw InputError(path, "unreadable session file (" + e.getDetailMsg() + ")");
+  for (std::size_t idx : indices) {
+    std::vector<std::uint8_t> buf(static_cast<std::size_t>(reader.width()) * reader.height());
+    reader.read(idx, 1, buf.data());
+    out.push_back(std::move(buf));
   }
   return out;
 }

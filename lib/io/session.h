@@ -9,6 +9,7 @@
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -117,6 +118,31 @@ Session read_session(const std::string& path, const SessionRequirements& req = {
 std::vector<std::vector<std::uint8_t>> read_frames(const std::string& path,
                                                    const std::vector<std::size_t>& indices,
                                                    int* width, int* height);
+
+// Frame-by-frame access to a session's ultrasound images (/streams/ultrasound/frames, N x H x W
+// uint8) through HDF5 hyperslabs: the file stays open, each read decompresses only the chunks
+// of the frames asked for, so memory does not grow with the session's length. Throws
+// InputError(path, ...) when the file is not a session or has no frames, or on a read error.
+class SessionFrameReader {
+ public:
+  explicit SessionFrameReader(const std::string& path);
+  ~SessionFrameReader();
+  SessionFrameReader(const SessionFrameReader&) = delete;
+  SessionFrameReader& operator=(const SessionFrameReader&) = delete;
+
+  int width() const { return width_; }
+  int height() const { return height_; }
+  std::size_t size() const { return frames_; }
+  // Frames [first, first + count) into `out` (count x height x width bytes, row-major).
+  void read(std::size_t first, std::size_t count, std::uint8_t* out) const;
+
+ private:
+  struct Dataset;
+  std::string path_;
+  std::unique_ptr<Dataset> dataset_;
+  int width_ = 0, height_ = 0;
+  std::size_t frames_ = 0;
+};
 
 // Write atomically (temporary file + rename); refuses to overwrite unless `force`.
 // `provenance` of the session is replaced by the current process provenance.

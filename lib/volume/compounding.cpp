@@ -49,7 +49,10 @@ struct Slab {
 };
 
 struct Context {
-  Volume* v;
+  const Volume* grid;             // the whole volume's geometry (sizes); positions are in its index space
+  std::uint8_t* out;              // voxels of planes [z_base, ...) of that grid
+  std::uint16_t* acc;             // their accumulation
+  int z_base;
   int width, height;
   const CompoundOptions* o;
   int clip_x0, clip_x1, clip_y0, clip_y1;  // inclusive
@@ -85,7 +88,7 @@ inline void column_range(double mz0, double bz, double zlo, double zhi, int x0, 
 // Voxel index (or -1 outside the volume/slab) of pixels x0..x0+3 of a row, 4 at a time:
 // PLUS's per-pixel arithmetic (m0 * x + b) + m3 and fast rounding, in AVX2 doubles.
 __attribute__((target("avx2"))) inline void nearest_indices_avx2(int x0, int count, const double* mrow, const double* brow,
-                                                                const int* n, Slab slab, std::int32_t* out_idx) {
+                                                                const int* n, Slab slab, int z_base, std::int32_t* out_idx) {
   const __m256d big = _mm256_set1_pd(103079215104.5), bigi = _mm256_set1_pd(103079215104.0);
   const __m256d m0 = _mm256_set1_pd(mrow[0]), m1 = _mm256_set1_pd(mrow[1]), m2 = _mm256_set1_pd(mrow[2]);
   const __m256d b0 = _mm256_set1_pd(brow[0]), b1 = _mm256_set1_pd(brow[1]), b2 = _mm256_set1_pd(brow[2]);
@@ -94,7 +97,7 @@ __attribute__((target("avx2"))) inline void nearest_indices_avx2(int x0, int cou
   const __m256d hx = _mm256_set1_pd(n[0] - 1), hy = _mm256_set1_pd(n[1] - 1);
   const __m256d zlo = _mm256_set1_pd(slab.z0), zhi = _mm256_set1_pd(slab.z1 - 1);
   const __m256d sy = _mm256_set1_pd(n[0]), sz = _mm256_set1_pd(static_cast<double>(n[0]) * n[1]);
-  const __m256d step = _mm256_set_pd(3, 2, 1, 0);
+  const __m256d step = _mm256_set_pd(3, 2, 1, 0), zb = _mm256_set1_pd(z_base);
   for (int k = 0; k < count; k += 4) {
     const __m256d xv = _mm256_add_pd(_mm256_set1_pd(x0 + k), step);
     const __m256d px = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(m0, xv), b0), t0);
@@ -106,7 +109,7 @@ __attribute__((target("avx2"))) inline void nearest_indices_avx2(int x0, int cou
     __m256d ok = _mm256_and_pd(_mm256_cmp_pd(ix, zero, _CMP_GE_OQ), _mm256_cmp_pd(ix, hx, _CMP_LE_OQ));
     ok = _mm256_and_pd(ok, _mm256_and_pd(_mm256_cmp_pd(iy, zero, _CMP_GE_OQ), _mm256_cmp_pd(iy, hy, _CMP_LE_OQ)));
     ok = _mm256_and_pd(ok, _mm256_and_pd(_mm256_cmp_pd(iz, zlo, _CMP_GE_OQ), _mm256_cmp_pd(iz, zhi, _CMP_LE_OQ)));
-    const __m256d idx = _mm256_add_pd(_mm256_add_pd(ix, _mm256_mul_pd(iy, sy)), _mm256_mul_pd(iz, sz));
+    const __m256d idx = _mm256_add_pd(_mm256_add_pd(ix, _mm256_mul_pd(iy, sy)), _mm256_mul_pd(_mm256_sub_pd(iz, zb), sz));
     const __m256d sel = _mm256_blendv_pd(_mm256_set1_pd(-1.0), idx, ok);
     _mm_storeu_si128(reinterpret_cast<__m128i*>(out_idx + k), _mm256_cvtpd_epi32(sel));
   }
@@ -175,11 +178,12 @@ struct CachedVoxel {
 template <Compounding kMode, bool kPixelChecks, bool kAvx2>
 __attribute__((always_inline)) inline void insert_nearest_body(const Context& c, const FrameToInsert& f,
                                                                const Eigen::Matrix4d& m, Slab slab) {
-  Volume& v = *c.v;
+  const Volume& v = *c.grid;
   const int nx = v.size[0], ny = v.size[1], nz = v.size[2];
   const std::size_t sy = static_cast<std::size_t>(nx), sz = static_cast<std::size_t>(nx) * ny;
-  std::uint8_t* out = v.voxels.data();
-  std::uint16_t* acc = v.accumulation.data();
+  std::uint8_t* out = c.out;
+  std::uint16_t* acc = c.acc;
+  const int zb = c.z_base;
   const double m00 = m(0, 0), m01 = m(0, 1), m03 = m(0, 3);
   const double m10 = m(1, 0), m11 = m(1, 1), m13 = m(1, 3);
   const double m20 = m(2, 0), m21 = m(2, 1), m23 = m(2, 3);
@@ -194,7 +198,7 @@ __attribute__((always_inline)) inline void insert_nearest_body(const Context& c,
     if (lo > hi) continue;
     if (kAvx2) {
       const double brow[6] = {by0, by1, by2, m03, m13, m23};
-      nearest_indices_avx2(lo, hi - lo + 1, mrow, brow, dims, slab, row_idx.data());
+      nearest_indices_avx2(lo, hi - lo + 1, mrow, brow, dims, slab, zb, row_idx.data());
     }
     const std::uint8_t* row = f.pixels + static_cast<std::size_t>(y) * c.width;
     if (kAvx2 && !kPixelChecks) {
@@ -239,7 +243,7 @@ __attribute__((always_inline)) inline void insert_nearest_body(const Context& c,
         const int ix = fast_round(px), iy = fast_round(py), iz = fast_round(pz);
         if ((ix | (nx - 1 - ix) | iy | (ny - 1 - iy) | iz | (nz - 1 - iz)) < 0) continue;
         if (iz < slab.z0 || iz >= slab.z1) continue;
-        idx = static_cast<std::size_t>(ix) + iy * sy + iz * sz;
+        idx = static_cast<std::size_t>(ix) + iy * sy + static_cast<std::size_t>(iz - zb) * sz;
       }
       voxel.move_to(idx);
       paste_pixel<kMode>(in, voxel.value, voxel.count);
@@ -291,11 +295,12 @@ inline FixedColumns fixed_columns(const Eigen::Matrix4d& m) {
 
 template <Compounding kMode>
 void insert_nearest_optimised(const Context& c, const FrameToInsert& f, const Eigen::Matrix4d& m, Slab slab) {
-  Volume& v = *c.v;
+  const Volume& v = *c.grid;
   const int nx = v.size[0], ny = v.size[1], nz = v.size[2];
   const std::size_t sy = static_cast<std::size_t>(nx), sz = static_cast<std::size_t>(nx) * ny;
-  std::uint8_t* out = v.voxels.data();
-  std::uint16_t* acc = v.accumulation.data();
+  std::uint8_t* out = c.out;
+  std::uint16_t* acc = c.acc;
+  const int zb = c.z_base;
   const bool full = c.o->arithmetic == PlusArithmetic::kFull;
   const FixedColumns fixed = fixed_columns(m);
   const std::int32_t* fx = fixed.x;
@@ -320,7 +325,7 @@ void insert_nearest_optimised(const Context& c, const FrameToInsert& f, const Ei
                     : fast_round(rd[k] + x * m(k, 0));
       if ((i[0] | (nx - 1 - i[0]) | i[1] | (ny - 1 - i[1]) | i[2] | (nz - 1 - i[2])) < 0) continue;
       if (i[2] < slab.z0 || i[2] >= slab.z1) continue;
-      const std::size_t idx = static_cast<std::size_t>(i[0]) + i[1] * sy + i[2] * sz;
+      const std::size_t idx = static_cast<std::size_t>(i[0]) + i[1] * sy + static_cast<std::size_t>(i[2] - zb) * sz;
       voxel.move_to(idx);
       paste_pixel<kMode>(row[x], voxel.value, voxel.count);
       // PLUS's optimised MAXIMUM and LATEST mark a voxel with one whole pixel, not a sum
@@ -404,11 +409,12 @@ __attribute__((target("avx2"))) inline void mean_corners_avx2(double* o, double*
 template <Compounding kMode, bool kPixelChecks, bool kAvx2>
 __attribute__((always_inline)) inline void insert_linear_body(const Context& c, const FrameToInsert& f,
                                                               const Eigen::Matrix4d& m, Slab slab) {
-  Volume& v = *c.v;
+  const Volume& v = *c.grid;
   const int nx = v.size[0], ny = v.size[1], nz = v.size[2];
   const std::size_t sy = static_cast<std::size_t>(nx), sz = static_cast<std::size_t>(nx) * ny;
-  std::uint8_t* out = v.voxels.data();
-  std::uint16_t* acc = v.accumulation.data();
+  std::uint8_t* out = c.out;
+  std::uint16_t* acc = c.acc;
+  const int zb = c.z_base;
   const double m00 = m(0, 0), m01 = m(0, 1), m03 = m(0, 3);
   const double m10 = m(1, 0), m11 = m(1, 1), m13 = m(1, 3);
   const double m20 = m(2, 0), m21 = m(2, 1), m23 = m(2, 3);
@@ -453,7 +459,7 @@ __attribute__((always_inline)) inline void insert_linear_body(const Context& c, 
       const int x1 = x0 + ex, y1 = y0 + ey, z1 = z0 + ez;
       if ((x0 | (nx - 1 - x1) | y0 | (ny - 1 - y1) | z0 | (nz - 1 - z1)) < 0) continue;
       if (z1 < slab.z0 || z0 >= slab.z1) continue;
-      const std::size_t base = static_cast<std::size_t>(x0) + y0 * sy + z0 * sz;
+      const std::size_t base = static_cast<std::size_t>(x0) + y0 * sy + static_cast<std::size_t>(z0 - zb) * sz;
       const std::size_t k = (base << 3) | static_cast<std::size_t>(ex << 2 | ey << 1 | ez);
       if (k != key) {
         flush();
@@ -510,11 +516,12 @@ __attribute__((always_inline)) inline void insert_linear_body(const Context& c, 
 // and set the accumulation to 256 w. Corners are updated from the last to the first.
 template <Compounding kMode>
 void insert_linear_fixed(const Context& c, const FrameToInsert& f, const Eigen::Matrix4d& m, Slab slab) {
-  Volume& v = *c.v;
+  const Volume& v = *c.grid;
   const int nx = v.size[0], ny = v.size[1], nz = v.size[2];
   const std::size_t sy = static_cast<std::size_t>(nx), sz = static_cast<std::size_t>(nx) * ny;
-  std::uint8_t* out = v.voxels.data();
-  std::uint16_t* acc = v.accumulation.data();
+  std::uint8_t* out = c.out;
+  std::uint16_t* acc = c.acc;
+  const int zb = c.z_base;
   constexpr std::int32_t kOne = 16384, kHalf = 8192;
   constexpr std::int64_t kAccMaxFixed = std::int64_t{kAccumulationMax} << 14;
   auto mul = [](std::int32_t a, std::int32_t b) { return (a * b + kHalf) >> 14; };  // |a|, |b| <= 1
@@ -552,7 +559,7 @@ void insert_linear_fixed(const Context& c, const FrameToInsert& f, const Eigen::
         const int cz = i0[2] + dz * e[2];
         if (cz < slab.z0 || cz >= slab.z1) continue;
         const std::size_t idx = static_cast<std::size_t>(i0[0] + dx * e[0]) + static_cast<std::size_t>(i0[1] + dy * e[1]) * sy +
-                                static_cast<std::size_t>(cz) * sz;
+                                static_cast<std::size_t>(cz - zb) * sz;
         const std::int64_t a_old = acc[idx];
         std::int64_t a = a_old << 14;
         if (kMode == Compounding::kMean) {
@@ -663,25 +670,37 @@ Volume output_geometry(const std::vector<FrameToInsert>& frames, int width, int 
   return v;
 }
 
-void insert_frames(Volume* v, const std::vector<FrameToInsert>& frames, int width, int height, const CompoundOptions& o,
-                   const std::function<void(std::size_t)>& progress) {
-  if (v->voxels.empty()) {
-    v->voxels.assign(v->count(), 0);
-    v->accumulation.assign(v->count(), 0);
+namespace {
+
+// The pixel rectangle that is inserted, inclusive: PLUS's clip extent [ceil(x), floor(x + width)]
+// clamped to the image, else the whole image.
+struct PixelBounds {
+  int x0, x1, y0, y1;
+};
+PixelBounds pixel_bounds(const CompoundOptions& o, int width, int height) {
+  PixelBounds b{0, width - 1, 0, height - 1};
+  if (o.clip.enabled()) {
+    b.x0 = std::max(0, o.clip.x);
+    b.x1 = std::min(width - 1, o.clip.x + o.clip.width);
+    b.y0 = std::max(0, o.clip.y);
+    b.y1 = std::min(height - 1, o.clip.y + o.clip.height);
   }
+  return b;
+}
+
+// Everything of a pass that does not depend on the frame: geometry, where to write, the pixel
+// rectangle, fan, mask and rejection settings.
+Context pass_context(const Volume& grid, int z_base, Volume* part, int width, int height, const CompoundOptions& o) {
   Context c{};
-  c.v = v;
+  c.grid = &grid;
+  c.out = part->voxels.data();
+  c.acc = part->accumulation.data();
+  c.z_base = z_base;
   c.width = width;
   c.height = height;
   c.o = &o;
-  c.clip_x0 = 0; c.clip_x1 = width - 1; c.clip_y0 = 0; c.clip_y1 = height - 1;
-  if (o.clip.enabled()) {
-    // PLUS's clip extent: [ceil(x), floor(x + width)] clamped to the image.
-    c.clip_x0 = std::max(0, o.clip.x);
-    c.clip_x1 = std::min(width - 1, o.clip.x + o.clip.width);
-    c.clip_y0 = std::max(0, o.clip.y);
-    c.clip_y1 = std::min(height - 1, o.clip.y + o.clip.height);
-  }
+  const PixelBounds b = pixel_bounds(o, width, height);
+  c.clip_x0 = b.x0; c.clip_x1 = b.x1; c.clip_y0 = b.y0; c.clip_y1 = b.y1;
   c.fan = o.fan.enabled();
   if (c.fan) {
     c.fan_ox = o.fan.origin_x;
@@ -697,18 +716,79 @@ void insert_frames(Volume* v, const std::vector<FrameToInsert>& frames, int widt
   c.mask = o.pixel_mask.empty() ? nullptr : o.pixel_mask.data();
   c.reject = std::isfinite(o.pixel_rejection_threshold);
   c.reject_threshold = o.pixel_rejection_threshold;
+  return c;
+}
+
+// Planes [lo, hi] of the grid (inclusive, widened by two planes) that a frame's pixels can reach:
+// the positions are affine in the pixel, so their z extremes are at the rectangle's corners.
+std::pair<int, int> reachable_planes(const Eigen::Matrix4d& index_from_pixel, const PixelBounds& b) {
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (int x : {b.x0, b.x1})
+    for (int y : {b.y0, b.y1}) {
+      const double z = index_from_pixel(2, 0) * x + index_from_pixel(2, 1) * y + index_from_pixel(2, 3);
+      lo = std::min(lo, z);
+      hi = std::max(hi, z);
+    }
+  // Far away (where PLUS's 14-bit fixed-point positions can wrap around) every plane may be hit.
+  constexpr double kFar = 100000.0;
+  if (!(std::abs(lo) < kFar && std::abs(hi) < kFar)) return {std::numeric_limits<int>::min(), std::numeric_limits<int>::max()};
+  return {static_cast<int>(std::floor(lo)) - 2, static_cast<int>(std::ceil(hi)) + 2};
+}
+
+}  // namespace
+
+std::pair<int, int> frame_planes(const Volume& grid, const FrameToInsert& frame, int width, int height,
+                                 const CompoundOptions& options) {
+  return reachable_planes(index_from_image(grid, frame.image_to_reference), pixel_bounds(options, width, height));
+}
+
+void insert_frames(Volume* v, const std::vector<FrameToInsert>& frames, int width, int height, const CompoundOptions& o,
+                   const std::function<void(std::size_t)>& progress) {
+  const Volume grid = [&] {  // the geometry only (the buffers stay in *v)
+    Volume g;
+    g.size = v->size;
+    g.origin = v->origin;
+    g.spacing = v->spacing;
+    return g;
+  }();
+  insert_frames_into_planes(grid, {0, v->size[2]}, v, frames, width, height, o, progress);
+}
+
+void insert_frames_into_planes(const Volume& grid, PlaneRange planes, Volume* part, const std::vector<FrameToInsert>& frames,
+                               int width, int height, const CompoundOptions& o, const std::function<void(std::size_t)>& progress) {
+  if (planes.z_begin < 0 || planes.z_end > grid.size[2] || planes.z_begin >= planes.z_end)
+    throw RuntimeFailure("planes " + std::to_string(planes.z_begin) + ".." + std::to_string(planes.z_end) +
+                         " do not lie in a volume of " + std::to_string(grid.size[2]) + " planes");
+  const std::array<int, 3> part_size{grid.size[0], grid.size[1], planes.z_end - planes.z_begin};
+  if (part->voxels.empty()) {
+    part->size = part_size;
+    part->spacing = grid.spacing;
+    part->origin = grid.origin + Eigen::Vector3d(0, 0, planes.z_begin * grid.spacing[2]);
+    part->voxels.assign(part->count(), 0);
+    part->accumulation.assign(part->count(), 0);
+  }
+  if (part->size != part_size || part->voxels.size() != part->count() || part->accumulation.size() != part->count())
+    throw RuntimeFailure("the volume part does not hold the planes it is asked to fill");
+  const Context c = pass_context(grid, planes.z_begin, part, width, height, o);
+  const PixelBounds bounds = pixel_bounds(o, width, height);
   std::vector<Eigen::Matrix4d> m(frames.size());
-  for (std::size_t i = 0; i < frames.size(); ++i) m[i] = index_from_image(*v, frames[i].image_to_reference);
+  std::vector<std::pair<int, int>> reach(frames.size());
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    m[i] = index_from_image(grid, frames[i].image_to_reference);
+    reach[i] = reachable_planes(m[i], bounds);
+  }
   // Fixed z slabs, one per worker, each inserting every frame in order: the volume is the same at
   // any thread count. Worker 0 is the calling thread and reports progress.
-  parallel_parts(static_cast<std::size_t>(v->size[2]), std::max(1, o.threads),
+  parallel_parts(static_cast<std::size_t>(part_size[2]), std::max(1, o.threads),
                  [&](std::size_t z_begin, std::size_t z_end, int worker) {
-                   const Slab slab{static_cast<int>(z_begin), static_cast<int>(z_end)};
+                   const Slab slab{planes.z_begin + static_cast<int>(z_begin), planes.z_begin + static_cast<int>(z_end)};
                    for (std::size_t i = 0; i < frames.size(); ++i) {
-                     Context cf = c;
-                     if (frames[i].pixel_mask) cf.mask = frames[i].pixel_mask;
-                     if (o.interpolation == Interpolation::kNearest) insert_nearest(cf, frames[i], m[i], slab);
-                     else insert_linear(cf, frames[i], m[i], slab);
+                     if (reach[i].second >= slab.z0 && reach[i].first < slab.z1) {
+                       Context cf = c;
+                       if (frames[i].pixel_mask) cf.mask = frames[i].pixel_mask;
+                       if (o.interpolation == Interpolation::kNearest) insert_nearest(cf, frames[i], m[i], slab);
+                       else insert_linear(cf, frames[i], m[i], slab);
+                     }
                      if (worker == 0 && progress) progress(i + 1);
                    }
                  });
@@ -728,7 +808,8 @@ FrameSelection select_frames(const TrackedFrames& tracked, const std::string& im
     }
     if (const auto p = transform_problem(*m); !p.empty())
       throw InputError(tracked.source, "frame " + std::to_string(i) + ": " + image_frame + "To" + reference_frame + ": " + p);
-    sel.frames.push_back({tracked.frame(i), *m});
+    // Images still in the file (read_tracked_poses) have no pixels here: FrameImages reads them.
+    sel.frames.push_back({tracked.pixels.empty() ? nullptr : tracked.frame(i), *m});
     sel.indices.push_back(i);
   }
   if (!connected) {
@@ -741,16 +822,26 @@ FrameSelection select_frames(const TrackedFrames& tracked, const std::string& im
   return sel;
 }
 
+void count_nonzero_pixels(const std::uint8_t* frame, int width, int height, std::vector<std::uint32_t>* count) {
+  const std::size_t n = static_cast<std::size_t>(width) * height;
+  if (count->size() != n) count->assign(n, 0);
+  std::uint32_t* c = count->data();
+  for (std::size_t i = 0; i < n; ++i) c[i] += frame[i] != 0;
+}
+
+std::vector<std::uint8_t> footprint_from_counts(const std::vector<std::uint32_t>& count, std::size_t frames,
+                                                double min_share) {
+  std::vector<std::uint8_t> mask(count.size(), 0);
+  const double need = std::max(1.0, min_share * frames);
+  for (std::size_t i = 0; i < count.size(); ++i) mask[i] = count[i] >= need;
+  return mask;
+}
+
 std::vector<std::uint8_t> footprint_mask(const std::vector<const std::uint8_t*>& frames, int width, int height,
                                          double min_share) {
-  const std::size_t n = static_cast<std::size_t>(width) * height;
-  std::vector<std::uint32_t> count(n, 0);
-  for (const auto* f : frames)
-    for (std::size_t i = 0; i < n; ++i) count[i] += f[i] != 0;
-  std::vector<std::uint8_t> mask(n, 0);
-  const double need = std::max(1.0, min_share * frames.size());
-  for (std::size_t i = 0; i < n; ++i) mask[i] = count[i] >= need;
-  return mask;
+  std::vector<std::uint32_t> count(static_cast<std::size_t>(width) * height, 0);
+  for (const auto* f : frames) count_nonzero_pixels(f, width, height, &count);
+  return footprint_from_counts(count, frames.size(), min_share);
 }
 
 bool frame_is_empty(const std::uint8_t* frame, int width, int height, const std::vector<std::uint8_t>& mask,

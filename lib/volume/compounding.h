@@ -27,6 +27,7 @@
 #include <limits>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "volume/tracked_frames.h"
@@ -74,6 +75,13 @@ struct CompoundOptions {
 std::vector<std::uint8_t> footprint_mask(const std::vector<const std::uint8_t*>& frames, int width, int height,
                                          double min_share = 0.05);
 
+// The same in two steps, for frames read a batch at a time: add each frame's non-zero pixels to
+// `count` (one counter per pixel, sized on first use), then the mask of pixels non-zero in at
+// least `min_share` of `frames` frames.
+void count_nonzero_pixels(const std::uint8_t* frame, int width, int height, std::vector<std::uint32_t>* count);
+std::vector<std::uint8_t> footprint_from_counts(const std::vector<std::uint32_t>& count, std::size_t frames,
+                                                double min_share = 0.05);
+
 // A frame is empty (probe not in contact: no image) when fewer than `min_share` of its masked
 // pixels are non-zero.
 bool frame_is_empty(const std::uint8_t* frame, int width, int height, const std::vector<std::uint8_t>& mask,
@@ -105,6 +113,27 @@ Volume output_geometry(const std::vector<FrameToInsert>& frames, int width, int 
 // voxel and accumulation buffers when empty. `progress(frames_done)` from one thread.
 void insert_frames(Volume* volume, const std::vector<FrameToInsert>& frames, int width, int height,
                    const CompoundOptions& options, const std::function<void(std::size_t)>& progress = {});
+
+// A block of consecutive z planes [z_begin, z_end) of a volume's voxel grid.
+struct PlaneRange {
+  int z_begin = 0, z_end = 0;
+};
+
+// Insert frames (in order) into the planes `planes` of `grid`'s voxel grid only, so that a large
+// volume can be compounded block by block in bounded memory. `grid` gives the geometry (its
+// buffers are not used); `part` holds exactly those planes: size = grid's x and y and the
+// block's plane count, origin at its first plane; allocated (zeros) when its buffers are empty.
+// Positions are computed in the whole grid's index space, so every voxel of the block gets
+// exactly the value and accumulation insert_frames gives it in the whole volume. Frames that
+// cannot reach the block are skipped. `progress(frames_done)` from one thread.
+void insert_frames_into_planes(const Volume& grid, PlaneRange planes, Volume* part, const std::vector<FrameToInsert>& frames,
+                               int width, int height, const CompoundOptions& options,
+                               const std::function<void(std::size_t)>& progress = {});
+
+// Planes [first, last] of `grid` (inclusive, conservative by two planes) that a frame's inserted
+// pixels can reach; the whole int range when the frame lies too far away to tell.
+std::pair<int, int> frame_planes(const Volume& grid, const FrameToInsert& frame, int width, int height,
+                                 const CompoundOptions& options);
 
 // The image -> reference chain of each usable frame of `tracked` (invalid transforms and
 // images are skipped and counted). Throws InputError when the frames do not connect the two

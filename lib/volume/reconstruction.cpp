@@ -1,5 +1,6 @@
 #include "volume/reconstruction.h"
 
+#include <algorithm>
 #include <cmath>
 #include <optional>
 #include <opencv2/imgcodecs.hpp>
@@ -36,37 +37,27 @@ nlohmann::json ReconstructionResult::to_json() const {
 
 namespace {
 
-// Gives every frame its own pixel mask, the footprint without its acoustic shadows (stored in
-// `storage`); returns the number of pixels left out.
-std::size_t mask_shadows(const ShadowDetector& detector, int width, int height, int threads,
-                         std::vector<FrameToInsert>* frames, std::vector<std::uint8_t>* storage) {
-  const std::size_t frame_px = static_cast<std::size_t>(width) * height, n = frames->size();
-  storage->assign(frame_px * n, 0);
-  std::vector<std::size_t> left_out(n, 0);
-  parallel_for(n, std::max(1, threads), [&](std::size_t i) {
-    left_out[i] = detector.mask_frame((*frames)[i].pixels, storage->data() + i * frame_px);
-  });
-  std::size_t total = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    (*frames)[i].pixel_mask = storage->data() + i * frame_px;
-    total += left_out[i];
-  }
-  return total;
-}
-
-}  // namespace
-
-ReconstructionResult reconstruct(const ReconstructionRequest& req,
-                                 const std::function<void(std::size_t, std::size_t)>& progress) {
-  ReconstructionResult res;
-  TrackedFrames tracked = read_tracked_frames(req.input);
-  if (tracked.size() == 0) throw InputError(req.input, "no frames");
-  CompoundOptions& o = res.options;
+// Everything the configuration and the command line decide, before any frame is read.
+struct Settings {
+  CompoundOptions options;
   HoleFillingOptions hole;
   std::vector<PlusHoleKernel> plus_kernels;  // a PLUS configuration's hole filling, PLUS's rules
   bool fill = false;
   int skip = 1;
   std::string image_frame = "Image", reference_frame;
+};
+
+// The PLUS configuration (when given) and the request's overrides; adds the configuration's
+// static transforms to `tracked`.
+Settings configure(const ReconstructionRequest& req, TrackedFrames& tracked) {
+  Settings st;
+  CompoundOptions& o = st.options;
+  HoleFillingOptions& hole = st.hole;
+  std::vector<PlusHoleKernel>& plus_kernels = st.plus_kernels;
+  bool& fill = st.fill;
+  int& skip = st.skip;
+  std::string& image_frame = st.image_frame;
+  std::string& reference_frame = st.reference_frame;
   if (!req.plus_config.empty()) {
     const PlusConfig cfg = read_plus_config(req.plus_config);
     for (const auto& [name, m] : cfg.transforms) {
@@ -176,36 +167,229 @@ ReconstructionResult reconstruct(const ReconstructionRequest& req,
       if (std::find(names.begin(), names.end(), candidate) != names.end()) { reference_frame = candidate; break; }
     if (reference_frame.empty()) throw InputError(req.input, "cannot tell the reference frame; give --reference");
   }
-  res.image_frame = image_frame;
-  res.reference_frame = reference_frame;
-  const FrameSelection sel = select_frames(tracked, image_frame, reference_frame, skip);
+  return st;
+}
+
+// Frames to insert (pixels not yet loaded): their indices into the tracked frames and their
+// image -> reference matrices, the footprint mask on `options`, and the counts of the report.
+struct InsertionList {
+  std::vector<FrameToInsert> frames;  // pixels and masks set per batch
+  std::vector<std::size_t> indices;
+};
+
+constexpr std::size_t kBatchFrames = 32;  // frames read (and shadow-masked) at a time
+
+// Calls body(first, pixels) for consecutive batches of `indices` with their loaded pixels.
+template <typename Body>
+void for_each_batch(FrameImages& images, const std::vector<std::size_t>& indices, Body&& body) {
+  for (std::size_t first = 0; first < indices.size(); first += kBatchFrames) {
+    const std::vector<std::size_t> batch(indices.begin() + static_cast<std::ptrdiff_t>(first),
+                                         indices.begin() + static_cast<std::ptrdiff_t>(std::min(indices.size(), first + kBatchFrames)));
+    body(first, images.load(batch));
+  }
+}
+
+std::vector<std::uint8_t> footprint_of(FrameImages& images, const std::vector<std::size_t>& indices, int width, int height) {
+  std::vector<std::uint32_t> count;
+  for_each_batch(images, indices, [&](std::size_t, const std::vector<const std::uint8_t*>& px) {
+    for (const auto* p : px) count_nonzero_pixels(p, width, height, &count);
+  });
+  return footprint_from_counts(count, indices.size());
+}
+
+// --mask: the footprint ("auto", empty frames dropped) or a PNG's non-zero pixels, on `o`.
+void apply_mask(const ReconstructionRequest& req, const TrackedFrames& tracked, FrameImages& images, CompoundOptions* o,
+                InsertionList* list, ReconstructionResult* res) {
+  if (req.mask.empty()) return;
+  if (req.mask == "auto") {
+    o->pixel_mask = footprint_of(images, list->indices, tracked.width, tracked.height);
+    InsertionList kept;
+    for_each_batch(images, list->indices, [&](std::size_t first, const std::vector<const std::uint8_t*>& px) {
+      for (std::size_t k = 0; k < px.size(); ++k)
+        if (!frame_is_empty(px[k], tracked.width, tracked.height, o->pixel_mask)) {
+          kept.frames.push_back(list->frames[first + k]);
+          kept.indices.push_back(list->indices[first + k]);
+        }
+    });
+    res->frames_empty = list->frames.size() - kept.frames.size();
+    *list = std::move(kept);
+  } else {
+    const cv::Mat m = cv::imread(req.mask, cv::IMREAD_GRAYSCALE);
+    if (m.empty()) throw InputError(req.mask, "cannot read the mask image (PNG expected)");
+    if (m.cols != tracked.width || m.rows != tracked.height)
+      throw InputError(req.mask, "mask is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) + ", the frames are " +
+                                     std::to_string(tracked.width) + "x" + std::to_string(tracked.height));
+    o->pixel_mask.assign(m.datastart, m.dataend);
+  }
+  if (list->frames.empty()) throw InputError(req.input, "every frame is empty (no image content inside the mask)");
+}
+
+// The acoustic-shadow detector of the footprint (nullopt when shadows are kept or cannot be
+// found, with a warning unless they were asked for).
+// `footprint_pixels`: the footprint's size, for the shadows' share.
+std::optional<ShadowDetector> shadow_detector(const ReconstructionRequest& req, const TrackedFrames& tracked,
+                                              FrameImages& images, const CompoundOptions& o, const InsertionList& list,
+                                              ReconstructionResult* res, std::size_t* footprint_pixels) {
+  res->shadows_excluded = req.exclude_shadows.value_or(req.mask == "auto");
+  if (!res->shadows_excluded) return std::nullopt;
+  const std::vector<std::uint8_t> footprint =
+      o.pixel_mask.empty() ? footprint_of(images, list.indices, tracked.width, tracked.height) : o.pixel_mask;
+  *footprint_pixels = static_cast<std::size_t>(std::count_if(footprint.begin(), footprint.end(), [](std::uint8_t v) { return v != 0; }));
+  // Pixel size (mm) from the image-to-reference scale, the same for every frame.
+  const double pixel_mm = list.frames.front().image_to_reference.block<3, 1>(0, 0).norm();
+  std::optional<ShadowDetector> detector;
+  try {
+    detector.emplace(footprint, tracked.width, tracked.height, pixel_mm, req.shadow);
+  } catch (const RuntimeFailure& e) {
+    if (req.exclude_shadows.has_value()) throw;  // asked for: say it cannot
+    log::warn(req.input, ": ", e.what(), "; acoustic shadows are kept");
+    res->shadows_excluded = false;
+  }
+  return detector;
+}
+
+// Planes beyond a block that hole filling reads (the kernels' reach along z).
+int hole_filling_reach(const Settings& st) {
+  if (!st.fill) return 0;
+  if (st.plus_kernels.empty())
+    return st.hole.kernel == HoleKernel::kStick ? std::max(0, st.hole.stick_length_limit - 1) : std::max(0, st.hole.size / 2);
+  int reach = 0;
+  for (const auto& k : st.plus_kernels)
+    reach = std::max(reach, k.type == PlusHoleKernel::Type::kStick ? k.stick_length_limit - 1 : (k.size - 1) / 2);
+  return std::max(0, reach);
+}
+
+// Inner planes per block: the whole volume when small, else blocks whose buffers (with the
+// halo) hold about a tenth of the volume's voxels, at least twice the halo thick.
+int block_planes(const ReconstructionRequest& req, const Volume& grid, int halo) {
+  const int nz = grid.size[2];
+  if (req.block_planes > 0) return std::min(nz, req.block_planes);
+  if (grid.count() <= (std::size_t{1} << 24)) return nz;
+  const int planes = static_cast<int>(std::ceil(nz / 10.0)) - 2 * halo;
+  return std::min(nz, std::max({planes, 2 * halo, 1}));
+}
+
+// Each frame's footprint without its shadows into `masks` (frame k at k * frame_px); returns
+// the pixels left out of each.
+std::vector<std::size_t> mask_shadows(const ShadowDetector& detector, const std::vector<const std::uint8_t*>& px,
+                                      std::size_t frame_px, int threads, std::vector<std::uint8_t>* masks) {
+  std::vector<std::size_t> left_out(px.size(), 0);
+  parallel_for(px.size(), std::max(1, threads), [&](std::size_t k) {
+    left_out[k] = detector.mask_frame(px[k], masks->data() + k * frame_px);
+  });
+  return left_out;
+}
+
+std::size_t zero_count(const std::uint16_t* a, std::size_t n) {
+  std::size_t z = 0;
+  for (std::size_t i = 0; i < n; ++i) z += a[i] == 0;
+  return z;
+}
+
+// Compounds `list` into `out` (geometry set) block of planes by block: each block, widened by
+// the hole filling's reach, is inserted from the frames that reach it (read a batch at a time,
+// shadow-masked as they come), hole-filled, and its own planes copied out. Every voxel is the
+// one a whole-volume pass gives (positions in the whole grid; the halo holds every voxel the
+// filling reads). Memory: the output's voxels (and accumulation when asked) plus one block.
+void compound_by_blocks(const ReconstructionRequest& req, const Settings& st, const TrackedFrames& tracked,
+                        FrameImages& images, const ShadowDetector* detector, const InsertionList& list, Volume* out,
+                        ReconstructionResult* res, const std::function<void(std::size_t, std::size_t)>& progress) {
+  const CompoundOptions& o = st.options;
+  const int nz = out->size[2];
+  const std::size_t plane = static_cast<std::size_t>(out->size[0]) * out->size[1];
+  out->voxels.assign(out->count(), 0);
+  if (req.keep_accumulation) out->accumulation.assign(out->count(), 0);
+  const int halo = hole_filling_reach(st);
+  const int inner = block_planes(req, *out, halo);
+  std::vector<std::pair<int, int>> reach(list.frames.size());
+  for (std::size_t i = 0; i < reach.size(); ++i) reach[i] = frame_planes(*out, list.frames[i], tracked.width, tracked.height, o);
+  struct Block { int z0, z1, p0, p1; std::vector<std::size_t> frames; };  // own planes, with halo, frames (into list)
+  std::vector<Block> blocks;
+  std::size_t total = 0;
+  for (int z0 = 0; z0 < nz; z0 += inner) {
+    Block b{z0, std::min(nz, z0 + inner), std::max(0, z0 - halo), std::min(nz, z0 + inner + halo), {}};
+    for (std::size_t i = 0; i < reach.size(); ++i)
+      if (reach[i].second >= b.p0 && reach[i].first < b.p1) b.frames.push_back(i);
+    total += b.frames.size();
+    blocks.push_back(std::move(b));
+  }
+  const std::size_t frame_px = static_cast<std::size_t>(tracked.width) * tracked.height;
+  std::vector<std::uint8_t> masks(detector ? frame_px * kBatchFrames : 0);
+  std::vector<std::uint8_t> shadow_counted(detector ? list.frames.size() : 0, 0);
+  std::size_t done = 0;
+  for (const Block& b : blocks) {
+    Volume part;
+    insert_frames_into_planes(*out, {b.p0, b.p1}, &part, {}, tracked.width, tracked.height, o);  // allocates
+    std::vector<std::size_t> indices;
+    for (std::size_t i : b.frames) indices.push_back(list.indices[i]);
+    for_each_batch(images, indices, [&](std::size_t first, const std::vector<const std::uint8_t*>& px) {
+      std::vector<FrameToInsert> batch(px.size());
+      for (std::size_t k = 0; k < px.size(); ++k) {
+        batch[k] = list.frames[b.frames[first + k]];
+        batch[k].pixels = px[k];
+      }
+      if (detector) {
+        const std::vector<std::size_t> left_out = mask_shadows(*detector, px, frame_px, req.threads, &masks);
+        for (std::size_t k = 0; k < px.size(); ++k) {
+          batch[k].pixel_mask = masks.data() + k * frame_px;
+          const std::size_t frame = b.frames[first + k];
+          if (!shadow_counted[frame]) res->shadow_pixels += left_out[k];
+          shadow_counted[frame] = 1;
+        }
+      }
+      insert_frames_into_planes(*out, {b.p0, b.p1}, &part, batch, tracked.width, tracked.height, o,
+                                [&](std::size_t n) { if (progress) progress(done + n, total); });
+      done += batch.size();
+    });
+    const std::size_t own_first = static_cast<std::size_t>(b.z0 - b.p0) * plane, own = static_cast<std::size_t>(b.z1 - b.z0) * plane;
+    if (st.fill) {
+      const std::size_t holes_before = zero_count(part.accumulation.data() + own_first, own);
+      HoleFillingOptions hole = st.hole;
+      hole.threads = req.threads;
+      if (st.plus_kernels.empty()) fill_holes(&part, hole);
+      else fill_holes_plus(&part, st.plus_kernels, req.threads);
+      res->holes_filled += holes_before - zero_count(part.accumulation.data() + own_first, own);
+    }
+    res->voxels_filled += own - zero_count(part.accumulation.data() + own_first, own);
+    const std::size_t dst = static_cast<std::size_t>(b.z0) * plane;
+    std::copy_n(part.voxels.begin() + static_cast<std::ptrdiff_t>(own_first), own, out->voxels.begin() + static_cast<std::ptrdiff_t>(dst));
+    if (req.keep_accumulation)
+      std::copy_n(part.accumulation.begin() + static_cast<std::ptrdiff_t>(own_first), own,
+                  out->accumulation.begin() + static_cast<std::ptrdiff_t>(dst));
+  }
+  res->holes_were_filled = st.fill;
+  if (detector) {
+    // The report's shadow figures cover every inserted frame, also those outside the volume.
+    std::vector<std::size_t> rest;
+    for (std::size_t i = 0; i < shadow_counted.size(); ++i)
+      if (!shadow_counted[i]) rest.push_back(list.indices[i]);
+    for_each_batch(images, rest, [&](std::size_t, const std::vector<const std::uint8_t*>& px) {
+      for (auto n : mask_shadows(*detector, px, frame_px, req.threads, &masks)) res->shadow_pixels += n;
+    });
+  }
+}
+
+}  // namespace
+
+ReconstructionResult reconstruct(const ReconstructionRequest& req,
+                                 const std::function<void(std::size_t, std::size_t)>& progress) {
+  ReconstructionResult res;
+  // A session's images stay in the file and are read a batch at a time.
+  TrackedFrames tracked = read_tracked_poses(req.input);
+  if (tracked.size() == 0) throw InputError(req.input, "no frames");
+  Settings st = configure(req, tracked);
+  CompoundOptions& o = st.options;
+  res.image_frame = st.image_frame;
+  res.reference_frame = st.reference_frame;
+  const FrameSelection sel = select_frames(tracked, st.image_frame, st.reference_frame, st.skip);
   res.frames_total = tracked.size();
-  res.frames_inserted = sel.frames.size();
   res.frames_skipped = sel.skipped_invalid;
   if (sel.frames.empty())
-    throw InputError(req.input, "none of the " + std::to_string(tracked.size()) + " frames has a valid " + image_frame +
-                                    "To" + reference_frame + " transform");
-  std::vector<FrameToInsert> frames = sel.frames;
-  if (!req.mask.empty()) {
-    if (req.mask == "auto") {
-      std::vector<const std::uint8_t*> px;
-      for (const auto& f : frames) px.push_back(f.pixels);
-      o.pixel_mask = footprint_mask(px, tracked.width, tracked.height);
-      std::vector<FrameToInsert> kept;
-      for (const auto& f : frames)
-        if (!frame_is_empty(f.pixels, tracked.width, tracked.height, o.pixel_mask)) kept.push_back(f);
-      res.frames_empty = frames.size() - kept.size();
-      frames.swap(kept);
-    } else {
-      const cv::Mat m = cv::imread(req.mask, cv::IMREAD_GRAYSCALE);
-      if (m.empty()) throw InputError(req.mask, "cannot read the mask image (PNG expected)");
-      if (m.cols != tracked.width || m.rows != tracked.height)
-        throw InputError(req.mask, "mask is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) + ", the frames are " +
-                                       std::to_string(tracked.width) + "x" + std::to_string(tracked.height));
-      o.pixel_mask.assign(m.datastart, m.dataend);
-    }
-    if (frames.empty()) throw InputError(req.input, "every frame is empty (no image content inside the mask)");
-  }
+    throw InputError(req.input, "none of the " + std::to_string(tracked.size()) + " frames has a valid " + st.image_frame +
+                                    "To" + st.reference_frame + " transform");
+  InsertionList list{sel.frames, sel.indices};
+  FrameImages images(tracked);
+  apply_mask(req, tracked, images, &o, &list, &res);
   if (req.extent_mm) {
     const auto& e = *req.extent_mm;
     o.origin_mm = Eigen::Vector3d(std::min(e[0], e[3]), std::min(e[1], e[4]), std::min(e[2], e[5]));
@@ -214,53 +398,25 @@ ReconstructionResult reconstruct(const ReconstructionRequest& req,
       size[static_cast<std::size_t>(k)] = static_cast<int>(std::abs(e[static_cast<std::size_t>(k + 3)] - e[static_cast<std::size_t>(k)]) / o.spacing_mm[k]) + 1;
     o.size = size;
   }
-  res.frames_inserted = frames.size();
-  // Acoustic shadows: each frame gets its own mask (the footprint without its shadows).
-  std::vector<std::uint8_t> frame_masks;
-  res.shadows_excluded = req.exclude_shadows.value_or(req.mask == "auto");
-  if (res.shadows_excluded) {
-    std::vector<std::uint8_t> footprint = o.pixel_mask;
-    if (footprint.empty()) {
-      std::vector<const std::uint8_t*> px;
-      for (const auto& f : frames) px.push_back(f.pixels);
-      footprint = footprint_mask(px, tracked.width, tracked.height);
-    }
-    // Pixel size (mm) from the image-to-reference scale, the same for every frame.
-    const double pixel_mm = frames.front().image_to_reference.block<3, 1>(0, 0).norm();
-    std::optional<ShadowDetector> detector;
-    try {
-      detector.emplace(footprint, tracked.width, tracked.height, pixel_mm, req.shadow);
-    } catch (const RuntimeFailure& e) {
-      if (req.exclude_shadows.has_value()) throw;  // asked for: say it cannot
-      log::warn(req.input, ": ", e.what(), "; acoustic shadows are kept");
-      res.shadows_excluded = false;
-    }
-    if (detector) {
-      res.shadow_pixels = mask_shadows(*detector, tracked.width, tracked.height, req.threads, &frames, &frame_masks);
-      std::size_t footprint_px = 0;
-      for (auto v : footprint) footprint_px += v != 0;
-      res.shadow_share = footprint_px ? double(res.shadow_pixels) / (double(footprint_px) * frames.size()) : 0.0;
-    }
-  }
-  res.volume = output_geometry(frames, tracked.width, tracked.height, o);
-  const std::size_t total = frames.size();
-  insert_frames(&res.volume, frames, tracked.width, tracked.height, o,
-                [&](std::size_t done) { if (progress) progress(done, total); });
-  if (fill) {
-    const auto h = plus_kernels.empty() ? fill_holes(&res.volume, hole) : fill_holes_plus(&res.volume, plus_kernels, req.threads);
-    res.holes_filled = h.holes_filled;
-    res.holes_were_filled = true;
-  }
-  res.voxels_filled = filled_voxels(res.volume);
+  res.frames_inserted = list.frames.size();
+  std::size_t footprint_px = 0;
+  const std::optional<ShadowDetector> detector = shadow_detector(req, tracked, images, o, list, &res, &footprint_px);
+  res.options = o;
+  res.volume = output_geometry(list.frames, tracked.width, tracked.height, o);
+  compound_by_blocks(req, st, tracked, images, detector ? &*detector : nullptr, list, &res.volume, &res, progress);
+  if (detector)
+    res.shadow_share = footprint_px ? double(res.shadow_pixels) / (double(footprint_px) * list.frames.size()) : 0.0;
   return res;
 }
 
-io::ImageFile volume_image(const Volume& v) {
+namespace {
+
+// The header of a volume image: geometry and provenance, no voxels.
+io::ImageFile volume_header(const Volume& v) {
   io::ImageFile im;
   im.size = v.size;
   im.spacing = v.spacing;
   im.origin = v.origin;
-  im.voxels = v.voxels;
   im.fields.emplace_back("AnatomicalOrientation", "RAI");
   const auto& p = provenance();
   im.fields.emplace_back("RobusTool", p.tool + " " + p.version);
@@ -272,5 +428,19 @@ io::ImageFile volume_image(const Volume& v) {
   return im;
 }
 
+}  // namespace
+
+io::ImageFile volume_image(const Volume& v) {
+  io::ImageFile im = volume_header(v);
+  im.voxels = v.voxels;
+  return im;
+}
+
+io::ImageFile volume_image(Volume&& v) {
+  io::ImageFile im = volume_header(v);
+  im.voxels = std::move(v.voxels);
+  v.voxels.clear();
+  return im;
+}
 
 }  // namespace robus::volume

@@ -36,10 +36,17 @@ struct ReconstructionRequest {
   std::optional<bool> exclude_shadows;
   ShadowOptions shadow;
   int threads = 1;
+  // Memory: the volume is compounded a block of z planes at a time (widened by the hole
+  // filling's reach), so that only the output's 8-bit voxels and one block's buffers are held.
+  // Planes per block; 0 = automatic (the whole volume up to 16 M voxels, else a tenth of it).
+  int block_planes = 0;
+  // Keep the whole accumulation buffer in the result (2 more bytes per voxel); else the result
+  // has the voxels only.
+  bool keep_accumulation = false;
 };
 
 struct ReconstructionResult {
-  Volume volume;
+  Volume volume;  // accumulation only with ReconstructionRequest::keep_accumulation
   CompoundOptions options;
   std::string image_frame, reference_frame;
   std::size_t frames_total = 0, frames_inserted = 0, frames_skipped = 0, frames_empty = 0;
@@ -54,8 +61,10 @@ struct ReconstructionResult {
 ReconstructionResult reconstruct(const ReconstructionRequest& request,
                                  const std::function<void(std::size_t done, std::size_t total)>& progress = {});
 
-// The volume as a MetaImage/NRRD image (mm, LPS numbers as PLUS writes them, identity axes).
+// The volume as a MetaImage/NRRD image (mm, LPS numbers as PLUS writes them, identity axes);
+// the second form takes the voxels over instead of copying them.
 io::ImageFile volume_image(const Volume& v);
+io::ImageFile volume_image(Volume&& v);
 
 const char* interpolation_name(Interpolation i);
 const char* compounding_name(Compounding c);

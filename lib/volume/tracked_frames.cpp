@@ -243,16 +243,56 @@ TransformStream& frames_from_session_images(const io::UltrasoundStream& us, cons
   return stream;
 }
 
-TrackedFrames read_tracked_frames(const std::string& path) {
+namespace {
+
+TrackedFrames read_tracked(const std::string& path, bool session_pixels) {
   const std::string ext = file_extension(path);
   if (ext == "h5" || ext == "hdf5") {
     io::SessionRequirements req;
     req.ultrasound = true;
     req.probe_pose = true;
+    req.skip_pixels = !session_pixels;
     return tracked_frames_from_session(io::read_session(path, req), path);
   }
   if (ext == "mha" || ext == "mhd" || ext == "nrrd") return read_plus_sequence(path);
   throw UsageError(path + ": tracked frames must be a session (.h5) or a PLUS sequence (.mha, .nrrd)");
+}
+
+}  // namespace
+
+TrackedFrames read_tracked_frames(const std::string& path) { return read_tracked(path, true); }
+TrackedFrames read_tracked_poses(const std::string& path) { return read_tracked(path, false); }
+
+FrameImages::FrameImages(const TrackedFrames& tracked) : tracked_(tracked) {
+  const std::size_t frame_px = static_cast<std::size_t>(tracked.width) * tracked.height;
+  if (tracked.pixels.size() == frame_px * tracked.size()) return;  // in memory
+  reader_ = std::make_unique<io::SessionFrameReader>(tracked.source);
+  if (reader_->width() != tracked.width || reader_->height() != tracked.height || reader_->size() != tracked.size())
+    throw InputError(tracked.source, "/streams/ultrasound/frames: " + std::to_string(reader_->size()) + " frames of " +
+                                         std::to_string(reader_->width()) + "x" + std::to_string(reader_->height()) +
+                                         ", the stream's metadata says " + std::to_string(tracked.size()) + " of " +
+                                         std::to_string(tracked.width) + "x" + std::to_string(tracked.height));
+}
+
+FrameImages::~FrameImages() = default;
+
+const std::vector<const std::uint8_t*>& FrameImages::load(const std::vector<std::size_t>& indices) {
+  pixels_.clear();
+  if (!reader_) {
+    for (std::size_t i : indices) pixels_.push_back(tracked_.frame(i));
+    return pixels_;
+  }
+  const std::size_t frame_px = static_cast<std::size_t>(tracked_.width) * tracked_.height;
+  storage_.resize(frame_px * indices.size());
+  // Runs of consecutive frames in one hyperslab read each.
+  for (std::size_t k = 0; k < indices.size();) {
+    std::size_t run = 1;
+    while (k + run < indices.size() && indices[k + run] == indices[k] + run) ++run;
+    reader_->read(indices[k], run, storage_.data() + k * frame_px);
+    k += run;
+  }
+  for (std::size_t k = 0; k < indices.size(); ++k) pixels_.push_back(storage_.data() + k * frame_px);
+  return pixels_;
 }
 
 std::optional<Eigen::Matrix4d> find_transform(const TrackedFrames& f, const std::string& from, const std::string& to,

@@ -9,6 +9,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -73,6 +74,30 @@ void set_session_calibration(const Eigen::Matrix4d& image_pixel_to_probe_mm, io:
 
 // Either reader by file type (HDF5 session or PLUS sequence).
 TrackedFrames read_tracked_frames(const std::string& path);
+
+// The same without a session's images (TrackedFrames::pixels left empty; FrameImages reads
+// them from the file when needed): poses, times and calibration only. A PLUS sequence is read
+// whole (its images come in one block of the file).
+TrackedFrames read_tracked_poses(const std::string& path);
+
+// The images of tracked frames, a batch at a time: pointers into TrackedFrames::pixels when the
+// images are in memory, else read from the session file they came from (TrackedFrames::source)
+// with consecutive frames in one read, so that a long session is never held whole.
+class FrameImages {
+ public:
+  explicit FrameImages(const TrackedFrames& tracked);
+  ~FrameImages();
+  // Pixels (height x width) of the frames `indices` (into the tracked frames), valid until the
+  // next load.
+  const std::vector<const std::uint8_t*>& load(const std::vector<std::size_t>& indices);
+  bool streamed() const { return reader_ != nullptr; }
+
+ private:
+  const TrackedFrames& tracked_;
+  std::unique_ptr<io::SessionFrameReader> reader_;
+  std::vector<std::uint8_t> storage_;
+  std::vector<const std::uint8_t*> pixels_;
+};
 
 // The chain From -> To for frame i through the per-frame and static transforms (a small
 // transform repository: breadth-first search, inverting edges as needed). nullopt when no
