@@ -25,8 +25,9 @@ const robus::fuzz::Harness* harness_named(const std::string& name) {
 TEST(FuzzRegressions, EveryDirectoryHasItsHarness) {
   ASSERT_TRUE(std::filesystem::is_directory(kRegressions));
   for (const auto& dir : std::filesystem::directory_iterator(kRegressions)) {
-    if (dir.is_directory())
+    if (dir.is_directory()) {
       EXPECT_NE(harness_named(dir.path().filename().string()), nullptr) << dir.path() << " has no harness";
+    }
   }
 }
 

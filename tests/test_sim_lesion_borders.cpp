@@ -124,7 +124,9 @@ TEST(SimLesionBorders, BorderEchoesLieOnTheTrueSphere) {
         EXPECT_LT(e[kSide].half_level_mm, R - 0.5);
         EXPECT_LT(e[kSide].inside, (k == "cyst" ? 0.05 : 0.6) * e[kSide].outside) << kind;
       }
-      if (k == "cyst") EXPECT_GT(e[kFar].outside, e[kNear].outside + 15.0);  // posterior enhancement
+      if (k == "cyst") {
+        EXPECT_GT(e[kFar].outside, e[kNear].outside + 15.0);  // posterior enhancement
+      }
     }
   }
 }
