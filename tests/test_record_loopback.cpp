@@ -51,6 +51,28 @@ JournalContents record_for(const std::string& name, double seconds,
   return read_journal(path);
 }
 
+// The same, but the recording stops once `finished` says the peer has played its whole script
+// (at most `max_seconds`): a test whose peer plays a fixed sequence of events then sees all of
+// them however slowly a loaded machine plays it.
+JournalContents record_until(const std::string& name, const std::function<bool()>& finished, double max_seconds,
+                             const std::function<void(const RecordingContext&)>& body) {
+  const auto path = scratch(name);
+  HostClock clock;
+  {
+    JournalWriter journal(path, {}, {}, true);
+    std::atomic<bool> stop{false};
+    RecordingContext ctx{clock, journal, stop};
+    std::thread th([&] { body(ctx); });
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(max_seconds);
+    while (!finished() && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the last values read
+    stop = true;
+    th.join();
+  }
+  return read_journal(path);
+}
+
 std::array<double, 6> known_wrench(double t) {
   return {1.0 + std::sin(t), -2.0, 10.0 + 5.0 * std::sin(3.0 * t), 0.1, -0.2 * std::cos(t), 0.05};
 }
@@ -204,15 +226,14 @@ TEST(RecordRedis, ReadsTheSaiForceAndMomentKeys) {
   redisContext* w = redisConnect("127.0.0.1", port);
   ASSERT_TRUE(w && !w->err);
   const std::string prefix = "sai::sensors::FrankaRobot::ft_sensor::end-effector";
-  std::atomic<bool> done{false};
+  std::atomic<bool> started{false}, finished{false};
   std::atomic<int> written{0};
   std::thread writer([&] {
-    // The driver's side: 500 Hz updates, one malformed value and one silence of 0.8 s.
-    for (int k = 0; !done.load(); ++k) {
-      if (k >= 300 && k < 700) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(2));
-        continue;
-      }
+    // The driver's side: updates every 2 ms, one malformed value, one silence of 0.8 s (longer
+    // than the recorder's silence timeout, by the clock, however slow the writes), more updates.
+    while (!started.load()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    for (int k = 0; k < 500; ++k) {
+      if (k == 250) std::this_thread::sleep_for(std::chrono::milliseconds(800));
       const std::string f = k == 100 ? "[1.0, oops]" : "[" + std::to_string(0.001 * k) + ", 2.5, -" + std::to_string(k % 7) + "]";
       redisReply* r = static_cast<redisReply*>(redisCommand(w, "SET %s %s", (prefix + "::force").c_str(), f.c_str()));
       if (r) freeReplyObject(r);
@@ -221,17 +242,19 @@ TEST(RecordRedis, ReadsTheSaiForceAndMomentKeys) {
       ++written;
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
+    finished = true;
   });
   StreamCounters c;
   RedisFtOptions o;
   o.port = port;
-  const auto j = record_for("redis.journal", 2.2, [&](const RecordingContext& ctx) { RedisFtClient(o).run(ctx, c); });
-  done = true;
+  const auto j = record_until("redis.journal", [&] { return finished.load(); }, 60.0, [&](const RecordingContext& ctx) {
+    started = true;
+    RedisFtClient(o).run(ctx, c);
+  });
   writer.join();
   redisFree(w);
-  // About 1.4 s of updates at up to 500 Hz: on a loaded 2-core machine the writer's sleeps and
-  // round trips stretch (293 samples were seen), so the bound only says "the stream was recorded";
-  // the rate is not what this test is about (no timing in unit tests).
+  // 499 good updates, polled: on a loaded 2-core machine the poller may miss some, so the bound
+  // only says "the stream was recorded"; the rate is not what this test is about.
   EXPECT_GT(j.wrenches.size(), 100u);
   EXPECT_EQ(c.garbage.load(), 1u);
   EXPECT_GE(c.silences.load(), 1u);
