@@ -28,6 +28,9 @@ if(ROBUS_TEST_SUITES)
   set(ROBUS_TEST_SOURCES ${selected} ${CMAKE_CURRENT_SOURCE_DIR}/test_allocation_counter.cpp)
   list(REMOVE_DUPLICATES ROBUS_TEST_SOURCES)
   robus_included_layers(ROBUS_TEST_LAYERS ${ROBUS_TEST_SOURCES})
+  # Some suites make their fixtures with OpenCV itself (test_record_loopback.cpp), which no layer
+  # they include shows in its headers.
+  list(APPEND ROBUS_TEST_LAYERS robus_opencv)
   message(STATUS "robus_tests: ${ROBUS_TEST_SUITES}: ${ROBUS_TEST_LAYERS}")
 endif()
 add_executable(robus_tests ${ROBUS_TEST_SOURCES})
