@@ -53,7 +53,10 @@ fi
 if [ $build = 1 ]; then
   cmake -S . -B "$dir" -DROBUS_BUILD_TESTS=ON -DROBUS_BUILD_BENCH=OFF -DROBUS_SANITIZE=$sanitizers \
     ${CMAKE_CXX_COMPILER_LAUNCHER:+-DCMAKE_CXX_COMPILER_LAUNCHER=$CMAKE_CXX_COMPILER_LAUNCHER} >/dev/null || exit 1
+  known=$(cmake --build "$dir" --target help)
   for t in "${targets[@]}"; do
+    # A partial suite (ROBUS_TEST_SUITES, docs/testing.md) may leave out robus_pcd_pcl_tests.
+    [ "$t" = all ] || grep -q "\.\.\. $t\$" <<<"$known" || continue
     cmake --build "$dir" -j"$jobs" --target "$t" || exit 1
   done
 fi
