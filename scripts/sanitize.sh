@@ -51,7 +51,11 @@ if [ $unit = 1 ]; then
 fi
 
 if [ $build = 1 ]; then
+  # PRE_TEST: the test lists are read when ctest runs, with the options and suppressions below
+  # exported, not right after the link (where an uninstrumented library's report at start-up,
+  # e.g. libOpenNI2's under TSan, would fail the build).
   cmake -S . -B "$dir" -DROBUS_BUILD_TESTS=ON -DROBUS_BUILD_BENCH=OFF -DROBUS_SANITIZE=$sanitizers \
+    -DCMAKE_GTEST_DISCOVER_TESTS_DISCOVERY_MODE=PRE_TEST \
     ${CMAKE_CXX_COMPILER_LAUNCHER:+-DCMAKE_CXX_COMPILER_LAUNCHER=$CMAKE_CXX_COMPILER_LAUNCHER} >/dev/null || exit 1
   known=$(cmake --build "$dir" --target help)
   for t in "${targets[@]}"; do

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -87,7 +88,14 @@ inline IgtlReceived igtl_receive(const std::string& host, int port, double conne
   igtl::ClientSocket::Pointer socket = igtl::ClientSocket::New();
   const auto connect_until = clock::now() + std::chrono::duration_cast<clock::duration>(
                                                 std::chrono::duration<double>(connect_timeout_s));
-  while (socket->ConnectToServer(host.c_str(), port) != 0) {
+  // libOpenIGTLink's connect resolves the host with gethostbyname, which is not thread-safe
+  // (ThreadSanitizer caught two test clients connecting at once): one connect at a time.
+  static std::mutex connect_mutex;
+  auto connect = [&] {
+    const std::lock_guard<std::mutex> lock(connect_mutex);
+    return socket->ConnectToServer(host.c_str(), port);
+  };
+  while (connect() != 0) {
     if (clock::now() > connect_until) return out;
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
