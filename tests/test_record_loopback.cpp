@@ -34,28 +34,11 @@ namespace {
 
 std::string scratch(const std::string& name) { return (test::scratch_dir("record_loopback") / name).string(); }
 
-// Runs `body` (a source's run loop) for `seconds`, then reads back the journal.
-JournalContents record_for(const std::string& name, double seconds,
-                           const std::function<void(const RecordingContext&)>& body) {
-  const auto path = scratch(name);
-  HostClock clock;
-  {
-    JournalWriter journal(path, {}, {}, true);
-    std::atomic<bool> stop{false};
-    RecordingContext ctx{clock, journal, stop};
-    std::thread th([&] { body(ctx); });
-    std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
-    stop = true;
-    th.join();
-  }
-  return read_journal(path);
-}
-
-// The same, but the recording stops once `finished` says the peer has played its whole script
-// (at most `max_seconds`): a test whose peer plays a fixed sequence of events then sees all of
-// them however slowly a loaded machine plays it.
+// Runs `body` (a source's run loop) and reads back the journal. record_until: until `finished` says the peer has played its whole script (at most max_seconds), then
+// `tail_seconds` more so that the last values are read: a test whose peer plays a fixed sequence
+// of events sees all of them however slowly a loaded machine plays it.
 JournalContents record_until(const std::string& name, const std::function<bool()>& finished, double max_seconds,
-                             const std::function<void(const RecordingContext&)>& body) {
+                             double tail_seconds, const std::function<void(const RecordingContext&)>& body) {
   const auto path = scratch(name);
   HostClock clock;
   {
@@ -66,11 +49,17 @@ JournalContents record_until(const std::string& name, const std::function<bool()
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(max_seconds);
     while (!finished() && std::chrono::steady_clock::now() < deadline)
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the last values read
+    std::this_thread::sleep_for(std::chrono::duration<double>(tail_seconds));
     stop = true;
     th.join();
   }
   return read_journal(path);
+}
+
+// record_for: for `seconds`.
+JournalContents record_for(const std::string& name, double seconds,
+                           const std::function<void(const RecordingContext&)>& body) {
+  return record_until(name, [] { return false; }, seconds, 0.0, body);
 }
 
 std::array<double, 6> known_wrench(double t) {
@@ -247,7 +236,7 @@ TEST(RecordRedis, ReadsTheSaiForceAndMomentKeys) {
   StreamCounters c;
   RedisFtOptions o;
   o.port = port;
-  const auto j = record_until("redis.journal", [&] { return finished.load(); }, 60.0, [&](const RecordingContext& ctx) {
+  const auto j = record_until("redis.journal", [&] { return finished.load(); }, 60.0, 0.1, [&](const RecordingContext& ctx) {
     started = true;
     RedisFtClient(o).run(ctx, c);
   });
