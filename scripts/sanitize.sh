@@ -55,7 +55,7 @@ if [ $build = 1 ]; then
   # exported, not right after the link (where an uninstrumented library's report at start-up,
   # e.g. libOpenNI2's under TSan, would fail the build).
   cmake -S . -B "$dir" -DROBUS_BUILD_TESTS=ON -DROBUS_BUILD_BENCH=OFF -DROBUS_SANITIZE=$sanitizers \
-    -DCMAKE_GTEST_DISCOVER_TESTS_DISCOVERY_MODE=PRE_TEST \
+    -DCMAKE_GTEST_DISCOVER_TESTS_DISCOVERY_MODE=PRE_TEST -DROBUS_TEST_SUITES="${ROBUS_TEST_SUITES:-}" \
     ${CMAKE_CXX_COMPILER_LAUNCHER:+-DCMAKE_CXX_COMPILER_LAUNCHER=$CMAKE_CXX_COMPILER_LAUNCHER} >/dev/null || exit 1
   known=$(cmake --build "$dir" --target help)
   for t in "${targets[@]}"; do
