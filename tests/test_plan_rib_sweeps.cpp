@@ -244,6 +244,85 @@ TEST(RibSweeps, SoftTissueSweepNeverEntersTheTrueRibRegion) {
     EXPECT_LT((sweep.path.waypoints[i].position - sweep.path.waypoints[i - 1].position).norm(), 0.0035);
 }
 
+// How much of a lesion's extent across a sweep's image sheets they cover: the sheets (the y_p = 0
+// plane of the curvilinear probe, its 60 degree sector and 15 cm depth) that cut the sphere, binned
+// by their offset from its centre in 1 mm bins; the fraction of the diameter's bins with a sheet.
+double swept_fraction(const plan::TransducerPath& path, const sim::Lesion& lesion) {
+  const sim::ProbeGeometry g;
+  const double r = 0.5 * lesion.diameter;
+  std::vector<char> bins(static_cast<std::size_t>(std::ceil(2e3 * r)), 0);
+  for (const auto& w : path.waypoints) {
+    const Eigen::Matrix3d R = w.orientation.toRotationMatrix();
+    const Eigen::Vector3d d = lesion.center - w.position;
+    const double u = d.dot(R.col(0)), depth = g.radius_m - d.dot(R.col(2)), offset = d.dot(R.col(1));
+    const double range = std::hypot(u, depth);
+    if (std::abs(offset) >= r || std::abs(std::atan2(u, depth)) > 0.5 * g.fov_rad) continue;
+    if (range < g.radius_m || range > g.radius_m + g.depth_m) continue;
+    bins[std::min(bins.size() - 1, static_cast<std::size_t>((offset + r) * 1e3))] = 1;
+  }
+  double covered = 0.0;
+  for (char b : bins) covered += b;
+  return covered / static_cast<double>(bins.size());
+}
+
+TEST(RibSweeps, SubcostalFansImageTheLesionOnTheMargin) {
+  const sim::Phantom ph;
+  const auto ribs = synthetic_ribs();
+  const auto truth = truth_region();
+  plan::SoftTissueOptions o;
+  o.serpentine.band_metric = plan::SerpentineOptions::BandMetric::kSurface;
+  o.path.normal_smoothing_m = 0.015;
+  const auto plain = plan::plan_soft_tissue(skin().surface, surface(), ribs, o);
+  o.fan.tilt_rad = 30.0 * kDeg;
+  const auto fanned = plan::plan_soft_tissue(skin().surface, surface(), ribs, o);
+  ASSERT_GE(fanned.fans.size(), 4u);
+  EXPECT_TRUE(plain.fans.empty());
+  const auto& w = fanned.path.waypoints;
+  ASSERT_EQ(w.size(), plain.path.waypoints.size() + fanned.fans.size() * 60);  // 30 steps out, 30 back
+  EXPECT_NEAR(fanned.path.duration_s - plain.path.duration_s, 6.0 * fanned.fans.size(), 1e-6);
+  EXPECT_DOUBLE_EQ(fanned.path.length_m, plain.path.length_m);
+  for (std::size_t i = 1; i < w.size(); ++i) {
+    ASSERT_GT(w[i].t_s, w[i - 1].t_s);
+    const double turn = w[i].orientation.angularDistance(w[i - 1].orientation);
+    if (w[i].position == w[i - 1].position) {
+      EXPECT_LE(turn / (w[i].t_s - w[i - 1].t_s), 10.0 * kDeg + 1e-9);
+    }
+  }
+  for (const auto& f : fanned.fans) {
+    const Eigen::Quaterniond q0 = w[f.pivot].orientation;
+    ASSERT_LT(f.pivot + 60, w.size());
+    const auto& deepest = w[f.pivot + 30];
+    // The face stays put, caudal of the boundary, and the beam turns 30 deg about t toward the ribs:
+    // 6 cm down it is inside the true rib region (under the costal margin).
+    EXPECT_EQ(deepest.position, w[f.pivot].position);
+    EXPECT_GE(f.face_distance_m, 0.0);
+    EXPECT_LT(f.face_distance_m, 0.008);
+    EXPECT_NEAR(deepest.orientation.angularDistance(q0), 30.0 * kDeg, 1e-9);
+    EXPECT_LT((deepest.orientation * Eigen::Vector3d::UnitX() - q0 * Eigen::Vector3d::UnitX()).norm(), 1e-9);
+    const Eigen::Vector3d beam = -(deepest.orientation * Eigen::Vector3d::UnitZ()), upright = -(q0 * Eigen::Vector3d::UnitZ());
+    const double gained = truth.signed_distance(deepest.position + 0.06 * upright) -
+                          truth.signed_distance(deepest.position + 0.06 * beam);
+    EXPECT_GT(gained, 0.015) << "fan at waypoint " << f.pivot;  // 6 cm x tan 30 = 35 mm along b
+    EXPECT_EQ(w[f.pivot + 60].orientation.angularDistance(q0) < 1e-9, true);
+    EXPECT_LT(truth.signed_distance(w[f.pivot].position), 0.03);
+  }
+  // The 20 mm metastasis straddles the costal margin 6 cm deep: the upright sheets reach only part
+  // of it, the fans sweep it whole.
+  const sim::Lesion* metastasis = nullptr;
+  for (const auto& l : ph.lesions())
+    if (l.name == "hepatic_metastasis") metastasis = &l;
+  ASSERT_NE(metastasis, nullptr);
+  const double before = swept_fraction(plain.path, *metastasis), after = swept_fraction(fanned.path, *metastasis);
+  std::printf("subcostal fans: %zu fans, %.0f s added; the metastasis on the margin swept %.0f %% -> %.0f %%\n",
+              fanned.fans.size(), fanned.path.duration_s - plain.path.duration_s, 100 * before, 100 * after);
+  EXPECT_GE(after, 0.9);
+  EXPECT_GT(after, before + 0.2);
+  // The rest of the path is the plain sweep, shifted in time.
+  const auto c = plan::path_clearance(fanned.path, truth, o.face_half_length_m);
+  EXPECT_EQ(c.waypoints_inside, 0);
+  EXPECT_GE(c.min_face_m, 0.001);
+}
+
 TEST(RibSweeps, BothSweepsPassTheExecuteScanPreflight) {
   const auto ribs = synthetic_ribs();
   plan::UnderRibOptions uo;
@@ -252,6 +331,7 @@ TEST(RibSweeps, BothSweepsPassTheExecuteScanPreflight) {
   plan::SoftTissueOptions so;
   so.serpentine.band_metric = plan::SerpentineOptions::BandMetric::kSurface;
   so.path.normal_smoothing_m = 0.015;
+  so.fan.tilt_rad = 30.0 * kDeg;  // the fans' tilted poses are reachable too
   const auto soft = plan::plan_soft_tissue(skin().surface, surface(), ribs, so);
   const scan::ScanConfig config = bench::default_bench_scan_config();
   const auto model = scan::load_robot_model("", config);

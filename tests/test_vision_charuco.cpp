@@ -141,8 +141,11 @@ TEST(VisionCharucoCalibration, RecoversTheRigFromRenderedBoards) {
   const double trace = c.R.at<double>(0, 0) + c.R.at<double>(1, 1) + c.R.at<double>(2, 2);
   EXPECT_LT(std::acos(std::min(1.0, (trace - 1.0) / 2.0)) * 180.0 / M_PI, 0.2);
   // Corners seen in both images: most of the board's (kSquaresX-1)*(kSquaresY-1) = 24.
-  for (const auto& p : c.pairs)
-    if (p.used) EXPECT_GE(p.corners, 18) << p.left;
+  for (const auto& p : c.pairs) {
+    if (p.used) {
+      EXPECT_GE(p.corners, 18) << p.left;
+    }
+  }
 }
 
 TEST(VisionCharucoCalibration, AnotherDictionaryFindsNoBoard) {

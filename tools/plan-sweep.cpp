@@ -131,6 +131,15 @@ int main(int argc, char** argv) {
       ->capture_default_str()->check(CLI::Range(0.0, 0.1));
   soft->add_option("--min-piece", so.min_piece_m, "Drop remaining pieces of a leg shorter than this (m)")
       ->capture_default_str()->check(CLI::Range(0.0, 0.5));
+  double fan_deg = 0.0, fan_speed_deg = 10.0;
+  soft->add_option("--fan-deg", fan_deg,
+                   "Beyond the paper: where a leg ends at the rib boundary, stop and rock the probe about its array "
+                   "axis until the beam is this far from the skin normal toward the head, and back (deg; the "
+                   "under-rib sweep's 30 meets its sheet). Images the wedge under the margin that neither sweep "
+                   "reaches. 0 = no fans, the paper's sweep")
+      ->capture_default_str()->check(CLI::Range(0.0, 60.0));
+  soft->add_option("--fan-speed", fan_speed_deg, "Angular speed of the fans (deg/s)")
+      ->capture_default_str()->check(CLI::Range(1.0, 60.0));
 
   return cmd.main(argc, argv, [&] {
     check_output_writable(cmd.output(), cmd.force());
@@ -251,13 +260,25 @@ int main(int argc, char** argv) {
       so.serpentine = serpentine_axes("transverse");
       so.path = po;
       so.path.binormal_nominal = -Eigen::Vector3d::UnitZ();  // head to toe, projected
+      so.fan.tilt_rad = fan_deg * M_PI / 180.0;
+      so.fan.angular_speed_rad_per_s = fan_speed_deg * M_PI / 180.0;
       const auto sweep = rib_input([&] { return plan::plan_soft_tissue(pm.surface, surface, *ribs, so); });
       inputs.update({{"ribs", ribs_path},
                      {"binormal_nominal", io::json_vector(so.path.binormal_nominal)},
                      {"face_half_length_m", so.face_half_length_m},
                      {"clearance_m", so.clearance_m},
-                     {"min_piece_m", so.min_piece_m}});
+                     {"min_piece_m", so.min_piece_m},
+                     {"fan_deg", fan_deg},
+                     {"fan_speed_deg_per_s", fan_speed_deg}});
       auto j = plan::path_json(sweep.legs, sweep.path, inputs);
+      nlohmann::json fans = nlohmann::json::array();
+      for (const auto& f : sweep.fans)
+        fans.push_back({{"pivot_waypoint", f.pivot},
+                        {"leg", f.leg},
+                        {"position_m", io::json_vector(sweep.path.waypoints[f.pivot].position)},
+                        {"tilt_deg", f.tilt_rad * 180.0 / M_PI},
+                        {"face_distance_m", f.face_distance_m},
+                        {"duration_s", f.duration_s}});
       const plan::RibRegion region(ribs->region_chain(), plan::lateral_reach(pm.surface));
       const auto& c = sweep.clearance;
       j["rib_sweep"] = {{"kind", "soft-tissue"},
@@ -268,6 +289,7 @@ int main(int argc, char** argv) {
                         {"detours", sweep.detours},
                         {"full_lateral_length_m", sweep.full_lateral_length_m},
                         {"kept_lateral_length_m", sweep.kept_lateral_length_m},
+                        {"fans", fans},
                         {"clearance",
                          {{"against", "the boundary of " + ribs_path},
                           {"min_waypoint_m", c.min_centre_m},
@@ -278,6 +300,9 @@ int main(int argc, char** argv) {
                 sweep.removed_legs, " removed, ", sweep.detours, " detours), ", sweep.kept_lateral_length_m, " of ",
                 sweep.full_lateral_length_m, " m kept; clearance to the boundary: waypoints >= ", 1e3 * c.min_centre_m,
                 " mm, face >= ", 1e3 * c.min_face_m, " mm");
+      if (fan_deg > 0.0)
+        log::info("soft-tissue: ", sweep.fans.size(), " fans to ", fan_deg, " deg under the margin, ",
+                  sweep.fans.empty() ? 0.0 : sweep.fans.size() * sweep.fans.front().duration_s, " s added");
       finish(j, sweep.legs, sweep.path,
              "soft-tissue sweep, w = " + std::to_string(width) + " m, " + std::to_string(sweep.kept_pieces) + " of " +
                  std::to_string(sweep.full_lateral_legs) + " legs kept",

@@ -489,6 +489,13 @@ SoftTissueSweep plan_soft_tissue(const mesh::SurfaceMesh& m, const mesh::MeshSur
     out.legs.push_back({Leg::Kind::kLateral, pieces[i].from, pieces[i].to, pieces[i].path});
   }
   out.path = build_path(out.legs, surface, o.path);
+  if (o.fan.tilt_rad != 0.0) {
+    SubcostalFanOptions fan = o.fan;
+    fan.face_half_length_m = h;
+    auto fanned = add_subcostal_fans(out.path, out.legs, region, fan);
+    out.path = std::move(fanned.path);
+    out.fans = std::move(fanned.fans);
+  }
   out.clearance = path_clearance(out.path, region, h);
   return out;
 }

@@ -17,6 +17,7 @@
 #include "mesh/geodesic.h"
 #include "mesh/surface_query.h"
 #include "plan/serpentine.h"
+#include "plan/subcostal_fan.h"
 
 namespace robus::plan {
 
@@ -119,6 +120,9 @@ struct SoftTissueOptions {
   double min_piece_m = 0.01;           // shorter remaining pieces of a leg are dropped
   double sample_spacing_m = 0.002;     // where the legs are tested
   int max_detour_depth = 6;            // reconnections that enter the rib region are split this often
+  // Beyond the paper: a fan under the costal margin where a leg ends at the boundary (off while
+  // fan.tilt_rad is 0; fan.face_half_length_m is taken from face_half_length_m).
+  SubcostalFanOptions fan;
 };
 
 struct Clearance {
@@ -136,6 +140,7 @@ struct SoftTissueSweep {
   int detours = 0;                    // reconnections split to stay out of the rib region
   double full_lateral_length_m = 0.0, kept_lateral_length_m = 0.0;
   Clearance clearance;                // against the boundary of RIBS.json (not the truth)
+  std::vector<SubcostalFan> fans;     // where the path fans under the margin (SoftTissueOptions::fan)
 };
 
 // Throws std::invalid_argument when nothing of the sweep remains or a reconnection cannot be
