@@ -50,7 +50,7 @@ export STAND_IN_LOG=$WORK/log
 # 1. The demo: every file of the layout (docs/sessions.md) is made, each tool once per file set.
 D=$WORK/demo
 : >"$STAND_IN_LOG"
-run_make "$D" demo VISION=stereo >"$WORK/demo.out" 2>&1 && pass || fail "demo with stand-ins: $(cat "$WORK/demo.out")"
+run_make "$D" demo >"$WORK/demo.out" 2>&1 && pass || fail "demo with stand-ins: $(cat "$WORK/demo.out")"
 for f in replay/freehand.h5 replay/pod.h5 replay/pod.json replay/trimmed.h5 replay/trim.json replay/replay.h5 \
          replay/replay.json replay/compare.json replay/compare.png replay/replay-tracked.h5 replay/replay-sync.json \
          replay/replay-volume.mha replay/replay-compound.json replay/replay-lesion.mha replay/replay-lesion.json \
@@ -83,6 +83,7 @@ done
   || fail "execute-scan ran $(grep -c '^execute-scan' "$STAND_IN_LOG") times, expected 7 (replay, 2 sweeps, 4 in the extras)"
 grep -q "execute-scan.*--replay ROOT/replay/trimmed.h5" "$D/replay/replay.json" && pass || fail "the replay does not replay the trimmed exam"
 grep -q "seed=1" "$D/autonomous/scan-under-rib.json" && pass || fail "execute-scan without the session's seed"
+grep -q -- "--fan-deg 30 " "$D/autonomous/soft-tissue.json" && pass || fail "the soft-tissue sweep is planned without its fans"
 # The session's cloud comes from the rig's images, put in the phantom frame by the session's own registration
 # (hand-eye eye-to-hand, then register-camera), not by the rig's truth; the extras do not redo the stereo front end.
 grep -q "^stereo-cloud seed= ROOT/autonomous/stereo/left.png .*--transform ROOT/autonomous/stereo/registration.json" \
@@ -133,10 +134,10 @@ run_make "$WORK/side" -j2 seeds SEEDS="1 2" >/dev/null 2>&1
 FAIL_TOOL=trim-scan run_make "$WORK/fail" replay >/dev/null 2>&1 && fail "a failing trim-scan passed" || pass
 [ ! -e "$WORK/fail/replay/trimmed.h5" ] && [ ! -e "$WORK/fail/replay/replay.h5" ] && pass || fail "a failed stage left output"
 
-# 5b. VISION=depth, the default: the depth camera's cloud, no stereo front end in the session; a VISION
-# of neither is refused.
+# 5b. VISION=depth: the depth camera's cloud, no stereo front end in the session; a VISION of
+# neither is refused. (stereo, the default, is the demo above.)
 : >"$STAND_IN_LOG"
-run_make "$WORK/depth" autonomous >"$WORK/depth.out" 2>&1 && pass || fail "VISION=depth: $(cat "$WORK/depth.out")"
+run_make "$WORK/depth" autonomous VISION=depth >"$WORK/depth.out" 2>&1 && pass || fail "VISION=depth: $(cat "$WORK/depth.out")"
 grep -q "phantom-sim seed=1 cloud -o ROOT/autonomous/cloud.pcd" "$WORK/depth/autonomous/cloud.pcd" && pass \
   || fail "VISION=depth: the cloud is not phantom-sim cloud: $(cat "$WORK/depth/autonomous/cloud.pcd")"
 ! grep -q '^stereo-\|^hand-eye\|^register-camera' "$STAND_IN_LOG" && [ ! -e "$WORK/depth/autonomous/stereo" ] && pass \
