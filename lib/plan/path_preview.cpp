@@ -7,6 +7,10 @@
 
 namespace robus::plan {
 
+namespace {
+constexpr double kFanPreviewDepthM = 0.06;
+}  // namespace
+
 cv::Point MeshTopView::project(const Eigen::Vector3d& p) const {
   return cv::Point(static_cast<int>(std::lround(margin + (hi.x() - p.x()) * px_per_m)),
                    static_cast<int>(std::lround(top + margin + (hi.z() - p.z()) * px_per_m)));
@@ -68,6 +72,13 @@ cv::Mat render_path_preview(const mesh::MeshSurface& s, const std::vector<Leg>& 
   }
   if (!path.waypoints.empty()) {
     cv::circle(img, P(path.waypoints.front().position), 6, cv::Scalar(40, 180, 40), cv::FILLED, cv::LINE_AA);
+    // Fans (the probe rocking in place, plan/subcostal_fan.h): where the beam is 6 cm deep.
+    for (std::size_t i = 1; i < path.waypoints.size(); ++i) {
+      const Waypoint& wpt = path.waypoints[i];
+      if (wpt.position != path.waypoints[i - 1].position) continue;
+      const Eigen::Vector3d beam = -(wpt.orientation * Eigen::Vector3d::UnitZ());
+      cv::line(img, P(wpt.position), P(wpt.position + kFanPreviewDepthM * beam), cv::Scalar(200, 40, 200), 1, cv::LINE_AA);
+    }
     // Transducer footprints every ~5 cm: the face's long axis t.
     double next = 0.0;
     for (const auto& wpt : path.waypoints) {
@@ -84,6 +95,10 @@ cv::Mat render_path_preview(const mesh::MeshSurface& s, const std::vector<Leg>& 
     cv::putText(img, "red: rib boundary", {10, h - 24}, cv::FONT_HERSHEY_SIMPLEX, 0.38, {30, 30, 220}, 1, cv::LINE_AA);
   cv::putText(img, "blue: lateral legs, orange: connecting legs, green: start, grey: probe face",
               {10, h - 8}, cv::FONT_HERSHEY_SIMPLEX, 0.38, {0, 0, 0}, 1, cv::LINE_AA);
+  if (std::any_of(path.waypoints.begin() + (path.waypoints.empty() ? 0 : 1), path.waypoints.end(),
+                  [&](const Waypoint& wpt) { return wpt.position == (&wpt - 1)->position; }))
+    cv::putText(img, "magenta: fans, the beam 6 cm deep", {w - 230, h - 24}, cv::FONT_HERSHEY_SIMPLEX, 0.38,
+                {200, 40, 200}, 1, cv::LINE_AA);
   return img;
 }
 
