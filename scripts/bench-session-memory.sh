@@ -4,6 +4,8 @@
 # compound (0.5 mm, linear, MAX) and sync-frames, each under /usr/bin/time -v.
 # Usage: [TOOLS_BIN=DIR] scripts/bench-session-memory.sh [BUILD_DIR] [MINUTES] [TOOLS...]   (TOOLS: compound sync-frames)
 # TOOLS_BIN: the build whose tools are measured (default BUILD_DIR/bin; e.g. another checkout's, for "before").
+# SESSION: an existing session to measure on instead of generating one (e.g. one kept from an
+#   earlier run: generating 10 minutes takes about 5 min and 4.4 GB).
 #   e.g. scripts/bench-session-memory.sh build 10 compound
 set -euo pipefail
 BUILD=${1:-build}
@@ -14,9 +16,14 @@ BIN=${TOOLS_BIN:-$BUILD/bin}
 [ ${#TOOLS[@]} -gt 0 ] || TOOLS=(compound sync-frames)
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
-SESSION="$WORK/session-${MINUTES}min.h5"
-"$BUILD/bench/bench_make_long_session" "$SESSION" "$MINUTES" 30 640 480
-echo "session: $MINUTES min at 30 Hz, 640x480, $(du -m "$SESSION" | cut -f1) MB on disk"
+if [ -n "${SESSION:-}" ]; then
+  [ -f "$SESSION" ] || { echo "bench-session-memory: $SESSION: no such file" >&2; exit 2; }
+  echo "session: $SESSION, $(du -m "$SESSION" | cut -f1) MB on disk"
+else
+  SESSION="$WORK/session-${MINUTES}min.h5"
+  "$BUILD/bench/bench_make_long_session" "$SESSION" "$MINUTES" 30 640 480
+  echo "session: $MINUTES min at 30 Hz, 640x480, $(du -m "$SESSION" | cut -f1) MB on disk"
+fi
 peak() { sed -n 's/.*Maximum resident set size (kbytes): \([0-9]*\)/\1/p' "$1" | awk '{printf "%.1f MB", $1 * 1024 / 1e6}'; }
 wall() { sed -n 's/.*Elapsed (wall clock) time (h:mm:ss or m:ss): //p' "$1"; }
 for tool in "${TOOLS[@]}"; do

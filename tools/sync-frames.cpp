@@ -40,6 +40,7 @@ int main(int argc, char** argv) {
       robus::io::SessionRequirements req;
       req.ultrasound = true;
       req.probe_pose = true;
+      req.skip_pixels = out_ext == "h5";  // an .h5 output copies the frames from the file, a run at a time
       session = robus::io::read_session(input, req);
       res = robus::volume::sync_session(session, input, options);
     } else if (in_ext == "mha" || in_ext == "mhd" || in_ext == "nrrd") {
@@ -52,23 +53,13 @@ int main(int argc, char** argv) {
         if (!res.frames.transforms.count(name)) res.frames.static_transforms[name] = m;
     if (res.frames_valid == 0)
       throw robus::InputError(input, "no frame has a usable pose (" + res.to_json().dump() + ")");
-    if (out_ext == "h5") {
-      robus::io::Session out;
-      if (from_session) {
-        out = robus::volume::session_from_tracked(res.frames, session.probe_pose->frame.empty() ? "Phantom" : [&] {
-          std::string f = session.probe_pose->frame;
-          f[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(f[0])));
-          return f;
-        }());
-        out.ultrasound = session.ultrasound;  // keep the original calibration bit for bit
-        out.wrench = session.wrench;
-        out.annotations = session.annotations;
-        out.metadata = session.metadata;
-      } else {
-        out = robus::volume::session_from_tracked(res.frames, reference.empty() ? "Reference" : reference);
-      }
-      out.metadata["frame_sync"] = {{"time_offset_s", options.time_offset_s}, {"max_gap_s", options.max_gap_s},
-                                    {"source", input}, {"counts", res.to_json()}};
+    const nlohmann::json frame_sync = {{"time_offset_s", options.time_offset_s}, {"max_gap_s", options.max_gap_s},
+                                       {"source", input}, {"counts", res.to_json()}};
+    if (out_ext == "h5" && from_session) {
+      robus::volume::write_synced_session(session, input, res, frame_sync, cmd.output(), cmd.force());
+    } else if (out_ext == "h5") {
+      robus::io::Session out = robus::volume::session_from_tracked(res.frames, reference.empty() ? "Reference" : reference);
+      out.metadata["frame_sync"] = frame_sync;
       robus::io::write_session(cmd.output(), out, cmd.force());
     } else {
       robus::volume::write_plus_sequence(cmd.output(), res.frames, cmd.force());

@@ -361,24 +361,38 @@ void write_session(const std::string& path, const Session& s, bool force, const 
 }
 
 FrameSupplier frames_from_session(const std::string& path, std::vector<std::size_t> indices, std::size_t batch) {
+  // One reader kept open for the whole copy; a window of `batch` wanted frames at a time, each run
+  // of consecutive input frames in it read with one hyperslab (a whole session copied in order is
+  // read `batch` frames per read).
   struct Window {
-    std::size_t first = 0;
-    std::vector<std::vector<std::uint8_t>> frames;
+    std::size_t first = 0, count = 0;
+    std::vector<std::uint8_t> pixels;   // wanted frames first .. first + count - 1, in order
   };
+  auto reader = std::make_shared<SessionFrameReader>(path);
   auto window = std::make_shared<Window>();
   auto wanted = std::make_shared<std::vector<std::size_t>>(std::move(indices));
+  for (std::size_t k = 0; k < wanted->size(); ++k)
+    if ((*wanted)[k] >= reader->size())
+      throw InputError(path, "frame " + std::to_string((*wanted)[k]) + " requested, the session has " +
+                                 std::to_string(reader->size()) + " frames");
   batch = std::max<std::size_t>(batch, 1);
-  return [path, window, wanted, batch](std::size_t i) -> const std::uint8_t* {
+  return [reader, window, wanted, batch](std::size_t i) -> const std::uint8_t* {
     if (i >= wanted->size()) throw std::logic_error("frames_from_session: frame " + std::to_string(i) + " not listed");
-    if (i < window->first || i >= window->first + window->frames.size()) {
+    const std::size_t frame_bytes = static_cast<std::size_t>(reader->width()) * static_cast<std::size_t>(reader->height());
+    if (i < window->first || i >= window->first + window->count) {
       window->first = i;
-      const auto end = std::min(wanted->size(), i + batch);
-      const std::vector<std::size_t> next(wanted->begin() + static_cast<std::ptrdiff_t>(i),
-                                          wanted->begin() + static_cast<std::ptrdiff_t>(end));
-      int width = 0, height = 0;
-      window->frames = read_frames(path, next, &width, &height);
+      window->count = std::min(wanted->size(), i + batch) - i;
+      window->pixels.resize(window->count * frame_bytes);
+      std::size_t k = 0;
+      while (k < window->count) {
+        std::size_t run = 1;
+        const std::size_t start = (*wanted)[i + k];
+        while (k + run < window->count && (*wanted)[i + k + run] == start + run) ++run;
+        reader->read(start, run, window->pixels.data() + k * frame_bytes);
+        k += run;
+      }
     }
-    return window->frames[i - window->first].data();
+    return window->pixels.data() + (i - window->first) * frame_bytes;
   };
 }
 

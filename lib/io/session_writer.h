@@ -91,7 +91,9 @@ using FrameSupplier = std::function<const std::uint8_t*(std::size_t index)>;
 void write_session(const std::string& path, const Session& session, bool force, const FrameSupplier& frames);
 
 // Frames `indices` of the session file `path`, read `batch` at a time, as a FrameSupplier
-// (its index i gives frame indices[i]). InputError naming `path` when one is out of range.
+// (its index i gives frame indices[i]): the file stays open (io::SessionFrameReader), and each run
+// of consecutive frames in a batch is one read, so at most `batch` frames are held. InputError
+// naming `path` when the file has no frames or one of `indices` is out of range.
 FrameSupplier frames_from_session(const std::string& path, std::vector<std::size_t> indices, std::size_t batch = 64);
 
 }  // namespace robus::io

@@ -1,8 +1,10 @@
 #include "volume/frame_sync.h"
 
+#include <cctype>
 #include <cmath>
 
 #include "core/errors.h"
+#include "io/session_writer.h"
 
 namespace robus::volume {
 
@@ -113,6 +115,32 @@ io::Session session_from_tracked(const TrackedFrames& f, const std::string& refe
   s.ultrasound = us;
   s.probe_pose = pp;
   return s;
+}
+
+void write_synced_session(const io::Session& session, const std::string& input, const FrameSyncResult& sync,
+                          const nlohmann::json& frame_sync, const std::string& output, bool force,
+                          std::size_t frames_per_read) {
+  std::string reference = session.probe_pose->frame.empty() ? "Phantom" : session.probe_pose->frame;
+  reference[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(reference[0])));
+  io::Session out = session_from_tracked(sync.frames, reference);
+  // The input's image stream bit for bit (its calibration, times, device times), without its
+  // pixels: the frames come from the file.
+  const io::UltrasoundStream& in = *session.ultrasound;
+  io::UltrasoundStream& us = out.ultrasound.emplace();
+  us.t = in.t;
+  us.t_device = in.t_device;
+  us.width = in.width;
+  us.height = in.height;
+  us.spacing_x_m = in.spacing_x_m;
+  us.spacing_y_m = in.spacing_y_m;
+  us.image_to_probe = in.image_to_probe;
+  out.wrench = session.wrench;
+  out.annotations = session.annotations;
+  out.metadata = session.metadata;
+  out.metadata["frame_sync"] = frame_sync;
+  std::vector<std::size_t> all(out.ultrasound->size());
+  for (std::size_t i = 0; i < all.size(); ++i) all[i] = i;
+  io::write_session(output, out, force, io::frames_from_session(input, std::move(all), frames_per_read));
 }
 
 }  // namespace robus::volume

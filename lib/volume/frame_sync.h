@@ -37,4 +37,15 @@ FrameSyncResult sync_sequence(const TrackedFrames& frames, const FrameSyncOption
 // frames), ImageToProbe as the ultrasound calibration. InputError when the chain is missing.
 io::Session session_from_tracked(const TrackedFrames& frames, const std::string& reference);
 
+// sync-frames' .h5 output from a session: `session` (the input as read from the file `input`, its
+// pixels skipped: io::SessionRequirements::skip_pixels) with its probe pose replaced by the one per image of `sync`
+// (sync_session's result, in the input's pose frame), its ultrasound calibration, wrench,
+// annotations and metadata kept bit for bit, and `frame_sync` added as /metadata/frame_sync. The
+// images are copied from `input` `frames_per_read` at a time (io::frames_from_session) into the
+// session written frame by frame (io::SessionWriter), so memory does not grow with the session's
+// length. Atomic: nothing at `output` unless the whole session was written.
+void write_synced_session(const io::Session& session, const std::string& input, const FrameSyncResult& sync,
+                          const nlohmann::json& frame_sync, const std::string& output, bool force,
+                          std::size_t frames_per_read = 64);
+
 }  // namespace robus::volume
