@@ -149,6 +149,27 @@ TEST(ScanTrim, TheTrimmedSessionIsContinuousAndTheBridgeLiftsOff) {
   EXPECT_EQ(frames_in_bridge, 0u);
 }
 
+// Host stamps of samples that arrived in bursts (a recording over a loaded link: ten F/T samples
+// 2 us apart every 10 ms, poses in pairs): the bridges are still sampled at the streams' rates,
+// 1 kHz and 100 Hz, not at the burst spacing (which put 3.9 M wrench samples into the bridges of
+// a 10-minute recording).
+TEST(ScanTrim, BridgesOfABurstyRecordingAreSampledAtTheStreamsRates) {
+  auto s = synthetic_scan(false);
+  for (std::size_t i = 0; i < s.wrench->size(); ++i) s.wrench->t[i] = 0.01 * static_cast<double>(i / 10) + 2e-6 * static_cast<double>(i % 10);
+  for (std::size_t i = 0; i < s.probe_pose->size(); ++i)
+    s.probe_pose->t[i] = 0.02 * static_cast<double>(i / 2) + 1e-5 * static_cast<double>(i % 2);
+  const auto r = scan::trim_scan(s, {}, scan::TrimOptions{}, "bursty.h5");
+  ASSERT_FALSE(r.bridges.empty());
+  const io::Session& t = r.trimmed;
+  const auto& b = r.bridges[0];
+  const double b0 = b.trimmed_t_start_s + 0.1, b1 = b0 + 1.0;
+  std::size_t wrench_in_bridge = 0, poses_in_bridge = 0;
+  for (double ti : t.wrench->t) wrench_in_bridge += ti > b0 && ti < b1;
+  for (double ti : t.probe_pose->t) poses_in_bridge += ti > b0 && ti < b1;
+  EXPECT_NEAR(static_cast<double>(wrench_in_bridge), 1000.0, 2.0);
+  EXPECT_NEAR(static_cast<double>(poses_in_bridge), 100.0, 2.0);
+}
+
 TEST(ScanTrim, DissimilarImagesAreNotRedundant) {
   // Same poses, but the images of the way back do not look like the way forward: keep it.
   const auto s = synthetic_scan(true);

@@ -31,14 +31,22 @@ double force_at(const io::WrenchStream& w, double t) {
   return w.force[nearest_index(w.t, t)].norm();
 }
 
-double median_step(const std::vector<double>& t, double fallback) {
+// The stream's sample period, at which the bridges are sampled: the median step between
+// timestamps, unless that is under half the mean step. Host stamps of samples that arrive in
+// bursts (a recording over a loaded link: F/T packets a few microseconds apart, then a pause) have
+// a median step far below the device's period; sampled at that, a bridge of a few seconds held
+// millions of wrench samples (3.9 M in a trimmed 10-minute recording of 0.6 M). The mean step over
+// the recording is then the period.
+double sample_period(const std::vector<double>& t, double fallback) {
   if (t.size() < 2) return fallback;
   std::vector<double> d;
   d.reserve(t.size() - 1);
   for (std::size_t i = 1; i < t.size(); ++i) d.push_back(t[i] - t[i - 1]);
   std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
-  const double m = d[d.size() / 2];
-  return m > 0 ? m : fallback;
+  const double median = d[d.size() / 2];
+  const double mean = (t.back() - t.front()) / static_cast<double>(t.size() - 1);
+  const double period = median >= 0.5 * mean ? median : mean;
+  return period > 0 ? period : fallback;
 }
 
 // Kept in-contact poses, hashed on a grid of the position tolerance.
@@ -619,7 +627,7 @@ void add_segment(const Streams& in, const Segment& g, const io::Annotation& area
 double build_trimmed_session(const Streams& in, const std::vector<Segment>& segments,
                              const std::vector<io::Annotation>& areas, const TrimOptions& o, TrimResult& r) {
   init_trimmed_streams(in, r.trimmed);
-  const double pose_dt = median_step(in.pose.t, 1.0 / 120.0), wrench_dt = median_step(in.wrench.t, 1e-3);
+  const double pose_dt = sample_period(in.pose.t, 1.0 / 120.0), wrench_dt = sample_period(in.wrench.t, 1e-3);
   double T = 0.0;
   for (std::size_t k = 0; k < segments.size(); ++k) {
     if (k > 0)
