@@ -92,12 +92,12 @@ void configure_sources(RecorderOptions& o, const SourceUrls& u) {
 
 namespace {
 
-ConversionOptions conversion_options(bool progress_bar) {
+// `signals_before`: the SIGINT/SIGTERM count (core/stop_signals.h) that does not stop the
+// conversion; any signal beyond it does, and the journal stays.
+ConversionOptions conversion_options(bool progress_bar, std::uint64_t signals_before) {
   // The frames keep the journal's zlib streams (level 1) as their HDF5 chunks: nothing is compressed twice.
   ConversionOptions c;
-  // A signal that arrives once the conversion has begun stops it; the journal stays.
-  const std::uint64_t signals_before = stop_signal_count();
-  c.interrupted = [signals_before] { return stop_signal_count() != signals_before; };
+  c.interrupted = [signals_before] { return stop_signal_count() > signals_before; };
   if (progress_bar) {
     auto bar = std::make_shared<std::unique_ptr<ProgressBar>>();
     c.progress = [bar](std::uint64_t done, std::uint64_t total) {
@@ -110,11 +110,12 @@ ConversionOptions conversion_options(bool progress_bar) {
   return c;
 }
 
-ConversionReport convert_logged(const std::string& journal, const std::string& output, bool force, bool progress_bar) {
+ConversionReport convert_logged(const std::string& journal, const std::string& output, bool force, bool progress_bar,
+                                std::uint64_t signals_before) {
   log::info("converting the journal ", journal, " into ", output);
   const auto start = std::chrono::steady_clock::now();
   const std::clock_t cpu_start = std::clock();  // the sources' threads have ended: this is the conversion's
-  ConversionReport report = convert_journal(journal, output, force, conversion_options(progress_bar));
+  ConversionReport report = convert_journal(journal, output, force, conversion_options(progress_bar, signals_before));
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   report.cpu_seconds = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
   return report;
@@ -124,7 +125,8 @@ ConversionReport convert_logged(const std::string& journal, const std::string& o
 
 ConversionReport recover_journal(const std::string& journal, const std::string& output, bool force, bool progress_bar) {
   check_output_writable(output, force);
-  return convert_logged(journal, output, force, progress_bar);
+  // Any signal from here on stops the conversion.
+  return convert_logged(journal, output, force, progress_bar, stop_signal_count());
 }
 
 RecordingResult record_freehand(const RecorderOptions& o, const std::atomic<bool>& external_stop) {
@@ -133,6 +135,9 @@ RecordingResult record_freehand(const RecorderOptions& o, const std::atomic<bool
   check_output_writable(o.output, o.force);
   if (!o.netft && !o.redis && !o.igtl && !o.opencv) throw UsageError("no input: give --ft, --tracker, --images or --simulate");
 
+  // Signals arriving while recording: the first ends the recording, a second one (at any time
+  // after, even before the conversion begins) stops the conversion.
+  const std::uint64_t signals_at_start = stop_signal_count();
   HostClock clock;
   nlohmann::json header;
   header["configuration"] = o.configuration;
@@ -226,7 +231,11 @@ RecordingResult record_freehand(const RecorderOptions& o, const std::atomic<bool
 
   // The journal goes only once the session is in place: a failed, interrupted or killed
   // conversion leaves it for --recover.
-  result.report = convert_logged(journal_path, o.output, o.force, o.status_line);
+  // The signal that ended the recording (when one did; `external_stop` may be another flag) does
+  // not stop the conversion; one more, even one that came with it, does.
+  const std::uint64_t signals_before =
+      std::min(stop_signal_count(), signals_at_start + (result.stopped_by_signal ? 1 : 0));
+  result.report = convert_logged(journal_path, o.output, o.force, o.status_line, signals_before);
   std::remove(journal_path.c_str());
   if (!failures.empty()) throw RuntimeFailure("a source failed (the session was written): " + failures.front());
   return result;

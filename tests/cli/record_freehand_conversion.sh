@@ -2,9 +2,10 @@
 # conversion leaves the journal, which recovers to the same session as an uninterrupted
 # conversion (every dataset equal) holding every sample the sources counted; SIGINT during the
 # conversion (--recover's) stops it with exit 1, no session, no temporary file and the journal
-# unchanged. (The recorder's own conversion reacts to a signal after the one that ended the
-# recording by the same path, counted by core/stop_signals.h; a test of it would race the
-# conversion, which takes well under a second for a short recording.)
+# unchanged; a second signal to the recorder (the first ends the recording) stops its own
+# conversion the same way, and the journal it leaves recovers every sample. That one is lock-step:
+# the recorder is stopped (SIGSTOP) while both signals are sent, so they are pending before it can
+# begin converting, and the second one counts wherever it lands (core/stop_signals.h counts them).
 source "$(dirname "$0")/lib.sh"
 R="$BIN/record-freehand"
 PEER="$BIN/record-peer"
@@ -12,6 +13,27 @@ PY=/usr/bin/python3
 
 # wait_line FILE TEXT: until TEXT appears in FILE (the tool's stderr), 20 s at most.
 wait_line() { for i in $(seq 2000); do grep -qF -- "$2" "$1" 2>/dev/null && return 0; sleep 0.01; done; return 1; }
+
+# same_datasets A B: the two sessions hold the same datasets, equal value for value, with the same attributes.
+same_datasets() {
+  $PY - "$1" "$2" <<'PY'
+import h5py, sys, numpy as np
+a, b = h5py.File(sys.argv[1]), h5py.File(sys.argv[2])
+names = []
+a.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) else None)
+other = []
+b.visititems(lambda n, o: other.append(n) if isinstance(o, h5py.Dataset) else None)
+assert sorted(names) == sorted(other), (names, other)
+for n in names:
+    x, y = a[n][()], b[n][()]
+    if isinstance(x, np.ndarray):
+        assert x.shape == y.shape and np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), n
+    else:
+        assert x == y, n
+    for k in a[n].attrs:
+        assert np.array_equal(a[n].attrs[k], b[n].attrs[k]), (n, k)
+PY
+}
 
 # A recording against loopback peers at the paper rig's rates, 640x480 images at 30 Hz.
 start_peer() {
@@ -66,23 +88,7 @@ kill -KILL $PID
 wait $PID 2>/dev/null
 [ ! -e "$WORK/again.h5" ] && [ "$(md5sum < "$BIG")" = "$BIGSUM" ] && pass || fail "a killed --recover leaves no session and the journal as it was"
 "$R" --recover "$BIG" -o "$WORK/again.h5" --force -q && pass || fail "recover after a killed recover"
-$PY - "$WORK/big-full.h5" "$WORK/again.h5" <<'PY' && pass || fail "the recovered sessions are the same"
-import h5py, sys, numpy as np
-a, b = h5py.File(sys.argv[1]), h5py.File(sys.argv[2])
-names = []
-a.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) else None)
-other = []
-b.visititems(lambda n, o: other.append(n) if isinstance(o, h5py.Dataset) else None)
-assert sorted(names) == sorted(other), (names, other)
-for n in names:
-    x, y = a[n][()], b[n][()]
-    if isinstance(x, np.ndarray):
-        assert x.shape == y.shape and np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), n
-    else:
-        assert x == y, n
-    for k in a[n].attrs:
-        assert np.array_equal(a[n].attrs[k], b[n].attrs[k]), (n, k)
-PY
+same_datasets "$WORK/big-full.h5" "$WORK/again.h5" && pass || fail "the recovered sessions are the same"
 $PY - "$WORK/full.h5" "$WORK/full.json" "$WORK/big-full.h5" <<'PY' && pass || fail "nothing lost; the repeats dropped"
 import h5py, json, sys, numpy as np
 a, rep, big = h5py.File(sys.argv[1]), json.load(open(sys.argv[2])), h5py.File(sys.argv[3])
@@ -114,5 +120,39 @@ wait $PID
 RC=$?
 [ "$RC" = 1 ] && [ ! -e "$WORK/int.h5" ] && ! ls -a "$WORK" | grep -q '^\.int\.tmp' && [ "$(md5sum < "$BIG")" = "$BIGSUM" ] \
   && grep -qF "journal is intact" "$WORK/int.err" && pass || fail "SIGINT during --recover (exit $RC): $(cat "$WORK/int.err")"
+
+# 4. Ctrl-C, then SIGTERM, to the recorder: the first ends the recording, the second stops the
+# conversion: exit 1, no session, no temporary file, the journal left; --recover converts it to a
+# session holding every sample the sources counted, the same twice over.
+start_peer second
+record second 30
+for i in $(seq 2000); do [ "$(stat -c %s "$WORK/second.h5.journal" 2>/dev/null || echo 0)" -gt 2000000 ] && break; sleep 0.01; done
+kill -STOP $REC_PID
+for i in $(seq 2000); do [ "$(cut -d' ' -f3 /proc/$REC_PID/stat 2>/dev/null)" = T ] && break; sleep 0.01; done
+kill -INT $REC_PID
+kill -TERM $REC_PID
+kill -CONT $REC_PID
+wait $REC_PID
+RC=$?
+kill $PEER_PID 2>/dev/null; wait $PEER_PID 2>/dev/null
+J2="$WORK/second.h5.journal"
+[ "$RC" = 1 ] && [ ! -e "$WORK/second.h5" ] && [ -s "$J2" ] && ! ls -a "$WORK" | grep -q '^\.second\.tmp' \
+  && grep -qF "journal is intact" "$WORK/second.err" && pass || fail "a second signal during the recorder's conversion (exit $RC): $(cat "$WORK/second.err")"
+cp "$J2" "$WORK/second-copy.journal"
+"$R" --recover "$J2" -o "$WORK/second-a.h5" -q && "$R" --recover "$WORK/second-copy.journal" -o "$WORK/second-b.h5" -q \
+  && pass || fail "recover the journal a second signal left"
+same_datasets "$WORK/second-a.h5" "$WORK/second-b.h5" && pass || fail "the two recoveries of the journal a second signal left differ"
+$PY - "$WORK/second-a.h5" <<'PY' && pass || fail "the journal a second signal left recovers every sample"
+import h5py, json, sys, numpy as np
+a = h5py.File(sys.argv[1])
+rec = json.loads(a["metadata/recording"][()])
+stats = rec["stats"]
+assert stats["stopped_by_signal"] is True, stats
+c = stats["counters"]
+status = a["streams/probe_pose/status"][:]
+assert a["streams/wrench/t"].shape[0] == c["ft"]["samples"] > 500, c
+assert a["streams/ultrasound/frames"].shape[0] == c["images"]["samples"] > 10, c
+assert int(np.sum(status == 1)) == c["pose"]["samples"] > 50, (int(np.sum(status == 1)), c)
+PY
 
 finish
