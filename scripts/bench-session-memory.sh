@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Peak memory of the tools that read a session frame by frame (issue 20), on a synthetic synced
 # session of MINUTES at 30 Hz, 640x480 (bench_make_long_session, written a frame at a time):
-# compound (0.5 mm, linear, MAX) and sync-frames, each under /usr/bin/time -v.
-# Usage: [TOOLS_BIN=DIR] scripts/bench-session-memory.sh [BUILD_DIR] [MINUTES] [TOOLS...]   (TOOLS: compound sync-frames)
+# compound (0.5 mm, linear, MAX), sync-frames and dhash-compare (every frame hashed, and its
+# nearest frame found in the same session: 2 x the frames hashed, no matrix), each under
+# /usr/bin/time -v.
+# Usage: [TOOLS_BIN=DIR] scripts/bench-session-memory.sh [BUILD_DIR] [MINUTES] [TOOLS...]   (TOOLS: compound sync-frames dhash-compare)
 # TOOLS_BIN: the build whose tools are measured (default BUILD_DIR/bin; e.g. another checkout's, for "before").
 # SESSION: an existing session to measure on instead of generating one (e.g. one kept from an
 #   earlier run: generating 10 minutes takes about 5 min and 4.4 GB).
@@ -32,6 +34,8 @@ for tool in "${TOOLS[@]}"; do
                 --compounding max --threads 2 --force --quiet 2> "$WORK/time-$tool.txt" || { cat "$WORK/time-$tool.txt" >&2; exit 1; } ;;
     sync-frames) /usr/bin/time -v "$BIN/sync-frames" "$SESSION" -o "$WORK/tracked.h5" --force --quiet \
                    2> "$WORK/time-$tool.txt" || { cat "$WORK/time-$tool.txt" >&2; exit 1; } ;;
+    dhash-compare) /usr/bin/time -v "$BIN/dhash-compare" "$SESSION" --nearest-in "$SESSION" --max-matrix 0 -o "$WORK/dhash.json" \
+                     --force --quiet 2> "$WORK/time-$tool.txt" || { cat "$WORK/time-$tool.txt" >&2; exit 1; } ;;
     *) echo "bench-session-memory: unknown tool $tool" >&2; exit 2 ;;
   esac
   echo "$tool: peak RSS $(peak "$WORK/time-$tool.txt"), wall $(wall "$WORK/time-$tool.txt")"

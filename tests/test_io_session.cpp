@@ -5,9 +5,9 @@
 
 #include <filesystem>
 #include <fstream>
-#include <random>
 
 #include "core/errors.h"
+#include "session_fixture.h"
 #include "test_support.h"
 #include "io/hdf5_util.h"
 #include "io/session.h"
@@ -18,52 +18,6 @@ using namespace robus;
 namespace {
 
 const fs::path& temp_dir() { return test::scratch_dir("session"); }
-
-io::Session make_session(std::size_t frames = 5) {
-  io::Session s;
-  std::mt19937 rng(11);
-  io::PoseStream p;
-  for (int i = 0; i < 120; ++i) {
-    p.t.push_back(i / 120.0);
-    p.position.emplace_back(0.01 * i, -0.02, 0.15);
-    p.orientation.push_back(Eigen::Quaterniond(Eigen::AngleAxisd(0.01 * i, Eigen::Vector3d::UnitX())));
-    p.status.push_back(i == 7 ? 0 : 1);
-  }
-  s.probe_pose = p;
-  io::WrenchStream w;
-  for (int i = 0; i < 1000; ++i) {
-    w.t.push_back(i * 1e-3);
-    w.force.emplace_back(0.1, 0.2, -12.0 - 0.001 * i);
-    w.torque.emplace_back(0.0, 0.01, 0.0);
-  }
-  s.wrench = w;
-  io::UltrasoundStream u;
-  u.width = 64;
-  u.height = 48;
-  u.spacing_x_m = 2e-4;
-  u.spacing_y_m = 3e-4;
-  u.image_to_probe(0, 3) = -0.0064;
-  for (std::size_t i = 0; i < frames; ++i) {
-    u.t.push_back(i / 7.0);
-    for (int k = 0; k < u.width * u.height; ++k) u.pixels.push_back(static_cast<std::uint8_t>(rng() % 256));
-  }
-  s.ultrasound = u;
-  io::JointStream j;
-  j.t = {0.0, 0.001, 0.002};
-  j.q = Eigen::MatrixXd::Random(3, 7);
-  j.dq = Eigen::MatrixXd::Random(3, 7);
-  j.tau = Eigen::MatrixXd::Random(3, 7);
-  s.joint_state = j;
-  io::CommandStream c;
-  c.t = {0.0, 0.001};
-  c.channels["tau_command"] = Eigen::MatrixXd::Random(2, 7);
-  c.units["tau_command"] = "N m";
-  s.commands = c;
-  s.annotations.push_back({1.0, 2.5, "liver", "sagittal", "right lobe, looking for lesions"});
-  s.annotations.push_back({3.0, 4.0, "gallbladder", "transverse", ""});
-  s.metadata["calibration"] = {{"image_to_probe", "identity"}, {"sensor_to_probe", {1, 2, 3}}};
-  return s;
-}
 
 void expect_input_error(const std::string& path, const std::string& fragment,
                         const io::SessionRequirements& req = {}) {
@@ -81,7 +35,7 @@ void expect_input_error(const std::string& path, const std::string& fragment,
 
 TEST(Session, RoundTripKeepsEveryStream) {
   const auto path = (temp_dir() / "roundtrip.h5").string();
-  const io::Session s = make_session();
+  const io::Session s = test::small_session();
   io::write_session(path, s, /*force=*/true);
   const io::Session r = io::read_session(path);
   ASSERT_TRUE(r.probe_pose && r.wrench && r.ultrasound && r.joint_state && r.commands);
@@ -116,7 +70,7 @@ TEST(Session, RoundTripKeepsEveryStream) {
 
 TEST(Session, SkipPixelsReadsOnlyTheShape) {
   const auto path = (temp_dir() / "skip.h5").string();
-  io::write_session(path, make_session(), true);
+  io::write_session(path, test::small_session(), true);
   io::SessionRequirements req;
   req.skip_pixels = true;
   const auto r = io::read_session(path, req);
@@ -126,9 +80,9 @@ TEST(Session, SkipPixelsReadsOnlyTheShape) {
 
 TEST(Session, RefusesToOverwriteWithoutForceAndWritesNothingInvalid) {
   const auto path = (temp_dir() / "noforce.h5").string();
-  io::write_session(path, make_session(), true);
-  EXPECT_THROW(io::write_session(path, make_session(), false), UsageError);
-  auto bad = make_session();
+  io::write_session(path, test::small_session(), true);
+  EXPECT_THROW(io::write_session(path, test::small_session(), false), UsageError);
+  auto bad = test::small_session();
   bad.wrench->t[10] = bad.wrench->t[9] - 1.0;  // time goes backwards
   const auto bad_path = (temp_dir() / "bad_written.h5").string();
   EXPECT_THROW(io::write_session(bad_path, bad, true), RuntimeFailure);
@@ -139,7 +93,7 @@ TEST(Session, RefusesToOverwriteWithoutForceAndWritesNothingInvalid) {
 
 TEST(Session, MissingRequiredStreamIsNamed) {
   const auto path = (temp_dir() / "nowrench.h5").string();
-  auto s = make_session();
+  auto s = test::small_session();
   s.wrench.reset();
   io::write_session(path, s, true);
   io::SessionRequirements req;
@@ -149,7 +103,7 @@ TEST(Session, MissingRequiredStreamIsNamed) {
 
 TEST(Session, MissingDatasetAndWrongShapeAreNamed) {
   const auto path = (temp_dir() / "broken.h5").string();
-  io::write_session(path, make_session(), true);
+  io::write_session(path, test::small_session(), true);
   {
     H5::H5File f(path, H5F_ACC_RDWR);
     f.unlink("streams/wrench/torque");
@@ -165,7 +119,7 @@ TEST(Session, MissingDatasetAndWrongShapeAreNamed) {
 
 TEST(Session, WrongFormatOrVersionIsRefused) {
   const auto path = (temp_dir() / "version.h5").string();
-  io::write_session(path, make_session(), true);
+  io::write_session(path, test::small_session(), true);
   {
     H5::H5File f(path, H5F_ACC_RDWR);
     H5::Group root = f.openGroup("/");
@@ -183,7 +137,7 @@ TEST(Session, WrongFormatOrVersionIsRefused) {
 TEST(Session, TruncatedAndNonHdf5FilesAreRefused) {
   H5::Exception::dontPrint();
   const auto path = (temp_dir() / "full.h5").string();
-  io::write_session(path, make_session(40), true);
+  io::write_session(path, test::small_session(40), true);
   const auto size = fs::file_size(path);
   for (double frac : {0.5, 0.9, 0.02}) {
     const auto cut = (temp_dir() / ("cut" + std::to_string(frac) + ".h5")).string();

@@ -8,6 +8,7 @@
 #include "core/atomic_output.h"
 #include "core/errors.h"
 #include "io/session.h"
+#include "io/session_writer.h"
 
 namespace robus::image {
 
@@ -73,17 +74,16 @@ std::vector<Hash64> hash_sources(const std::vector<ImageSource>& sources, int th
   }
   DHasher hasher;
   for (const auto& [path, slots] : sessions) {
-    // Read in batches to bound memory on long sessions.
-    constexpr std::size_t kBatch = 256;
-    for (std::size_t b = 0; b < slots.size(); b += kBatch) {
-      std::vector<std::size_t> idx;
-      for (std::size_t k = b; k < std::min(slots.size(), b + kBatch); ++k) idx.push_back(*sources[slots[k]].frame);
-      int w = 0, h = 0;
-      auto frames = io::read_frames(path, idx, &w, &h);
-      for (std::size_t k = 0; k < frames.size(); ++k) {
-        const cv::Mat img(h, w, CV_8UC1, frames[k].data());
-        hashes[slots[b + k]] = hasher.hash(img);
-      }
+    // A window of 32 frames at a time (10 MB of 640x480 frames), consecutive ones in one read:
+    // memory does not grow with the session's length.
+    constexpr std::size_t kBatch = 32;
+    std::vector<std::size_t> indices;
+    for (std::size_t slot : slots) indices.push_back(*sources[slot].frame);
+    const io::SessionFrameReader geometry(path);
+    const io::FrameSupplier frames = io::frames_from_session(path, std::move(indices), kBatch);
+    for (std::size_t k = 0; k < slots.size(); ++k) {
+      const cv::Mat img(geometry.height(), geometry.width(), CV_8UC1, const_cast<std::uint8_t*>(frames(k)));
+      hashes[slots[k]] = hasher.hash(img);
     }
   }
   return hashes;
