@@ -117,5 +117,15 @@ TEST(VolumeSyncedSession, AFrameListOutOfRangeIsRefusedNamingTheFile) {
   }
 }
 
+// trim-scan copies no frames of a session without images: the file is then not opened for them.
+TEST(VolumeSyncedSession, AnEmptyFrameListOpensNoFrames) {
+  io::Session s = test::small_session();
+  s.ultrasound.reset();
+  const std::string path = dir() + "/no-images.h5";
+  io::write_session(path, s, true);
+  EXPECT_NO_THROW(io::frames_from_session(path, {}));
+  EXPECT_THROW(io::frames_from_session(path, {0}), InputError);
+}
+
 }  // namespace
 }  // namespace robus::volume

@@ -368,9 +368,14 @@ FrameSupplier frames_from_session(const std::string& path, std::vector<std::size
     std::size_t first = 0, count = 0;
     std::vector<std::uint8_t> pixels;   // wanted frames first .. first + count - 1, in order
   };
-  auto reader = std::make_shared<SessionFrameReader>(path);
   auto window = std::make_shared<Window>();
   auto wanted = std::make_shared<std::vector<std::size_t>>(std::move(indices));
+  // No frames wanted (a session without images): nothing to open.
+  if (wanted->empty())
+    return [](std::size_t i) -> const std::uint8_t* {
+      throw std::logic_error("frames_from_session: frame " + std::to_string(i) + " not listed");
+    };
+  auto reader = std::make_shared<SessionFrameReader>(path);
   for (std::size_t k = 0; k < wanted->size(); ++k)
     if ((*wanted)[k] >= reader->size())
       throw InputError(path, "frame " + std::to_string((*wanted)[k]) + " requested, the session has " +

@@ -92,8 +92,9 @@ void write_session(const std::string& path, const Session& session, bool force, 
 
 // Frames `indices` of the session file `path`, read `batch` at a time, as a FrameSupplier
 // (its index i gives frame indices[i]): the file stays open (io::SessionFrameReader), and each run
-// of consecutive frames in a batch is one read, so at most `batch` frames are held. InputError
-// naming `path` when the file has no frames or one of `indices` is out of range.
+// of consecutive frames in a batch is one read, so at most `batch` frames are held. With `indices`
+// empty the file is not opened. InputError naming `path` when the file has no frames or one of
+// `indices` is out of range.
 FrameSupplier frames_from_session(const std::string& path, std::vector<std::size_t> indices, std::size_t batch = 64);
 
 }  // namespace robus::io
