@@ -11,8 +11,9 @@ namespace robus {
 const std::atomic<bool>& stop_on_signals();
 
 // How many SIGINT/SIGTERM arrived since the handlers were installed: a phase that must react to
-// a new signal (record-freehand's conversion, after the signal that ended the recording) compares
-// the count with the one at its start.
+// a new signal compares the count with the signals it has already answered (record-freehand's
+// conversion ignores only the one signal that ended the recording, so a second one, whenever it
+// came, stops the conversion).
 std::uint64_t stop_signal_count();
 
 }  // namespace robus
