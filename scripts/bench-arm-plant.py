@@ -2,8 +2,8 @@
 """Robustness of the scan on an honest simulated plant (issue 22).
 
 Runs execute-scan on a planned sweep (default examples/paths/sagittal-lesion-excerpt.json) once per
-row of a table, each row a "sim" section (the plant) and, for the ablation, a "controller"
-section (which compensation is on), and prints a Markdown table of the outcome: exit code,
+row of a table, each row a "sim" section (the plant) and, for the ablation, a "compensation"
+and a "gains" section (which compensation is on), and prints a Markdown table of the outcome: exit code,
 completion, mean tracking error (mm, phantom x/y/z), force error p95 along the normal (N), the
 peak sensed force (N) against the cap, the time to the start of the follow (s) and the stop's
 message when it stopped.
@@ -49,20 +49,31 @@ PLANT_ROWS = ISSUE_ROWS + [
 
 HONEST = dict(IDENTIFIED, joint_friction=0.3, payload_error_kg=1.0, command_latency_cycles=1,
               torque_noise_Nm=0.1, ft_bias_drift_N_per_s=0.02)
+# Where the simulated payload sits (sim.payload_offset_m, 0.05 m along the last link's z) in the
+# flange frame (the Panda's flange is 0.107 m further along that z): the configured tool's centre.
+PAYLOAD_COM_IN_FLANGE = [0.0, 0.0, 0.05 - 0.107]
+NO_DRAG = {"contact_drag_feedforward": 0.0}
+LAW_ALONE = {"disturbance_observer": False, "friction_compensation": False}
+# (name, sim, compensation, gains)
 ABLATION_ROWS = [
-    ("all compensation on", HONEST, {}),
-    ("disturbance observer off", HONEST, {"disturbance_observer": False}),
-    ("friction feed-forward off", HONEST, {"friction_compensation": False}),
-    ("both off (the paper's law alone)", HONEST, {"disturbance_observer": False, "friction_compensation": False}),
-    ("both off, tool mass configured 1.0 kg", HONEST,
-     {"disturbance_observer": False, "friction_compensation": False, "tool_mass_kg": 1.0}),
+    ("all compensation on", HONEST, {}, {}),
+    ("disturbance observer off", HONEST, {"disturbance_observer": False}, {}),
+    ("friction feed-forward off", HONEST, {"friction_compensation": False}, {}),
+    ("contact drag feed-forward off", HONEST, {}, NO_DRAG),
+    ("observer and feed-forwards off (the paper's law alone)", HONEST, LAW_ALONE, NO_DRAG),
+    ("the law alone, tool mass configured 1.0 kg at the payload", HONEST,
+     dict(LAW_ALONE, tool_mass_kg=1.0, tool_com_m=PAYLOAD_COM_IN_FLANGE), NO_DRAG),
+    ("all on, tool mass configured 1.0 kg at the payload", HONEST,
+     {"tool_mass_kg": 1.0, "tool_com_m": PAYLOAD_COM_IN_FLANGE}, {}),
 ]
 
 
-def run_row(args, tmp, name, sim, controller):
+def run_row(args, tmp, name, sim, controller, gains):
     cfg = {"sim": sim}
     if controller:
         cfg["compensation"] = controller
+    if gains:
+        cfg["gains"] = gains
     cfg_path = os.path.join(tmp, "config.json")
     with open(cfg_path, "w") as f:
         json.dump(cfg, f)
@@ -106,15 +117,15 @@ def main():
     ap.add_argument("--rows", default="", help="only these rows (comma-separated names' prefixes)")
     ap.add_argument("--out", default="", help="also write the rows as JSON here")
     args = ap.parse_args()
-    rows = {"plant": [(n, s, {}) for n, s in PLANT_ROWS], "issue": [(n, s, {}) for n, s in ISSUE_ROWS],
+    rows = {"plant": [(n, s, {}, {}) for n, s in PLANT_ROWS], "issue": [(n, s, {}, {}) for n, s in ISSUE_ROWS],
             "ablation": ABLATION_ROWS}[args.table]
     if args.rows:
         wanted = [w.strip() for w in args.rows.split(",")]
         rows = [r for r in rows if any(r[0].startswith(w) for w in wanted)]
     results = []
     with tempfile.TemporaryDirectory() as tmp:
-        for name, sim, controller in rows:
-            results.append(run_row(args, tmp, name, sim, controller))
+        for name, sim, controller, gains in rows:
+            results.append(run_row(args, tmp, name, sim, controller, gains))
     print("| plant | exit | result | position error mean x/y/z (mm) | force error p95, phantom y (N) | peak force (N) | "
           "follow from (s) | stop |")
     print("|---|---|---|---|---|---|---|---|")

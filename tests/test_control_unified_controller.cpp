@@ -150,3 +150,55 @@ TEST(UnifiedController, ForceModulationReducesDragInducedLag) {
   EXPECT_LT(final_err[1], final_err[0]);
   EXPECT_LT(mean_force_sliding[1], mean_force_sliding[0]);
 }
+
+TEST(UnifiedController, ContactDragFeedForwardIsTheBoundedShareOfTheTangentialForce) {
+  const Eigen::Vector3d n(0, -1, 0);
+  // 10 N into the wall, 3 N of drag along x: all of it (under 0.4 x 10 N), or half of it.
+  EXPECT_NEAR((contact_drag_feedforward(Eigen::Vector3d(3, -10, 0), n, 1.0, 0.4) - Eigen::Vector3d(3, 0, 0)).norm(), 0.0,
+              1e-12);
+  EXPECT_NEAR(contact_drag_feedforward(Eigen::Vector3d(3, -10, 0), n, 0.5, 0.4).x(), 1.5, 1e-12);
+  // 10 N of drag at 10 N normal: bounded to 4 N along the drag.
+  const Eigen::Vector3d bounded = contact_drag_feedforward(Eigen::Vector3d(6, -10, 8), n, 1.0, 0.4);
+  EXPECT_NEAR(bounded.norm(), 4.0, 1e-12);
+  EXPECT_NEAR(bounded.x() / bounded.z(), 6.0 / 8.0, 1e-12);
+  EXPECT_NEAR(bounded.y(), 0.0, 1e-12);
+  // Pulling on the surface (no normal push): nothing.
+  EXPECT_EQ(contact_drag_feedforward(Eigen::Vector3d(3, 2, 0), n, 1.0, 0.4).norm(), 0.0);
+}
+
+TEST(UnifiedController, ContactDragFeedForwardRemovesTheDragFromTheLag) {
+  // The sliding contact of TracksMotionInFreeSpaceAndForceInContact: with the drag fed forward
+  // the probe lags by the law's own m K_v v / (m K_p) only, not by the drag over m K_p too.
+  double mean_lag[2];
+  for (int k = 0; k < 2; ++k) {
+    Plant plant;
+    plant.x = Eigen::Vector3d(0.02, -0.0075, 0);
+    ControllerGains gains;
+    gains.contact_drag_feedforward = k == 0 ? 0.0 : 1.0;
+    UnifiedController ctl(gains);
+    ctl.modulation().beta = 0.0;
+    TaskGoal goal;
+    goal.position = plant.x;
+    goal.force_N = 15.0;
+    const auto spec = contact_specification(Eigen::Vector3d(0, -1, 0));
+    const double dt = 1e-3;
+    double sum = 0.0;
+    int n = 0;
+    for (int i = 0; i < 4000; ++i) {
+      goal.position.x() = 0.02 + 0.01 * i * dt;
+      plant.step(ctl.compute(plant.state(), goal, spec, dt).task_force, dt);
+      if (i >= 2000) {
+        sum += goal.position.x() - plant.x.x();
+        ++n;
+      }
+    }
+    mean_lag[k] = sum / n;
+  }
+  const Plant plant;
+  const double delta = 15.0 / plant.k_wall, drag = plant.mu * 15.0 + plant.kappa * delta * delta;
+  const double law_lag = 40.0 * 0.01 / 400.0;  // K_v v / K_p (m)
+  std::printf("sliding at 10 mm/s: lag %.3f mm (the paper's law), %.3f mm (drag fed forward)\n", mean_lag[0] * 1e3,
+              mean_lag[1] * 1e3);
+  EXPECT_NEAR(mean_lag[0], law_lag + drag / (plant.mass * 400.0), 0.1 * mean_lag[0]);
+  EXPECT_NEAR(mean_lag[1], law_lag, 0.1 * law_lag);
+}

@@ -24,6 +24,16 @@ double ForceModulation::modulate(double nominal_N, double motion_error_m) const 
   return alpha * min_force_N + (1.0 - alpha) * nominal_N;
 }
 
+Eigen::Vector3d contact_drag_feedforward(const Eigen::Vector3d& f_s, const Eigen::Vector3d& n, double share,
+                                         double limit_ratio) {
+  const double normal = n.dot(f_s);
+  const Eigen::Vector3d tangential = f_s - normal * n;
+  const double limit = limit_ratio * std::max(0.0, normal);
+  const double size = tangential.norm();
+  const double scale = size > limit ? (size > 0.0 ? limit / size : 0.0) : 1.0;
+  return share * scale * tangential;
+}
+
 Eigen::Vector3d rotation_error(const Eigen::Matrix3d& R, const Eigen::Matrix3d& R_d) {
   const Eigen::AngleAxisd aa(R * R_d.transpose());
   return aa.angle() * aa.axis();
@@ -81,8 +91,15 @@ const ControlOutput& UnifiedController::compute(const TaskState& s, const TaskGo
     const Eigen::Vector3d ft = o.desired_force - gains_.kp_force * f_err - gains_.ki_force * force_integral_ -
                                gains_.kv_force * s.velocity.head<3>();
     f_force.head<3>() = omega_ft * ft;
+    const Eigen::Vector3d drag = contact_drag_feedforward(s.sensed_force, spec.normal, gains_.contact_drag_feedforward,
+                                                         gains_.contact_drag_limit_ratio);
+    contact_drag_ += std::min(1.0, gains_.contact_drag_bandwidth_per_s * dt) * (drag - contact_drag_);
+    o.contact_drag = contact_drag_;
+    f_force.head<3>() += o.contact_drag;
   } else {
     force_integral_.setZero();
+    contact_drag_.setZero();
+    o.contact_drag.setZero();
   }
   o.task_force = f_force + f_motion + s.mu + s.p;
   const Vector7d tau0 = -gains_.kp_posture * (s.q - g.posture) - gains_.kv_posture * s.dq;

@@ -7,6 +7,19 @@
 //   F   = F_f + F_m + mu_hat + p_hat
 //   Gamma = J^T F + N^T Gamma_0,   Gamma_0 = -K_pq (q - q_0) - K_vq dq   (posture holding)
 //
+// and one term beyond the paper (ControllerGains::contact_drag_feedforward, 0 = the paper's
+// law): in contact F also carries the sensed tangential contact force,
+//
+//   F_t = k_t LP_w clamp( (I - n n^T) F_s, |.| <= r_t max(0, n . F_s) ),
+//
+// so that the motion task does not yield to the tissue's drag (gel friction, ploughing, the
+// skin's tangential stretch): without it the probe trails its goal by |F_t| / (Lambda K_pm),
+// which an arm's joint stiction happened to hold and a friction-compensated arm no longer does
+// (docs/robot-model.md). The bound r_t (a friction cone on the measured normal force) keeps a
+// probe blocked by an obstacle from feeding its own push back into the command; the first-order
+// low pass LP_w (bandwidth w) keeps the term out of the fast dynamics (stick-slip of a joint
+// with much Coulomb friction against it made a 7 Hz force ripple on the tissue).
+//
 // with the task specification matrices from the contact direction n (rotation always in
 // motion space):  Omega_f = [n n^T 0; 0 0],  Omega_m = [I - n n^T 0; 0 I],  and pure motion
 // control (Omega_f = 0) in free space. e_m = [x_t - x_dt; delta phi], delta phi the rotation
@@ -56,6 +69,11 @@ struct ControllerGains {
   double kp_posture = 50.0;               // N m / rad
   double kv_posture = 8.0;                // N m s / rad
   double integral_limit_N_s = 5.0;        // anti-windup bound of int(F_s - F_d)
+  // Share k_t of the sensed tangential contact force the motion task cancels (0: the paper's
+  // law, 1: all of it), bounded to contact_drag_limit_ratio (r_t) x the sensed normal force.
+  double contact_drag_feedforward = 0.0;
+  double contact_drag_limit_ratio = 0.4;
+  double contact_drag_bandwidth_per_s = 5.0;  // w: low pass of the term (1/s)
 };
 
 struct ForceModulation {
@@ -97,8 +115,15 @@ struct ControlOutput {
   Vector6d task_force = Vector6d::Zero(); // F
   Vector6d motion_error = Vector6d::Zero();  // e_m
   Eigen::Vector3d desired_force = Eigen::Vector3d::Zero();  // F_d after modulation
+  Eigen::Vector3d contact_drag = Eigen::Vector3d::Zero();   // F_t, the fed-forward tangential force (N, base)
   double alpha = 0.0;                     // modulation blend
 };
+
+// F_t of the header: the share `share` of the tangential part of the sensed force F_s (off the
+// unit normal n), its magnitude at most `limit_ratio` x the normal part n . F_s (zero when the
+// probe pulls on the surface). Base frame, N.
+Eigen::Vector3d contact_drag_feedforward(const Eigen::Vector3d& sensed_force, const Eigen::Vector3d& n, double share,
+                                         double limit_ratio);
 
 // Rotation error vector delta phi of R relative to R_d (axis-angle of R R_d^T, rad).
 Eigen::Vector3d rotation_error(const Eigen::Matrix3d& R, const Eigen::Matrix3d& R_d);
@@ -117,6 +142,7 @@ class UnifiedController {
   ControllerGains gains_;
   ForceModulation modulation_;
   Eigen::Vector3d force_integral_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d contact_drag_ = Eigen::Vector3d::Zero();  // the low-passed F_t
   ControlOutput out_;
 };
 

@@ -28,6 +28,7 @@ control::ControllerGains ScanConfig::default_gains() {
   g.kp_force = 0.8;
   g.ki_force = 12.0;
   g.kv_force = 40.0;
+  g.contact_drag_feedforward = 0.8;  // the motion task holds against the tissue's drag (issue 22)
   return g;
 }
 
@@ -110,7 +111,11 @@ ScanConfig parse_scan_config(const json& doc, const std::string& path) {
              {"kp_motion_rotation", &g.kp_motion_rotation}, {"kv_motion_rotation", &g.kv_motion_rotation},
              {"kp_force", &g.kp_force, ConfigField::kNonNegative}, {"ki_force", &g.ki_force, ConfigField::kNonNegative},
              {"kv_force", &g.kv_force, ConfigField::kNonNegative}, {"kp_posture", &g.kp_posture, ConfigField::kNonNegative},
-             {"kv_posture", &g.kv_posture, ConfigField::kNonNegative}, {"integral_limit_N_s", &g.integral_limit_N_s}});
+             {"kv_posture", &g.kv_posture, ConfigField::kNonNegative}, {"integral_limit_N_s", &g.integral_limit_N_s},
+             {"contact_drag_feedforward", &g.contact_drag_feedforward, ConfigField::kNonNegative},
+             {"contact_drag_limit_ratio", &g.contact_drag_limit_ratio, ConfigField::kNonNegative},
+             {"contact_drag_bandwidth_per_s", &g.contact_drag_bandwidth_per_s, ConfigField::kNonNegative}});
+  if (g.contact_drag_feedforward > 1.0) r.fail("gains.contact_drag_feedforward must be at most 1");
   r.numbers(doc, "force_modulation",
             {{"beta_per_m", &c.modulation.beta, ConfigField::kNonNegative},
              {"min_force_N", &c.modulation.min_force_N, ConfigField::kNonNegative}});
@@ -200,7 +205,9 @@ json scan_config_json(const ScanConfig& c) {
        {{"kp_motion_translation", g.kp_motion_translation}, {"kv_motion_translation", g.kv_motion_translation},
         {"kp_motion_rotation", g.kp_motion_rotation}, {"kv_motion_rotation", g.kv_motion_rotation},
         {"kp_force", g.kp_force}, {"ki_force", g.ki_force}, {"kv_force", g.kv_force},
-        {"kp_posture", g.kp_posture}, {"kv_posture", g.kv_posture}, {"integral_limit_N_s", g.integral_limit_N_s}}},
+        {"kp_posture", g.kp_posture}, {"kv_posture", g.kv_posture}, {"integral_limit_N_s", g.integral_limit_N_s},
+        {"contact_drag_feedforward", g.contact_drag_feedforward}, {"contact_drag_limit_ratio", g.contact_drag_limit_ratio},
+        {"contact_drag_bandwidth_per_s", g.contact_drag_bandwidth_per_s}}},
       {"force_modulation", {{"beta_per_m", c.modulation.beta}, {"min_force_N", c.modulation.min_force_N}}},
       {"safety",
        {{"force_cap_N", s.force_cap_N}, {"force_stop_N", s.force_stop_N}, {"force_rate_N_per_s", s.force_rate_N_per_s},
