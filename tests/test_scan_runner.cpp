@@ -95,6 +95,32 @@ TEST(ScanConfig, DefaultsAreValidAndMistakesAreRefused) {
                InputError);
 }
 
+TEST(ScanConfig, TheArmDecidesTheFrictionDefaults) {
+  const auto configured = [](const nlohmann::json& doc, const std::string& robot) {
+    bench::ToolConfiguration c;
+    c.scan = scan::parse_scan_config(doc, "<test>");
+    c.bench = bench::read_bench_config(c.scan, "<test>");
+    bench::apply_robot_defaults(c, robot);
+    return c;
+  };
+  using robot::JointFrictionModel;
+  // The Panda: the honest bench (Gaz et al.'s identified friction in the plant), fed forward.
+  const bench::ToolConfiguration panda = configured(nlohmann::json::object(), "panda");
+  EXPECT_EQ(panda.bench.friction.model, JointFrictionModel::kGazSigmoid);
+  EXPECT_NEAR(panda.bench.friction.phi1[3], 1.2794, 1e-4);
+  EXPECT_EQ(panda.scan.compensation.friction.model, JointFrictionModel::kGazSigmoid);
+  EXPECT_DOUBLE_EQ(panda.bench.joint_friction[0], 0.15);
+  // Another arm: no feed-forward of the Panda's friction, the plant's Coulomb friction alone.
+  const bench::ToolConfiguration iiwa = configured(nlohmann::json::object(), "iiwa14");
+  EXPECT_EQ(iiwa.bench.friction.model, JointFrictionModel::kNone);
+  EXPECT_EQ(iiwa.scan.compensation.friction.model, JointFrictionModel::kNone);
+  // What the configuration says stays, on either arm.
+  const nlohmann::json doc = {{"sim", {{"friction_model", "none"}}}, {"compensation", {{"friction_model", "panda_identified"}}}};
+  const bench::ToolConfiguration given_panda = configured(doc, "panda"), given_iiwa = configured(doc, "iiwa14");
+  EXPECT_EQ(given_panda.bench.friction.model, JointFrictionModel::kNone);
+  EXPECT_EQ(given_iiwa.scan.compensation.friction.model, JointFrictionModel::kGazSigmoid);
+}
+
 TEST(InverseKinematics, ReachesAPoseInsideTheLimitsAndReportsAnUnreachableOne) {
   scan::ScanConfig c = bench::default_bench_scan_config();
   const auto model = scan::load_robot_model("", c);

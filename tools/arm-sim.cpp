@@ -79,7 +79,8 @@ int main(int argc, char** argv) {
     if (seed >= 0) bench_config.seed = static_cast<std::uint64_t>(seed);
     if (no_images) bench_config.images = false;
     const robot::UrdfText urdf = scan::read_robot_urdf(robot_file);
-    scan::load_robot_model(urdf, config);  // the same checks of the description as the controller's
+    const control::RobotModel model = scan::load_robot_model(urdf, config);  // the controller's checks
+    bench::apply_robot_defaults(tool_config, model.robot_name());
     sim::SimulatedArmOptions so = bench::simulated_arm_options(config, bench_config);
     if (tip_m > 0.0) {
       so.contact.face_length_m = tip_m;

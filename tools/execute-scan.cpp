@@ -106,6 +106,7 @@ int main(int argc, char** argv) {
     if (!summary_file.empty() && summary_file != "-") check_output_writable(summary_file, cmd.force());
     const robot::UrdfText urdf = scan::read_robot_urdf(robot_file);
     const control::RobotModel model = scan::load_robot_model(urdf, config);
+    bench::apply_robot_defaults(tool_config, model.robot_name());
     scan::ReferenceTrajectory reference;
     if (!path_file.empty()) {
       int saturated = 0;

@@ -98,6 +98,7 @@ int main(int argc, char** argv) {
     const auto rows = ribs::lateral_paths_from_path_json(path_doc, path_file);
     const robot::UrdfText urdf = scan::read_robot_urdf(robot_file);
     const control::RobotModel model = scan::load_robot_model(urdf, config);
+    bench::apply_robot_defaults(tool_config, model.robot_name());
 
     sim::SimulatedArmOptions so = bench::simulated_arm_options(config, bench_config);
     so.images = false;

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "core/errors.h"
+#include "core/log.h"
 #include "scan/config_reader.h"
 
 namespace robus::bench {
@@ -15,6 +16,7 @@ void read_friction_model(const nlohmann::json& doc, const scan::ConfigReader& r,
   r.joint_values(doc, "sim", "joint_friction", m.joint_friction);
   if (!doc.contains("sim")) return;
   const nlohmann::json& js = doc.at("sim");
+  m.friction_given = js.contains("friction_model");
   if (js.contains("friction_model") &&
       !robot::parse_joint_friction_model(js.at("friction_model").get<std::string>().c_str(), m.friction))
     r.fail("sim.friction_model must be none, panda_identified, sigmoid or stribeck (got '" +
@@ -127,6 +129,17 @@ ToolConfiguration read_tool_configuration(const std::string& config_file, const 
   if (!tip_link.empty()) c.scan.tip_link = tip_link;
   c.bench = read_bench_config(c.scan, config_file.empty() ? "<defaults>" : config_file);
   return c;
+}
+
+void apply_robot_defaults(ToolConfiguration& c, const std::string& robot_name) {
+  const bool panda = robot_name == "panda";
+  if (panda && !c.bench.friction_given) c.bench.friction = robot::JointFrictionParameters::panda_identified();
+  if (!panda && !c.scan.compensation_friction_given &&
+      c.scan.compensation.friction.model != robot::JointFrictionModel::kNone) {
+    c.scan.compensation.friction = robot::JointFrictionParameters{};
+    log::info("compensation.friction_model: none for the arm '", robot_name,
+              "' (the default, Gaz et al.'s identified friction, is the Panda's; configure this arm's friction to feed it forward)");
+  }
 }
 
 sim::SimulatedArmOptions simulated_arm_options(const scan::ScanConfig& config, const SimulatedBenchConfig& bench) {

@@ -38,7 +38,8 @@ struct SimulatedBenchConfig {
   // viscous_friction_Nms), each a number or a list of 7.
   double joint_damping = 0.4, payload_error_kg = 0.25, torque_noise_Nm = 0.02;
   robot::JointVector joint_friction = robot::JointVector::Constant(0.15);
-  robot::JointFrictionParameters friction;
+  robot::JointFrictionParameters friction;  // (apply_robot_defaults: the Panda's identified one)
+  bool friction_given = false;              // sim.friction_model was in the configuration
   int command_latency_cycles = 0;
   double ft_bias_drift_N_per_s = 0.0;
   // Fault injection for tests of the safety stops (negative: never).
@@ -79,6 +80,14 @@ struct ToolConfiguration {
   SimulatedBenchConfig bench;
 };
 ToolConfiguration read_tool_configuration(const std::string& config_file, const std::string& tip_link);
+
+// The defaults that depend on the arm, once its URDF is loaded (`robot_name`, its <robot name>),
+// for what the configuration left unsaid: on the Panda ("panda") the bench's plant gets Gaz et
+// al.'s identified joint friction (sim.friction_model panda_identified: the honest bench); on any
+// other arm the plant keeps sim.joint_friction alone and the controller's friction feed-forward
+// is none (compensation.friction_model: the Panda's identification fits no other arm), said in
+// a log line.
+void apply_robot_defaults(ToolConfiguration& config, const std::string& robot_name);
 
 sim::SimulatedArmOptions simulated_arm_options(const scan::ScanConfig& config, const SimulatedBenchConfig& bench);
 

@@ -161,6 +161,7 @@ ScanConfig parse_scan_config(const json& doc, const std::string& path) {
   c.replay.pod_window = static_cast<int>(window);
   c.runner = read_runner_options(doc, r);
   read_compensation(doc, r, c.compensation);
+  c.compensation_friction_given = doc.contains("compensation") && doc.at("compensation").contains("friction_model");
   if (doc.contains("tip_link")) c.tip_link = doc.at("tip_link").get<std::string>();
   if (doc.contains("record_rate_hz")) c.record_rate_hz = doc.at("record_rate_hz").get<double>();
 

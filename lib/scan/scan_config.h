@@ -119,6 +119,9 @@ struct ScanConfig {
   // "compensation": what the controller adds to the paper's law on a real arm (friction
   // feed-forward, the disturbance observer, a configured tool mass); docs/robot-model.md.
   control::DisturbanceCompensationOptions compensation = default_compensation();
+  // Whether the configuration named compensation.friction_model (else the default, the Panda's
+  // identified friction, which the bench drops for another arm: bench::apply_robot_defaults).
+  bool compensation_friction_given = false;
   SafetyLimits safety;
   ContactOptions contact;
   ReplayOptions replay;

@@ -95,6 +95,7 @@ class ScanLoop {
   double last_state_t_ = -1.0;
   bool joint_state_trusted_ = true;
   double peak_force_N_ = 0.0;
+  double peak_move_force_N_ = 0.0;  // ... in the move to the start (free space)
   std::size_t cycle_ = 0;
   double last_t_ = 0.0;
 };
@@ -146,6 +147,7 @@ std::optional<ScanStop> ScanLoop::cycle(const std::function<void(const ScanProgr
   const Vector3d t_s = data_.flange.linear() * ft.torque;
   if (phases_.phase() != ScanPhase::kBias) {
     peak_force_N_ = std::max(peak_force_N_, f_s.norm());
+    if (phases_.phase() == ScanPhase::kMoveToStart) peak_move_force_N_ = std::max(peak_move_force_N_, f_s.norm());
     if (auto stop = stop_on(check_sensed_force(f_s.norm(), t, lim_))) return stop;
   }
   // --- phase step, posture, contact specification ---------------------------------------------
@@ -335,6 +337,7 @@ void ScanLoop::finish(ScanResult& res) {
   res.follow_duration_s = phases_.follow_time();
   res.images = rec_.image_t.size();
   res.peak_force_N = peak_force_N_;
+  res.peak_move_force_N = peak_move_force_N_;
   std::copy(phases_.phase_start_s(), phases_.phase_start_s() + 8, res.phase_start_s);
   stats_.finish(res.position_error_m, res.orientation_error_deg, res.force_error_N, res.force_error_nominal_N);
 }
@@ -460,6 +463,7 @@ nlohmann::json scan_summary_json(const ScanResult& r, const ReferenceTrajectory&
           {"motion_samples", r.position_error_m.samples},
           {"force_samples", r.force_error_N.samples},
           {"peak_force_N", r.peak_force_N},
+          {"peak_move_force_N", r.peak_move_force_N},
           {"retracted_after_stop_m", r.retracted_m},
           {"force_cap_N", c.safety.force_cap_N},
           {"duration_s", r.duration_s},

@@ -70,6 +70,9 @@ struct ScanResult {
   double follow_duration_s = 0.0;
   std::size_t cycles = 0;
   double peak_force_N = 0.0;    // largest sensed force magnitude after the bias was taken
+  // ... in the move to the start (the free-space transit, joint-space or Cartesian): a press
+  // there is the arm's links or probe meeting the patient off the planned path.
+  double peak_move_force_N = 0.0;
   double wall_s = 0.0;
   AxisStatistics position_error_m, orientation_error_deg, force_error_N, force_error_nominal_N;
   double phase_start_s[8] = {};

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "core/errors.h"
+#include "core/log.h"
 #include "scan/brake.h"
 #include "scan/preflight.h"
 #include "scan/reference_trajectory.h"
@@ -70,6 +71,8 @@ StiffnessMeasurement measure_stiffness(const control::RobotModel& model, arm::Ar
   ScanRunner runner(model, c, ref, pre);
   const ScanResult r = runner.run(arm);
   m.duration_s = r.duration_s;
+  log::debug("touch: peak force ", r.peak_move_force_N, " N in the move to the touch (free space), ", r.peak_force_N,
+               " N in all");
   if (!r.completed) {
     bool no_contact = false, force = false;
     for (const auto& e : r.events) {
