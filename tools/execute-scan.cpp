@@ -96,6 +96,10 @@ int main(int argc, char** argv) {
     if (record_rate > 0.0) config.record_rate_hz = record_rate;
     if (no_images) bench_config.images = false;
     if (seed >= 0) bench_config.seed = static_cast<std::uint64_t>(seed);
+    // The arm decides some defaults (friction), so the effective configuration is the one after them.
+    const robot::UrdfText urdf = scan::read_robot_urdf(robot_file);
+    const control::RobotModel model = scan::load_robot_model(urdf, config);
+    bench::apply_robot_defaults(tool_config, model.robot_name());
     if (print_config) {
       io::write_json_output("-", bench::effective_config_json(config, bench_config), "scan-config", false);
       return;
@@ -104,9 +108,6 @@ int main(int argc, char** argv) {
     if (file_extension(cmd.output()) != "h5") throw UsageError("-o must name a .h5 session file");
     check_output_writable(cmd.output(), cmd.force());
     if (!summary_file.empty() && summary_file != "-") check_output_writable(summary_file, cmd.force());
-    const robot::UrdfText urdf = scan::read_robot_urdf(robot_file);
-    const control::RobotModel model = scan::load_robot_model(urdf, config);
-    bench::apply_robot_defaults(tool_config, model.robot_name());
     scan::ReferenceTrajectory reference;
     if (!path_file.empty()) {
       int saturated = 0;

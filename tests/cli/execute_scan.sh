@@ -140,7 +140,9 @@ expect_exit 2 "$O" "typo.json" -- "$E" "$PATH_JSON" -o "$O" --config "$WORK/typo
 expect_exit 2 "$O" "force_stop_N" -- "$E" "$PATH_JSON" -o "$O" --config "$WORK/caps.json"
 # The effective configuration prints as JSON that is itself a valid configuration.
 "$E" --print-config --beta 0 > "$WORK/eff.json" && pass || fail "--print-config"
-/usr/bin/python3 -c "import json; c=json.load(open('$WORK/eff.json')); assert c['force_modulation']['beta_per_m']==0 and c['safety']['force_cap_N']==20" \
+/usr/bin/python3 -c "import json; c=json.load(open('$WORK/eff.json')); assert c['force_modulation']['beta_per_m']==0 and c['safety']['force_cap_N']==20
+# The Panda's defaults (the arm decides them): its identified friction in the plant and fed forward.
+assert c['sim']['friction_model']=='sigmoid' and c['compensation']['friction_model']=='sigmoid', (c['sim'], c['compensation'])" \
   && pass || fail "printed config"
 "$E" "$PATH_JSON" -o "$WORK/eff.h5" --config "$WORK/eff.json" --no-images -q && pass || fail "printed config runs"
 # A description whose tree has two leaves (a camera bracket on link 4 besides the flange): the

@@ -18,11 +18,13 @@ expect_exit 2 "$O" "name the flange link (tip_link in the scan configuration, or
 expect_exit 2 "$O" "sim.initial_q_rad: joint 4 ('iiwa_joint_4')" -- \
   "$E" "$EX/paths/transverse-excerpt.json" -o "$O" --robot "$IIWA" --tip-link iiwa_link_ee --no-images
 # The configuration holds the flange, the tool, the bed placement, gains and start posture.
-"$E" --print-config --config "$CONFIG" > "$WORK/eff.json" && pass || fail "--print-config of the iiwa configuration"
+"$E" --print-config --config "$CONFIG" --robot "$IIWA" > "$WORK/eff.json" && pass || fail "--print-config of the iiwa configuration"
 /usr/bin/python3 -c "
 import json; c = json.load(open('$WORK/eff.json'))
 assert c['tip_link'] == 'iiwa_link_ee' and c['sim']['initial_q_rad'][3] == -1.5, c
-assert c['phantom_in_base']['translation_m'] == [0.64, 0.0, 0.1], c['phantom_in_base']" \
+assert c['phantom_in_base']['translation_m'] == [0.64, 0.0, 0.1], c['phantom_in_base']
+# Not the Panda: no identified friction fed forward (it is the Panda's), none added to the plant.
+assert c['compensation']['friction_model'] == 'none' and c['sim']['friction_model'] == 'none', c['compensation']" \
   && pass || fail "effective iiwa configuration"
 
 # The transverse stretch and the sagittal lesion excerpt (five legs, 84 s), no images.
