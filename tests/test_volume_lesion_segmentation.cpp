@@ -42,8 +42,8 @@ TEST(VolumeLesionSegmentation, TwentyMillimetreSphereInSpeckle) {
   o.seed_mm = c + Eigen::Vector3d(2, -1, 1);  // a seed off the centre still works
   const auto s = segment_lesion(v, o);
   const double truth = 4.0 / 3.0 * M_PI * 1.0;  // cm3
-  std::printf("sphere r=10 mm: mask %.3f cm3 (truth %.3f), bbox %.3f cm3, d_eq %.2f mm\n", s.mask_volume_cm3, truth,
-              s.bbox_volume_cm3, s.equivalent_diameter_mm);
+  std::printf("sphere r=10 mm: mask %.3f cm3 (truth %.3f), bbox %.3f cm3, d_eq %.2f mm, %d of %d rays on a crest\n",
+              s.mask_volume_cm3, truth, s.bbox_volume_cm3, s.equivalent_diameter_mm, s.boundary.rays_border_echo, s.boundary.rays);
   EXPECT_NEAR(s.mask_volume_cm3, truth, 0.10 * truth);
   EXPECT_NEAR(s.equivalent_diameter_mm, 20.0, 1.0);
   EXPECT_NEAR(s.bbox_volume_cm3, 8.0, 1.2);  // the 2 cm cube around the sphere
@@ -140,7 +140,8 @@ TEST(VolumeLesionSegmentation, ThinDarkCutInsideTheLesionIsBridged) {
   o.seed_mm = c;
   const auto s = segment_lesion(v, o);
   const double truth = 4.0 / 3.0 * M_PI * 1.0;
-  std::printf("sphere with a dark cut: mask %.3f cm3 (truth %.3f), grown %.3f cm3\n", s.mask_volume_cm3, truth, s.grown_volume_cm3);
+  std::printf("sphere with a dark cut: mask %.3f cm3 (truth %.3f), grown %.3f cm3, %d of %d rays on a crest\n", s.mask_volume_cm3,
+              truth, s.grown_volume_cm3, s.boundary.rays_border_echo, s.boundary.rays);
   EXPECT_NEAR(s.mask_volume_cm3, truth, 0.10 * truth);
 }
 
@@ -190,4 +191,24 @@ TEST(VolumeLesionSegmentation, BorderEchoCrestIsTheBoundary) {
   EXPECT_GT(s.grown_volume_cm3, 1.15 * truth);  // what the grown region alone would report
   o.boundary = LesionSegmentationOptions::Boundary::kGrown;
   EXPECT_NEAR(segment_lesion(v, o).mask_volume_cm3, s.grown_volume_cm3, 1e-9);
+}
+
+// The echo rides on the blurred step, whose slope pulls its crest about 0.2 mm into the bright
+// interior (on this profile: 22 grey levels of contrast, echo +30, sigma 0.6 mm): the crest as
+// found under-measures by about 5 %; moved back by the pull, the edge is on the interface.
+TEST(VolumeLesionSegmentation, BorderEchoCrestPulledByTheStepIsMovedBack) {
+  Eigen::Vector3d c;
+  const auto v = border_echo_sphere(23, &c);
+  LesionSegmentationOptions o;
+  o.seed_mm = c + Eigen::Vector3d(-1.0, 1.5, 1.0);
+  const double truth = 4.0 / 3.0 * M_PI * 1.0;
+  const auto corrected = segment_lesion(v, o);
+  o.radial.correct_crest_pull_bright = false;
+  const auto as_found = segment_lesion(v, o);
+  std::printf("border-echo sphere: crest as found %.3f cm3 (%+.1f %%), moved back by the pull %.3f cm3 (%+.1f %%), truth %.3f\n",
+              as_found.mask_volume_cm3, 100 * (as_found.mask_volume_cm3 / truth - 1), corrected.mask_volume_cm3,
+              100 * (corrected.mask_volume_cm3 / truth - 1), truth);
+  EXPECT_LT(as_found.mask_volume_cm3, 0.97 * truth);
+  EXPECT_NEAR(corrected.mask_volume_cm3, truth, 0.03 * truth);
+  EXPECT_NEAR(corrected.equivalent_diameter_mm, 20.0, 0.2);
 }

@@ -126,10 +126,12 @@ struct EdgeSearch {
   // A dark lesion (the profile inverted): its border echo -- a cyst's wall -- is brighter than
   // the surroundings, so it lies beyond the fall, a trough below the surroundings' level.
   bool dark = false;
+  bool calibrate_half_level = false;  // see calibrate_half_level
 };
 
 struct Edges {
-  std::vector<double> radius;  // NaN: no edge
+  std::vector<double> radius;      // NaN: no edge
+  std::vector<std::uint8_t> echo;  // 1: the edge is a border echo's crest (else the half-level)
   int border_echo = 0, none = 0;
 };
 
@@ -140,41 +142,88 @@ double refined_extremum(const double* p, int k, double sign) {
   return k + (den < 0 ? std::clamp(0.5 * sign * (p[k - 1] - p[k + 1]) / den, -0.5, 0.5) : 0.0);
 }
 
+// How far the crest of a border echo lies from the interface that causes it. The echo rides on
+// the blurred step between interior and surroundings, whose slope pulls its crest toward the
+// step's higher side (a bright lesion's interior, a dark lesion's surroundings) -- a pulse g of
+// height A and width sigma plus a slope s peaks where A g'(u) = -s, u = s sigma^2 / A. With the
+// step blurred by the same PSF, s = contrast / (sigma sqrt(2 pi)), so the pull is
+// contrast sigma / (A sqrt(2 pi)), sigma from the crest's curvature (A / sigma^2 = -p''). `p`,
+// the profile with the lesion on the bright side; `k`, the extremum's sample; `sign` +1 a crest
+// (bright lesion), -1 a trough (dark lesion's wall); `mid`, the step's level halfway; the result
+// in samples, >= 0, toward the lesion's centre for a bright lesion, away from it for a dark one.
+double crest_pull_samples(const double* p, int k, double sign, double mid, double contrast, double step_mm) {
+  // The echo's width from a Gaussian through its crest and the samples 2 either side, heights
+  // above the step's midpoint (the step's slope cancels between the two sides).
+  const double y0 = sign * (p[k] - mid), ym = sign * (p[k - 2] - mid), yp = sign * (p[k + 2] - mid);
+  if (!(y0 > 0 && ym > 0 && yp > 0)) return 0.0;
+  const double log_curvature = std::log(ym) - 2 * std::log(y0) + std::log(yp);
+  if (!(log_curvature < 0)) return 0.0;
+  const double sigma_mm = 2 * step_mm / std::sqrt(-log_curvature);
+  return contrast * sigma_mm / (y0 * std::sqrt(2.0 * M_PI)) / step_mm;
+}
+
 // A bright lesion's border echo: the highest local maximum within k_crest samples inside the
-// fall at `edge`, at least `margin` above the interior level. NaN: none.
-double echo_inside(const double* p, int edge, int k_crest, double inside, double margin) {
+// fall at `edge`, at least `margin` above the interior level, moved out by its pull (above) when
+// `pull`, at most to the fall. NaN: none.
+double echo_inside(const double* p, int edge, int k_crest, double inside, double around, double margin, bool pull,
+                   double step_mm) {
   const int lo = std::max(1, edge - k_crest);
   int crest = -1;
   for (int k = lo + 1; k < edge; ++k)
     if (std::isfinite(p[k]) && (crest < 0 || p[k] > p[crest])) crest = k;
   if (crest > lo && std::isfinite(p[crest - 1]) && std::isfinite(p[crest + 1]) && p[crest] >= p[crest - 1] &&
-      p[crest] >= p[crest + 1] && p[crest] - inside >= margin)
-    return refined_extremum(p, crest, 1.0);
+      p[crest] >= p[crest + 1] && p[crest] - inside >= margin) {
+    const double shift = pull && crest >= 2 ? crest_pull_samples(p, crest, 1.0, 0.5 * (inside + around), inside - around, step_mm) : 0.0;
+    return std::min(refined_extremum(p, crest, 1.0) + shift, static_cast<double>(edge));
+  }
   return kNaN;
 }
 
 // A dark lesion's wall (the profile inverted: a trough): the lowest local minimum within
 // k_crest samples beyond the fall at `edge`, at least `margin` below the surroundings' level
-// `around`. NaN: none.
-double wall_beyond(const double* p, int m, int edge, int k_crest, double around, double margin) {
+// `around`, moved in by its pull (above) when `pull`, at most to the fall. NaN: none.
+double wall_beyond(const double* p, int m, int edge, int k_crest, double inside, double around, double margin,
+                   bool pull, double step_mm) {
   const int hi = std::min(m - 2, edge + k_crest);
   int trough = -1;
   for (int k = edge; k <= hi; ++k)
     if (std::isfinite(p[k]) && (trough < 0 || p[k] < p[trough])) trough = k;
   if (trough >= edge && trough < hi && std::isfinite(p[trough - 1]) && std::isfinite(p[trough + 1]) &&
-      p[trough] <= p[trough - 1] && p[trough] <= p[trough + 1] && around - p[trough] >= margin)
-    return refined_extremum(p, trough, -1.0);
+      p[trough] <= p[trough - 1] && p[trough] <= p[trough + 1] && around - p[trough] >= margin) {
+    const double shift = pull && trough + 2 < m ? crest_pull_samples(p, trough, -1.0, 0.5 * (inside + around), inside - around, step_mm) : 0.0;
+    return std::max(refined_extremum(p, trough, -1.0) - shift, static_cast<double>(edge));
+  }
   return kNaN;
+}
+
+// The half-level crossing lies off the interface by the same distance on every ray of a lesion
+// (the blur and the levels are the same; outside a bright lesion, inside a dark one: log
+// compression and the border echo's own fall). The rays on a border echo measure that distance
+// (their crossing minus their crest); the rays without one get their crossing minus its median.
+// `half_level`: each ray's crossing (NaN: no edge); `edges`: radii and echo flags, updated.
+// Only when at least `min_share` of the rays with an edge are on a border echo: a few crests are
+// as likely bright speckle on a plain edge, whose half-level is right.
+void calibrate_half_level(const std::vector<double>& half_level, double min_share, Edges* edges) {
+  std::vector<double> offset;
+  for (std::size_t i = 0; i < half_level.size(); ++i)
+    if (edges->echo[i]) offset.push_back(half_level[i] - edges->radius[i]);
+  const double with_edge = static_cast<double>(half_level.size()) - edges->none;
+  if (offset.empty() || offset.size() < min_share * with_edge) return;
+  const double bias = median_of(offset);
+  for (std::size_t i = 0; i < half_level.size(); ++i)
+    if (!edges->echo[i] && std::isfinite(half_level[i])) edges->radius[i] = half_level[i] - bias;
 }
 
 Edges find_edges(const Fan& f, const EdgeSearch& e, const RadialBoundaryOptions& o) {
   const int n = static_cast<int>(e.outside.size()), m = f.samples;
   const int k_start = std::max(1, static_cast<int>(std::ceil(e.start_mm / o.step_mm)));
   const int k_below = std::max(1, static_cast<int>(std::lround(o.below_mm / o.step_mm)));
-  const int k_crest = std::max(1, static_cast<int>(std::lround(o.crest_search_mm / o.step_mm)));
+  const int k_crest = std::max(1, static_cast<int>(std::lround((e.dark ? o.crest_search_mm : o.echo_search_mm) / o.step_mm)));
   const int k_step = std::max(1, static_cast<int>(std::lround(o.step_scale_mm / o.step_mm)));
   Edges r;
   r.radius.assign(static_cast<std::size_t>(n), kNaN);
+  r.echo.assign(static_cast<std::size_t>(n), 0);
+  std::vector<double> half_level(static_cast<std::size_t>(n), kNaN);
   for (int i = 0; i < n; ++i) {
     const double* p = f.ray(i);
     const double around = e.outside[static_cast<std::size_t>(i)];
@@ -201,28 +250,38 @@ Edges find_edges(const Fan& f, const EdgeSearch& e, const RadialBoundaryOptions&
     double t_edge = edge * o.step_mm;
     if (std::isfinite(p[edge - 1]) && p[edge - 1] > p[edge])
       t_edge = (edge - 1 + std::clamp((p[edge - 1] - half) / (p[edge - 1] - p[edge]), 0.0, 1.0)) * o.step_mm;
-    const double crest = e.dark ? wall_beyond(p, m, edge, k_crest, around, o.border_echo_fraction * (e.inside - around))
-                                : echo_inside(p, edge, k_crest, e.inside, o.border_echo_fraction * (e.inside - around));
+    const double margin = o.border_echo_fraction * (e.inside - around);
+    const double crest = e.dark ? wall_beyond(p, m, edge, k_crest, e.inside, around, margin, o.correct_crest_pull_dark, o.step_mm)
+                                : echo_inside(p, edge, k_crest, e.inside, around, margin, o.correct_crest_pull_bright, o.step_mm);
     if (std::isfinite(crest)) {
       r.radius[static_cast<std::size_t>(i)] = crest * o.step_mm;
+      r.echo[static_cast<std::size_t>(i)] = 1;
       ++r.border_echo;
     } else {
       r.radius[static_cast<std::size_t>(i)] = t_edge;
     }
+    half_level[static_cast<std::size_t>(i)] = t_edge;
   }
+  if (e.calibrate_half_level) calibrate_half_level(half_level, o.calibrate_min_echo_share, &r);
   return r;
 }
 
 // Median over each pooling cone (rays without an edge take their neighbours'; a cone without
-// any, the nearest ray's). Empty when more than half the rays have no edge.
-std::vector<double> regularise(const Geometry& g, const Edges& e) {
+// any, the nearest ray's). With `echo_first`, a cone holding border echoes takes the median of
+// those only: the half-level is biased (outside a bright lesion, inside a dark one), the echo
+// marks the interface. Empty when more than half the rays have no edge.
+std::vector<double> regularise(const Geometry& g, const Edges& e, bool echo_first) {
   const int n = g.rays();
   if (2 * e.none > n) return {};
-  std::vector<double> r(static_cast<std::size_t>(n)), nb;
+  std::vector<double> r(static_cast<std::size_t>(n)), nb, on_echo;
   for (int i = 0; i < n; ++i) {
     nb.clear();
-    for (int j : g.pool[static_cast<std::size_t>(i)]) nb.push_back(e.radius[static_cast<std::size_t>(j)]);
-    r[static_cast<std::size_t>(i)] = median_of(nb);
+    on_echo.clear();
+    for (int j : g.pool[static_cast<std::size_t>(i)]) {
+      nb.push_back(e.radius[static_cast<std::size_t>(j)]);
+      if (e.echo[static_cast<std::size_t>(j)]) on_echo.push_back(e.radius[static_cast<std::size_t>(j)]);
+    }
+    r[static_cast<std::size_t>(i)] = median_of(echo_first && !on_echo.empty() ? on_echo : nb);
   }
   for (int i = 0; i < n; ++i) {
     if (std::isfinite(r[static_cast<std::size_t>(i)])) continue;
@@ -321,7 +380,7 @@ RadialBoundary refine_boundary_radially(const io::ImageFile& v, bool bright, con
       for (int k = 0; k < 8; ++k)
         reach = std::max(reach, (g.point(k & 1 ? box[1] : box[0], k & 2 ? box[3] : box[2], k & 4 ? box[5] : box[4]) - seed).norm());
       const Fan f = cast_rays(g, sampler, seed, reach, o.step_mm);
-      const std::vector<double> radius = regularise(g, find_edges(f, e, o));
+      const std::vector<double> radius = regularise(g, find_edges(f, e, o), bright ? o.border_echo_first_bright : o.border_echo_first_dark);
       if (!radius.empty()) {
         std::vector<std::uint8_t> scout = rasterise(g, seed, radius);
         Eigen::Vector3d sc;
@@ -368,8 +427,9 @@ RadialBoundary refine_boundary_radially(const io::ImageFile& v, bool bright, con
     }
     e.start_mm = o.min_radius_fraction * R;
     e.strongest_within_mm = R + 6.0;
+    e.calibrate_half_level = bright ? o.calibrate_half_level_bright : o.calibrate_half_level_dark;
     const Edges edges = find_edges(f, e, o);
-    const std::vector<double> radius = regularise(g, edges);
+    const std::vector<double> radius = regularise(g, edges, bright ? o.border_echo_first_bright : o.border_echo_first_dark);
     if (radius.empty()) break;
     std::vector<std::uint8_t> refined = rasterise(g, c, radius);
     Eigen::Vector3d nc;

@@ -57,9 +57,27 @@ struct RadialBoundaryOptions {
   double min_radius_fraction = 0.4;   // edges are searched beyond this share of R
   double below_mm = 2.0;              // the profile stays below the half-level this long past the edge
   double step_scale_mm = 2.0;         // candidate edges compared by the mean drop over this either side
-  double crest_search_mm = 3.0;       // border-echo crest searched this far inside the crossing
+  double crest_search_mm = 3.0;       // a dark lesion's wall searched this far beyond the crossing
+  // A bright lesion's border echo searched this far inside the crossing. The fall from a real
+  // echo's crest to the half-level is 0.75-1.75 mm on the demo's volumes; a "crest" farther
+  // inside is a bright speckle patch of the interior (docs/volume.md).
+  double echo_search_mm = 2.0;
   double border_echo_fraction = 0.15; // crest above the interior, as a share of the contrast
   double min_contrast_fraction = 0.25;  // a ray whose surroundings leave less contrast has no edge
+  // A border echo rides on the blurred step between interior and surroundings, whose slope pulls
+  // its crest toward the step's higher side by contrast * sigma / (height * sqrt(2 pi)) (sigma,
+  // the echo's width from its curvature; height above the step's midpoint): back to the interface.
+  bool correct_crest_pull_bright = true;  // an echogenic lesion's crest (pulled inward)
+  bool correct_crest_pull_dark = false;   // a dark lesion's wall (pulled outward)
+  // A ray's radius is the median over its pooling cone; of the rays there on a border echo
+  // only, when there are any (the half-level is the fallback of a cone without one).
+  bool border_echo_first_bright = true;
+  bool border_echo_first_dark = false;
+  // A ray without a border echo: its half-level crossing less the median distance from crossing
+  // to crest on the rays with one (the half-level's bias in this volume).
+  bool calibrate_half_level_bright = true;
+  bool calibrate_half_level_dark = false;
+  double calibrate_min_echo_share = 0.5;  // of the rays with an edge, on a border echo
   int passes = 2;                     // after the scout: from its centre, then from the refined one
   double seed_radius_mm = 3.0;        // the scout's interior level: voxels this close to the seed
 };
