@@ -67,10 +67,11 @@ inline Eigen::Matrix4d image_to_reference_mm(const sim::BModeSimulator& sim, con
 // A transverse sweep over the lesion: frames every `step_m` along z over +-half_length_m,
 // compounded (linear, `compounding`, the fan as mask, 0.5 mm) into the box of +-box_half_mm
 // around the lesion's centre, each frame's acoustic shadows left out (as compound --mask auto);
-// the demo's compounding without hole filling.
+// the demo's compounding without hole filling. `coverage`, when given: which voxels hold
+// ultrasound (compound --coverage), on the volume's grid.
 inline io::ImageFile sweep_volume(const sim::Phantom& ph, const LesionPlacement& at, const Eigen::Vector3d& centre_m,
                                   volume::Compounding compounding, double half_length_m, double step_m,
-                                  double box_half_mm, std::uint64_t seed) {
+                                  double box_half_mm, std::uint64_t seed, io::ImageFile* coverage = nullptr) {
   sim::BModeSimulator sim(ph, sim::ProbeGeometry{}, seed);
   const int n = static_cast<int>(std::lround(2.0 * half_length_m / step_m)) + 1;
   std::vector<cv::Mat> images(static_cast<std::size_t>(n));
@@ -105,6 +106,10 @@ inline io::ImageFile sweep_volume(const sim::Phantom& ph, const LesionPlacement&
   out.size = v.size;
   out.spacing = v.spacing;
   out.origin = v.origin;
+  if (coverage) {
+    *coverage = out;
+    coverage->voxels = volume::coverage_mask(v);
+  }
   out.voxels = std::move(v.voxels);
   return out;
 }

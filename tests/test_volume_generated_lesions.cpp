@@ -8,6 +8,7 @@
 #include <string>
 
 #include "lesion_sweep.h"
+#include "core/errors.h"
 #include "volume/lesion_segmentation.h"
 
 using namespace robus;
@@ -23,13 +24,17 @@ struct Measured {
   double volume_error = 0, diameter_mm = 0;
 };
 
-Measured measure(const Case& c, volume::Compounding compounding, const Eigen::Vector3d& seed_offset_mm) {
+// `with_coverage`: segment-lesion is given the sweep's coverage mask (compound --coverage).
+Measured measure(const Case& c, volume::Compounding compounding, const Eigen::Vector3d& seed_offset_mm,
+                 bool with_coverage = false) {
   const test::LesionPlacement at;
   Eigen::Vector3d centre;
   const sim::Phantom ph = test::phantom_with_lesion(c.kind, c.diameter_m, at, &centre);
   const double R_mm = 500.0 * c.diameter_m;
-  const auto v = test::sweep_volume(ph, at, centre, compounding, c.diameter_m / 2 + 0.008, 0.0005, R_mm + 9.0, 7);
+  io::ImageFile coverage;
+  const auto v = test::sweep_volume(ph, at, centre, compounding, c.diameter_m / 2 + 0.008, 0.0005, R_mm + 9.0, 7, &coverage);
   volume::LesionSegmentationOptions o;
+  if (with_coverage) o.coverage = &coverage;
   o.seed_mm = 1000.0 * centre + seed_offset_mm;
   o.roi_half_size_mm = R_mm + 8.0;
   const auto s = volume::segment_lesion(v, o);
@@ -37,8 +42,8 @@ Measured measure(const Case& c, volume::Compounding compounding, const Eigen::Ve
   Measured m;
   m.volume_error = s.mask_volume_cm3 / truth - 1.0;
   m.diameter_mm = s.equivalent_diameter_mm;
-  std::printf("%-10s %2.0f mm %-4s: %.3f cm3 (truth %.3f, %+.1f %%), d_eq %.2f mm, border-echo rays %d/%d\n", c.kind,
-              1000 * c.diameter_m, compounding == volume::Compounding::kMaximum ? "MAX" : "MEAN", s.mask_volume_cm3,
+  std::printf("%-10s %2.0f mm %-4s%s: %.3f cm3 (truth %.3f, %+.1f %%), d_eq %.2f mm, border-echo rays %d/%d\n", c.kind,
+              1000 * c.diameter_m, compounding == volume::Compounding::kMaximum ? "MAX" : "MEAN", with_coverage ? " + coverage" : "", s.mask_volume_cm3,
               truth, 100 * m.volume_error, s.equivalent_diameter_mm, s.boundary.rays_border_echo, s.boundary.rays);
   return m;
 }
@@ -53,10 +58,9 @@ TEST(VolumeGeneratedLesions, EveryKindAndSizeInMaxAndMean) {
   int n = 0;
   for (const auto compounding : {volume::Compounding::kMaximum, volume::Compounding::kMean})
     for (const Case& c : cases) {
-      // MEAN leaves the 12 mm cyst's fluid at grey 0 from the seed to the rib shadows' gap, which
-      // volumes read as "no ultrasound": segment-lesion refuses the seed (not yet handled).
-      if (compounding == volume::Compounding::kMean && std::string(c.kind) == "cyst" && c.diameter_m == 0.012) continue;
-      const Measured m = measure(c, compounding, Eigen::Vector3d(1.5, -1.0, 1.0) * (c.diameter_m / 0.015));
+      // With the coverage mask, as compound --coverage writes it: MEAN leaves the 12 mm cyst's
+      // fluid at grey 0, which the volume alone reads as "no ultrasound" (see below).
+      const Measured m = measure(c, compounding, Eigen::Vector3d(1.5, -1.0, 1.0) * (c.diameter_m / 0.015), true);
       sum += std::abs(m.volume_error);
       worst = std::max(worst, std::abs(m.volume_error));
       ++n;
@@ -64,4 +68,22 @@ TEST(VolumeGeneratedLesions, EveryKindAndSizeInMaxAndMean) {
       EXPECT_NEAR(m.diameter_mm, 1000 * c.diameter_m, 0.05 * 1000 * c.diameter_m) << c.kind;
     }
   std::printf("generated lesions: %d cases, mean |volume error| %.1f %%, worst %.1f %%\n", n, 100 * sum / n, 100 * worst);
+}
+
+// MEAN compounds a cyst's fluid to grey 0, which the volume alone reads as "no ultrasound": the
+// 12 mm cyst's fluid joins the rib shadows' gap and the seed is refused. With the coverage mask
+// (compound --coverage) the fluid is imaged and the cyst is measured; the other cases are the
+// same with it (MAX and the larger cysts keep their fluid above 0).
+TEST(VolumeGeneratedLesions, CystFluidAtGreyZeroIsImagedWithTheCoverageMask) {
+  const Case cyst{"cyst", 0.012};
+  const Eigen::Vector3d offset = Eigen::Vector3d(1.5, -1.0, 1.0) * (cyst.diameter_m / 0.015);
+  EXPECT_THROW(measure(cyst, volume::Compounding::kMean, offset), UsageError);
+  const Measured m = measure(cyst, volume::Compounding::kMean, offset, true);
+  EXPECT_LT(std::abs(m.volume_error), 0.15);
+  EXPECT_NEAR(m.diameter_mm, 12.0, 0.6);
+  for (const Case& c : {Case{"cyst", 0.015}, Case{"hypoechoic", 0.012}}) {
+    const Eigen::Vector3d off = Eigen::Vector3d(1.5, -1.0, 1.0) * (c.diameter_m / 0.015);
+    EXPECT_NEAR(measure(c, volume::Compounding::kMean, off, true).volume_error,
+                measure(c, volume::Compounding::kMean, off).volume_error, 0.03) << c.kind;
+  }
 }

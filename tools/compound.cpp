@@ -49,11 +49,20 @@ int main(int argc, char** argv) {
   cmd.cli().add_option("--shadow-margin", req.shadow.margin_mm, "Widening of each shadow across the beams (mm; the penumbra)")
       ->capture_default_str()->check(CLI::Range(0.0, 20.0));
   cmd.cli().add_option("--report", report, "Write a JSON report (- for stdout)");
+  std::string coverage;
+  cmd.cli().add_option("--coverage", coverage,
+                       "Write the coverage mask (.mha or .nrrd, same grid: 1 = the voxel holds ultrasound, even at grey 0; "
+                       "0 = no pixel reached it); for segment-lesion --coverage (2 more bytes per voxel while compounding)");
 
   return cmd.main(argc, argv, [&] {
     robus::io::image_output_format(cmd.output());  // refuse a wrong extension before the work
     robus::check_output_writable(cmd.output(), cmd.force());
     if (!report.empty()) robus::check_output_writable(report, cmd.force());
+    if (!coverage.empty()) {
+      robus::io::image_output_format(coverage);
+      robus::check_output_writable(coverage, cmd.force());
+      req.keep_accumulation = true;
+    }
     if (spacing != 0) req.spacing_mm = spacing;
     if (!interpolation.empty())
       req.interpolation = interpolation == "linear" ? robus::volume::Interpolation::kLinear : robus::volume::Interpolation::kNearest;
@@ -98,6 +107,15 @@ int main(int argc, char** argv) {
       bar->set(done);
     });
     if (bar) bar->finish();
+    if (!coverage.empty()) {
+      robus::volume::Volume imaged;  // the volume's grid, the mask as its voxels
+      imaged.size = res.volume.size;
+      imaged.origin = res.volume.origin;
+      imaged.spacing = res.volume.spacing;
+      imaged.voxels = robus::volume::coverage_mask(res.volume);
+      res.volume.accumulation = {};
+      robus::io::write_image_file(coverage, robus::volume::volume_image(std::move(imaged)), cmd.force());
+    }
     // The voxels go to the image (not copied); the geometry stays for the log and the report.
     robus::io::write_image_file(cmd.output(), robus::volume::volume_image(std::move(res.volume)), cmd.force());
     const auto& v = res.volume;

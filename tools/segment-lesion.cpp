@@ -52,6 +52,10 @@ int main(int argc, char** argv) {
   cmd.cli().add_flag("--not-imaged-ok", options.not_imaged_ok,
                      "A seed where the volume holds no ultrasound (the sweep did not image the lesion) is a result: "
                      "the report says imaged: false, the mask is empty, the MPR shows the volume at the seed; exit 0");
+  std::string coverage;
+  cmd.cli().add_option("--coverage", coverage,
+                       "Coverage mask of the volume (compound --coverage; same grid): voxels it marks imaged at grey 0 "
+                       "(a cyst's fluid in MEAN) are fluid, not missing ultrasound");
   cmd.cli().add_option("--report", report, "Measurements JSON (- for stdout)");
   cmd.cli().add_option("--mpr", mpr, "PNG of three orthogonal slices with the contour");
 
@@ -76,6 +80,12 @@ int main(int argc, char** argv) {
                                              std::max(r[0], r[3]), std::max(r[1], r[4]), std::max(r[2], r[5])};
     }
     const auto volume = robus::io::read_image_file(input);
+    robus::io::ImageFile imaged;
+    if (!coverage.empty()) {
+      imaged = robus::io::read_image_file(coverage);
+      options.coverage = &imaged;
+      options.coverage_path = coverage;
+    }
     const auto seg = robus::volume::segment_lesion(volume, options);
     if (seg.imaged && seg.voxels == 0) throw robus::RuntimeFailure("segmentation is empty");
     robus::io::ImageFile mask = seg.grid;  // the ROI's grid: same spacing and axes as the volume

@@ -858,6 +858,12 @@ bool frame_is_empty(const std::uint8_t* frame, int width, int height, const std:
 
 void set_vector_instructions(bool enabled) { g_vector_instructions = enabled; }
 
+std::vector<std::uint8_t> coverage_mask(const Volume& v) {
+  std::vector<std::uint8_t> m(v.accumulation.size());
+  for (std::size_t i = 0; i < m.size(); ++i) m[i] = v.accumulation[i] > 0;
+  return m;
+}
+
 std::size_t filled_voxels(const Volume& v) {
   std::size_t n = 0;
   for (auto a : v.accumulation) n += a > 0;

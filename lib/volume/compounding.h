@@ -148,6 +148,11 @@ FrameSelection select_frames(const TrackedFrames& tracked, const std::string& im
 
 std::size_t filled_voxels(const Volume& v);
 
+// Which voxels hold ultrasound (1) and which none reached (0), from the accumulation buffer:
+// a voxel imaged at grey 0 (a cyst's fluid in MEAN) and a voxel never imaged look alike in
+// the 8-bit volume. Same grid as `v` (x fastest); empty when `v` has no accumulation.
+std::vector<std::uint8_t> coverage_mask(const Volume& v);
+
 // Vector instructions (AVX2, chosen at run time when the CPU has them) give bit-identical
 // volumes; tests switch them off to check that against the portable code.
 void set_vector_instructions(bool enabled);

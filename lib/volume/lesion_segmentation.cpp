@@ -442,6 +442,27 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
   return s;
 }
 
+// Voxels of the ROI copy `sub` (the box `box` of `v`) at grey 0 that `coverage` says hold
+// ultrasound become grey 1. Throws InputError when coverage is not on v's grid.
+void mark_imaged_zeros(const io::ImageFile& v, const io::ImageFile& coverage, const std::string& coverage_path,
+                       const std::array<int, 6>& box, io::ImageFile* sub) {
+  const bool same_grid = coverage.size == v.size && (coverage.spacing - v.spacing).cwiseAbs().maxCoeff() < 1e-6 &&
+                         (coverage.origin - v.origin).cwiseAbs().maxCoeff() < 1e-6 &&
+                         (coverage.direction - v.direction).cwiseAbs().maxCoeff() < 1e-9 &&
+                         coverage.voxels.size() == v.voxels.size();
+  if (!same_grid)
+    throw InputError(coverage_path, "the coverage mask is not on the volume's grid (size, spacing, origin and axes must be "
+                                    "the volume's: compound --coverage writes it with the volume)");
+  for (int z = 0; z < sub->size[2]; ++z)
+    for (int y = 0; y < sub->size[1]; ++y)
+      for (int x = 0; x < sub->size[0]; ++x) {
+        std::uint8_t& val = sub->voxels[static_cast<std::size_t>(x) + static_cast<std::size_t>(sub->size[0]) * (y + static_cast<std::size_t>(sub->size[1]) * z)];
+        const std::size_t src = static_cast<std::size_t>(box[0] + x) +
+                                static_cast<std::size_t>(v.size[0]) * (static_cast<std::size_t>(box[2] + y) + static_cast<std::size_t>(v.size[1]) * (box[4] + z));
+        if (val == 0 && coverage.voxels[src]) val = 1;
+      }
+}
+
 LesionSegmentation segment_lesion(const io::ImageFile& v, const LesionSegmentationOptions& o) {
   // Work on the ROI only (a compounded abdomen is hundreds of millions of voxels).
   const Eigen::Vector3d si = index_of(v, o.seed_mm);
@@ -484,6 +505,7 @@ LesionSegmentation segment_lesion(const io::ImageFile& v, const LesionSegmentati
       std::copy_n(v.voxels.begin() + static_cast<std::ptrdiff_t>(src), sub.size[0],
                   sub.voxels.begin() + static_cast<std::ptrdiff_t>(static_cast<std::size_t>(sub.size[0]) * (y + static_cast<std::size_t>(sub.size[1]) * z)));
     }
+  if (o.coverage) mark_imaged_zeros(v, *o.coverage, o.coverage_path, box, &sub);
   LesionSegmentation s = segment_in_roi(sub, o);
   s.grid = std::move(sub);
   s.grid.voxels.clear();

@@ -47,6 +47,11 @@ struct LesionSegmentationOptions {
   // lesion) is a result, not an error: the segmentation comes back with imaged = false and an
   // empty mask. A pipeline that compounds every sweep keeps going and its report says so.
   bool not_imaged_ok = false;
+  // Which voxels hold ultrasound (non-zero), on the volume's grid (compound --coverage): a voxel
+  // imaged at grey 0 -- a cyst's fluid compounded with MEAN -- is then read as grey 1, the
+  // darkest imaged level, and 0 keeps meaning "no ultrasound". Null: every 0 is not imaged.
+  const io::ImageFile* coverage = nullptr;
+  std::string coverage_path = "--coverage";  // named in the message when it is not on the grid
 };
 
 struct LesionSegmentation {
@@ -72,7 +77,8 @@ struct LesionSegmentation {
 };
 
 // Throws UsageError when the seed lies outside the volume or the ROI, or in an empty voxel
-// (unless options.not_imaged_ok: then the result has imaged = false, no voxels).
+// (unless options.not_imaged_ok: then the result has imaged = false, no voxels); InputError
+// when options.coverage is not on the volume's grid.
 LesionSegmentation segment_lesion(const io::ImageFile& volume, const LesionSegmentationOptions& options);
 
 // PNG of the three orthogonal slices through the centroid with the mask contour drawn.

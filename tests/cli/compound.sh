@@ -92,6 +92,23 @@ assert all(cs < ns for cs, ns in zip(c["size"], nn1["size"])), (c["size"], nn1["
 assert e["size"] == [41, 41, 41] and e["origin_mm"] == [-10, -120, -40], e
 PY
 
+# --coverage: which voxels hold ultrasound (1), on the volume's grid; the volume is the same.
+"$C" "$CUT" --plus-config "$CFG" -o "$WORK/hc.mha" --interpolation nearest --fill-holes --coverage "$WORK/hc-cov.mha" -q \
+  && pass || fail "--coverage run"
+/usr/bin/python3 - "$WORK" <<'PY' && pass || fail "--coverage mask"
+import json, sys, zlib
+w = sys.argv[1]
+def read(p):
+    b = open(p, "rb").read(); i = b.index(b"ElementDataFile = LOCAL\n") + 24
+    head = dict(l.split(" = ", 1) for l in b[:i].decode().splitlines() if " = " in l)
+    return head, zlib.decompress(b[i:]) if head.get("CompressedData") == "True" else b[i:]
+hv, v = read(f"{w}/h.mha"); hc, vc = read(f"{w}/hc.mha"); hm, m = read(f"{w}/hc-cov.mha")
+assert v == vc, "the volume is the same with --coverage"
+assert all(hm[k] == hv[k] for k in ("DimSize", "ElementSpacing", "Offset")), (hm, hv)
+assert set(m) <= {0, 1} and all(c for x, c in zip(v, m) if x), "every non-zero voxel is covered"
+assert sum(m) == json.load(open(f"{w}/h.json"))["voxels_filled"], (sum(m),)
+PY
+
 # Bad input: exit 2, a clear message, no volume left behind.
 /usr/bin/python3 - "$CUT" "$CFG" "$WORK" <<'PY'
 import sys, re

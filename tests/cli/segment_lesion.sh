@@ -1,7 +1,7 @@
 # segment-lesion on a generated volume (fixed seed): a 20 mm echogenic sphere in speckle.
 source "$(dirname "$0")/lib.sh"
 L="$BIN/segment-lesion"
-/usr/bin/python3 - "$WORK/v.mha" "$WORK/v16.mha" "$WORK/missed.mha" <<'PY'
+/usr/bin/python3 - "$WORK/v.mha" "$WORK/v16.mha" "$WORK/missed.mha" "$WORK/cov.mha" "$WORK/cov-small.mha" <<'PY'
 import sys, zlib, numpy as np
 rng = np.random.default_rng(4)
 n, sp = 100, 0.5
@@ -18,6 +18,11 @@ def write(path, data, etype):
     open(path, "wb").write(h.encode() + d)
 write(sys.argv[1], v, "MET_UCHAR")
 write(sys.argv[2], v.astype(np.uint16), "MET_USHORT")
+# Coverage masks (compound --coverage): every voxel imaged; one on a smaller grid.
+write(sys.argv[4], np.ones_like(v), "MET_UCHAR")
+n = 50
+write(sys.argv[5], np.ones((n, n, n), np.uint8), "MET_UCHAR")
+n = 100
 # A sweep that missed the lesion: the half of the volume that holds it carries no ultrasound (0).
 v[:, :, n // 2:] = 0
 write(sys.argv[3], v, "MET_UCHAR")
@@ -40,6 +45,15 @@ b = open(sys.argv[3], "rb").read(); i = b.index(b"ElementDataFile = LOCAL\n") + 
 m = np.frombuffer(zlib.decompress(b[i:]), np.uint8)
 assert m.max() == 1 and abs(m.sum() * 0.125 / 1000 - r["mask_volume_cm3"]) < 1e-9
 PY
+# With a coverage mask that marks every voxel imaged the same lesion (no voxel of v is 0);
+# a mask on another grid is refused, naming it.
+"$L" "$WORK/v.mha" --seed 65,85,6 --coverage "$WORK/cov.mha" -o "$WORK/mc.mha" --report "$WORK/rc.json" -q && pass || fail "--coverage run"
+/usr/bin/python3 -c "
+import json, sys; a, b = (json.load(open(p)) for p in sys.argv[1:])
+assert a['mask_volume_cm3'] == b['mask_volume_cm3'], (a['mask_volume_cm3'], b['mask_volume_cm3'])" "$WORK/r.json" "$WORK/rc.json" \
+  && pass || fail "--coverage: same lesion"
+expect_exit 2 "$WORK/o7.mha" "cov-small.mha: the coverage mask is not on the volume's grid" -- "$L" "$WORK/v.mha" --seed 65,85,6 \
+  --coverage "$WORK/cov-small.mha" -o "$WORK/o7.mha"
 expect_exit 2 "$WORK/o1.mha" "lies outside the volume" -- "$L" "$WORK/v.mha" --seed 0,0,0 -o "$WORK/o1.mha"
 expect_exit 2 "$WORK/o2.mha" "--seed: expected 3" -- "$L" "$WORK/v.mha" --seed 1,2 -o "$WORK/o2.mha"
 expect_exit 2 "$WORK/o3.mha" "v16.mha: ElementType MET_USHORT is not supported" -- "$L" "$WORK/v16.mha" --seed 65,85,6 -o "$WORK/o3.mha"
