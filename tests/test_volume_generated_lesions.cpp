@@ -87,3 +87,14 @@ TEST(VolumeGeneratedLesions, CystFluidAtGreyZeroIsImagedWithTheCoverageMask) {
                 measure(c, volume::Compounding::kMean, off).volume_error, 0.03) << c.kind;
   }
 }
+
+// Lesions of 25 and 30 mm at the same place reach the gallbladder, another anechoic structure
+// next to the liver: a dark lesion's region must not leak into it.
+TEST(VolumeGeneratedLesions, LargeLesionsNextToTheGallbladder) {
+  const Case cases[] = {{"echogenic", 0.025}, {"hypoechoic", 0.025}, {"cyst", 0.025},
+                        {"echogenic", 0.030}, {"hypoechoic", 0.030}, {"cyst", 0.030}};
+  for (const Case& c : cases) {
+    const Measured m = measure(c, volume::Compounding::kMaximum, Eigen::Vector3d(1.5, -1.0, 1.0), true);
+    EXPECT_LT(std::abs(m.volume_error), 0.15) << c.kind << " " << 1000 * c.diameter_m << " mm";
+  }
+}

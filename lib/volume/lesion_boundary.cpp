@@ -266,6 +266,34 @@ Edges find_edges(const Fan& f, const EdgeSearch& e, const RadialBoundaryOptions&
   return r;
 }
 
+// The shape prior: a lesion is compact, so a ray whose edge lies beyond `leak_ratio` times the
+// median radius has run through a gap in the lesion's wall into a neighbour of the same
+// polarity (a dark lesion into the gallbladder, which is anechoic too). Its edge is the
+// outermost dip of its profile below the half-level (a thin wall, or the tissue between) between
+// half and leak_ratio times the median radius; without one, the median radius.
+// Returns the number of rays so limited.
+int limit_leaks(const Fan& f, const EdgeSearch& e, double leak_ratio, double step_mm, Edges* edges) {
+  const double r_med = median_of(edges->radius);
+  if (!std::isfinite(r_med) || leak_ratio <= 1.0) return 0;
+  const int k_lo = static_cast<int>(std::ceil(0.5 * r_med / step_mm));
+  const int k_hi = std::min(f.samples - 2, static_cast<int>(std::floor(leak_ratio * r_med / step_mm)));
+  int limited = 0;
+  for (std::size_t i = 0; i < edges->radius.size(); ++i) {
+    if (!(edges->radius[i] > leak_ratio * r_med)) continue;
+    const double* p = f.ray(static_cast<int>(i));
+    const double half = 0.5 * (e.inside + e.outside[i]);
+    int dip = -1;
+    for (int k = k_hi; k >= std::max(1, k_lo) && dip < 0; --k)
+      if (std::isfinite(p[k]) && std::isfinite(p[k - 1]) && std::isfinite(p[k + 1]) && p[k] <= p[k - 1] && p[k] <= p[k + 1] &&
+          p[k] < half)
+        dip = k;
+    edges->radius[i] = dip >= 0 ? refined_extremum(p, dip, -1.0) * step_mm : r_med;
+    edges->echo[i] = 0;
+    ++limited;
+  }
+  return limited;
+}
+
 // Median over each pooling cone (rays without an edge take their neighbours'; a cone without
 // any, the nearest ray's). With `echo_first`, a cone holding border echoes takes the median of
 // those only: the half-level is biased (outside a bright lesion, inside a dark one), the echo
@@ -334,6 +362,7 @@ nlohmann::json RadialBoundary::to_json() const {
           {"rays", rays},
           {"rays_border_echo", rays_border_echo},
           {"rays_without_edge", rays_without_edge},
+          {"rays_limited", rays_limited},
           {"radius_mm", {{"mean", mean_radius_mm}, {"min", min_radius_mm}, {"max", max_radius_mm}}}};
 }
 
@@ -380,7 +409,9 @@ RadialBoundary refine_boundary_radially(const io::ImageFile& v, bool bright, con
       for (int k = 0; k < 8; ++k)
         reach = std::max(reach, (g.point(k & 1 ? box[1] : box[0], k & 2 ? box[3] : box[2], k & 4 ? box[5] : box[4]) - seed).norm());
       const Fan f = cast_rays(g, sampler, seed, reach, o.step_mm);
-      const std::vector<double> radius = regularise(g, find_edges(f, e, o), bright ? o.border_echo_first_bright : o.border_echo_first_dark);
+      Edges edges = find_edges(f, e, o);
+      if (!bright || o.limit_scout_leaks_bright) limit_leaks(f, e, o.leak_ratio, o.step_mm, &edges);
+      const std::vector<double> radius = regularise(g, edges, bright ? o.border_echo_first_bright : o.border_echo_first_dark);
       if (!radius.empty()) {
         std::vector<std::uint8_t> scout = rasterise(g, seed, radius);
         Eigen::Vector3d sc;
@@ -428,7 +459,8 @@ RadialBoundary refine_boundary_radially(const io::ImageFile& v, bool bright, con
     e.start_mm = o.min_radius_fraction * R;
     e.strongest_within_mm = R + 6.0;
     e.calibrate_half_level = bright ? o.calibrate_half_level_bright : o.calibrate_half_level_dark;
-    const Edges edges = find_edges(f, e, o);
+    Edges edges = find_edges(f, e, o);
+    const int leaks = limit_leaks(f, e, o.leak_ratio, o.step_mm, &edges);
     const std::vector<double> radius = regularise(g, edges, bright ? o.border_echo_first_bright : o.border_echo_first_dark);
     if (radius.empty()) break;
     std::vector<std::uint8_t> refined = rasterise(g, c, radius);
@@ -443,6 +475,7 @@ RadialBoundary refine_boundary_radially(const io::ImageFile& v, bool bright, con
     result.rays = n;
     result.rays_border_echo = edges.border_echo;
     result.rays_without_edge = edges.none;
+    result.rays_limited = leaks;
     result.min_radius_mm = *std::min_element(radius.begin(), radius.end());
     result.max_radius_mm = *std::max_element(radius.begin(), radius.end());
     double sum = 0;

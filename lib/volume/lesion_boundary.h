@@ -78,6 +78,15 @@ struct RadialBoundaryOptions {
   bool calibrate_half_level_bright = true;
   bool calibrate_half_level_dark = false;
   double calibrate_min_echo_share = 0.5;  // of the rays with an edge, on a border echo
+  // Shape prior: a ray whose edge lies beyond this times the median radius ran through a gap in
+  // the wall into a neighbour of the same polarity; it ends at its deepest dip short of that
+  // (or the median radius). <= 1: off.
+  double leak_ratio = 1.3;
+  // The shape prior on the scout's rays too: a dark lesion's first fall runs through a thin wall
+  // into an anechoic neighbour (without it the 25 mm cyst next to the gallbladder is +25 %); a
+  // bright lesion's scout is left as it is (on the demo's soft-tissue sweep it moved the start
+  // to a worse centre: -7.7 % against -3.7 %).
+  bool limit_scout_leaks_bright = false;
   int passes = 2;                     // after the scout: from its centre, then from the refined one
   double seed_radius_mm = 3.0;        // the scout's interior level: voxels this close to the seed
 };
@@ -88,6 +97,7 @@ struct RadialBoundary {
   Eigen::Vector3d centre_mm = Eigen::Vector3d::Zero();
   double inside_level = 0, outside_level = 0;
   int rays = 0, rays_border_echo = 0, rays_without_edge = 0;
+  int rays_limited = 0;  // edges beyond the shape prior (leak_ratio), ended short of it
   double mean_radius_mm = 0, min_radius_mm = 0, max_radius_mm = 0;
   nlohmann::json to_json() const;
 };
