@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -64,20 +65,48 @@ inline Eigen::Matrix4d image_to_reference_mm(const sim::BModeSimulator& sim, con
   return mm * pose.matrix() * sim.image_to_probe() * pixel;
 }
 
-// A transverse sweep over the lesion: frames every `step_m` along z over +-half_length_m,
-// compounded (linear, `compounding`, the fan as mask, 0.5 mm) into the box of +-box_half_mm
-// around the lesion's centre, each frame's acoustic shadows left out (as compound --mask auto);
-// the demo's compounding without hole filling. `coverage`, when given: which voxels hold
-// ultrasound (compound --coverage), on the volume's grid.
-inline io::ImageFile sweep_volume(const sim::Phantom& ph, const LesionPlacement& at, const Eigen::Vector3d& centre_m,
-                                  volume::Compounding compounding, double half_length_m, double step_m,
-                                  double box_half_mm, std::uint64_t seed, io::ImageFile* coverage = nullptr) {
-  sim::BModeSimulator sim(ph, sim::ProbeGeometry{}, seed);
+// Probe poses of a transverse sweep over the placement: every `step_m` along z over
+// +-half_length_m.
+inline std::vector<Eigen::Isometry3d> transverse_sweep_poses(const sim::Phantom& ph, const LesionPlacement& at,
+                                                             double half_length_m, double step_m) {
   const int n = static_cast<int>(std::lround(2.0 * half_length_m / step_m)) + 1;
+  std::vector<Eigen::Isometry3d> poses;
+  for (int k = 0; k < n; ++k) poses.push_back(probe_over(ph, at, -half_length_m + k * step_m));
+  return poses;
+}
+
+// Probe poses of a freehand-like pass over the placement (seeded): along z over
+// +-half_length_m with irregular steps (0.2 to 0.8 mm), the skin position wandering across
+// (+-3 mm in x) and the probe rocked and tilted (tilts t and b wandering within +-12 degrees).
+inline std::vector<Eigen::Isometry3d> freehand_sweep_poses(const sim::Phantom& ph, const LesionPlacement& at,
+                                                           double half_length_m, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> step(0.0002, 0.0008), wander(-1.0, 1.0);
+  const double max_tilt = 12.0 * M_PI / 180.0;
+  double dx = 0, tilt_t = 0, tilt_b = 0;
+  std::vector<Eigen::Isometry3d> poses;
+  for (double dz = -half_length_m; dz <= half_length_m; dz += step(rng)) {
+    dx = std::clamp(dx + 0.0003 * wander(rng), -0.003, 0.003);
+    tilt_t = std::clamp(tilt_t + 0.01 * wander(rng), -max_tilt, max_tilt);
+    tilt_b = std::clamp(tilt_b + 0.01 * wander(rng), -max_tilt, max_tilt);
+    poses.push_back(sim::probe_pose_on_skin(ph, at.x_m + dx, at.z_m + dz, "transverse", tilt_t, tilt_b, 0.006));
+  }
+  return poses;
+}
+
+// Simulated frames at `poses` compounded (linear, `compounding`, the fan as mask, 0.5 mm) into
+// the box of +-box_half_mm around the lesion's centre, each frame's acoustic shadows left out
+// (as compound --mask auto); the demo's compounding without hole filling. `coverage`, when
+// given: which voxels hold ultrasound (compound --coverage), on the volume's grid.
+inline io::ImageFile compound_sweep(const sim::Phantom& ph, const std::vector<Eigen::Isometry3d>& poses,
+                                    const Eigen::Vector3d& centre_m, volume::Compounding compounding, double box_half_mm,
+                                    std::uint64_t seed, io::ImageFile* coverage = nullptr) {
+  sim::BModeSimulator sim(ph, sim::ProbeGeometry{}, seed);
+  const int n = static_cast<int>(poses.size());
   std::vector<cv::Mat> images(static_cast<std::size_t>(n));
   std::vector<volume::FrameToInsert> frames;
   for (int k = 0; k < n; ++k) {
-    const Eigen::Isometry3d pose = probe_over(ph, at, -half_length_m + k * step_m);
+    const Eigen::Isometry3d& pose = poses[static_cast<std::size_t>(k)];
     sim.render(pose, static_cast<std::uint64_t>(k), images[static_cast<std::size_t>(k)]);
     volume::FrameToInsert f;
     f.pixels = images[static_cast<std::size_t>(k)].ptr<std::uint8_t>();
@@ -112,6 +141,15 @@ inline io::ImageFile sweep_volume(const sim::Phantom& ph, const LesionPlacement&
   }
   out.voxels = std::move(v.voxels);
   return out;
+}
+
+// A transverse sweep over the lesion: frames every `step_m` along z over +-half_length_m,
+// compounded as compound_sweep does.
+inline io::ImageFile sweep_volume(const sim::Phantom& ph, const LesionPlacement& at, const Eigen::Vector3d& centre_m,
+                                  volume::Compounding compounding, double half_length_m, double step_m,
+                                  double box_half_mm, std::uint64_t seed, io::ImageFile* coverage = nullptr) {
+  return compound_sweep(ph, transverse_sweep_poses(ph, at, half_length_m, step_m), centre_m, compounding, box_half_mm, seed,
+                        coverage);
 }
 
 }  // namespace robus::test

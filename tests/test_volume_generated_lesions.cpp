@@ -98,3 +98,44 @@ TEST(VolumeGeneratedLesions, LargeLesionsNextToTheGallbladder) {
     EXPECT_LT(std::abs(m.volume_error), 0.15) << c.kind << " " << 1000 * c.diameter_m << " mm";
   }
 }
+
+namespace {
+
+// segment-lesion (MAX, the coverage mask) on a lesion at `at`, its frames from `poses_of`.
+template <typename Poses>
+Measured measure_at(const Case& c, const test::LesionPlacement& at, const char* label, Poses&& poses_of) {
+  Eigen::Vector3d centre;
+  const sim::Phantom ph = test::phantom_with_lesion(c.kind, c.diameter_m, at, &centre);
+  const double R_mm = 500.0 * c.diameter_m;
+  io::ImageFile coverage;
+  const auto v = test::compound_sweep(ph, poses_of(ph), centre, volume::Compounding::kMaximum, R_mm + 9.0, 7, &coverage);
+  volume::LesionSegmentationOptions o;
+  o.seed_mm = 1000.0 * centre + Eigen::Vector3d(1.5, -1.0, 1.0) * (c.diameter_m / 0.015);
+  o.roi_half_size_mm = R_mm + 8.0;
+  o.coverage = &coverage;
+  const auto s = volume::segment_lesion(v, o);
+  const double truth = M_PI / 6.0 * std::pow(100.0 * c.diameter_m, 3);
+  Measured m;
+  m.volume_error = s.mask_volume_cm3 / truth - 1.0;
+  m.diameter_mm = s.equivalent_diameter_mm;
+  std::printf("%-10s %2.0f mm %s: %.3f cm3 (truth %.3f, %+.1f %%), d_eq %.2f mm, border-echo rays %d/%d, limited %d\n", c.kind,
+              1000 * c.diameter_m, label, s.mask_volume_cm3, truth, 100 * m.volume_error, s.equivalent_diameter_mm,
+              s.boundary.rays_border_echo, s.boundary.rays, s.boundary.rays_limited);
+  return m;
+}
+
+}  // namespace
+
+// A freehand-like pass (irregular steps, the probe wandering and tilted up to 12 degrees, fixed
+// seed) over 12 mm lesions of every kind, MAX.
+TEST(VolumeGeneratedLesions, FreehandLikeSweep) {
+  const test::LesionPlacement at;
+  for (const char* kind : {"echogenic", "hypoechoic", "cyst"}) {
+    const Case c{kind, 0.012};
+    const Measured m = measure_at(c, at, "freehand-like", [&](const sim::Phantom& ph) {
+      return test::freehand_sweep_poses(ph, at, c.diameter_m / 2 + 0.008, 11);
+    });
+    EXPECT_LT(std::abs(m.volume_error), 0.15) << kind;
+    EXPECT_NEAR(m.diameter_mm, 12.0, 0.6) << kind;
+  }
+}
