@@ -1,7 +1,7 @@
 #pragma once
 // Generated lesions for the tests (fixed seeds): the digital phantom with one lesion of a chosen
 // kind and diameter in its liver (or another organ), the B-mode simulator's single frames through
-// the lesion's centre, and a transverse sweep over it compounded with the library.
+// the lesion's centre, and sweeps over it (transverse, freehand-like) compounded with the library.
 //
 // Frames: phantom frame in metres (sim/phantom.h); the compounded volume in millimetres, as
 // compound writes it (phantom frame, axes aligned with it).
@@ -141,15 +141,6 @@ inline io::ImageFile compound_sweep(const sim::Phantom& ph, const std::vector<Ei
   }
   out.voxels = std::move(v.voxels);
   return out;
-}
-
-// A transverse sweep over the lesion: frames every `step_m` along z over +-half_length_m,
-// compounded as compound_sweep does.
-inline io::ImageFile sweep_volume(const sim::Phantom& ph, const LesionPlacement& at, const Eigen::Vector3d& centre_m,
-                                  volume::Compounding compounding, double half_length_m, double step_m,
-                                  double box_half_mm, std::uint64_t seed, io::ImageFile* coverage = nullptr) {
-  return compound_sweep(ph, transverse_sweep_poses(ph, at, half_length_m, step_m), centre_m, compounding, box_half_mm, seed,
-                        coverage);
 }
 
 }  // namespace robus::test

@@ -24,15 +24,17 @@ struct Measured {
   double volume_error = 0, diameter_mm = 0;
 };
 
-// `with_coverage`: segment-lesion is given the sweep's coverage mask (compound --coverage).
-Measured measure(const Case& c, volume::Compounding compounding, const Eigen::Vector3d& seed_offset_mm,
-                 bool with_coverage = false) {
-  const test::LesionPlacement at;
+// segment-lesion on a lesion of `c` placed at `at`, its frames at poses_of(phantom) compounded
+// with `compounding`, the seed `seed_offset_mm` off the centre; `with_coverage`: segment-lesion
+// is given the sweep's coverage mask (compound --coverage).
+template <typename Poses>
+Measured measure_at(const Case& c, const test::LesionPlacement& at, volume::Compounding compounding,
+                    const Eigen::Vector3d& seed_offset_mm, bool with_coverage, const char* label, Poses&& poses_of) {
   Eigen::Vector3d centre;
   const sim::Phantom ph = test::phantom_with_lesion(c.kind, c.diameter_m, at, &centre);
   const double R_mm = 500.0 * c.diameter_m;
   io::ImageFile coverage;
-  const auto v = test::sweep_volume(ph, at, centre, compounding, c.diameter_m / 2 + 0.008, 0.0005, R_mm + 9.0, 7, &coverage);
+  const auto v = test::compound_sweep(ph, poses_of(ph), centre, compounding, R_mm + 9.0, 7, &coverage);
   volume::LesionSegmentationOptions o;
   if (with_coverage) o.coverage = &coverage;
   o.seed_mm = 1000.0 * centre + seed_offset_mm;
@@ -42,10 +44,20 @@ Measured measure(const Case& c, volume::Compounding compounding, const Eigen::Ve
   Measured m;
   m.volume_error = s.mask_volume_cm3 / truth - 1.0;
   m.diameter_mm = s.equivalent_diameter_mm;
-  std::printf("%-10s %2.0f mm %-4s%s: %.3f cm3 (truth %.3f, %+.1f %%), d_eq %.2f mm, border-echo rays %d/%d\n", c.kind,
-              1000 * c.diameter_m, compounding == volume::Compounding::kMaximum ? "MAX" : "MEAN", with_coverage ? " + coverage" : "", s.mask_volume_cm3,
-              truth, 100 * m.volume_error, s.equivalent_diameter_mm, s.boundary.rays_border_echo, s.boundary.rays);
+  std::printf("%-10s %2.0f mm %-4s%s%s: %.3f cm3 (truth %.3f, %+.1f %%), d_eq %.2f mm, border-echo rays %d/%d, limited %d\n",
+              c.kind, 1000 * c.diameter_m, compounding == volume::Compounding::kMaximum ? "MAX" : "MEAN",
+              with_coverage ? " + coverage" : "", label, s.mask_volume_cm3, truth, 100 * m.volume_error, s.equivalent_diameter_mm,
+              s.boundary.rays_border_echo, s.boundary.rays, s.boundary.rays_limited);
   return m;
+}
+
+// The transverse sweep over the default placement (frames every 0.5 mm).
+Measured measure(const Case& c, volume::Compounding compounding, const Eigen::Vector3d& seed_offset_mm,
+                 bool with_coverage = false) {
+  const test::LesionPlacement at;
+  return measure_at(c, at, compounding, seed_offset_mm, with_coverage, "", [&](const sim::Phantom& ph) {
+    return test::transverse_sweep_poses(ph, at, c.diameter_m / 2 + 0.008, 0.0005);
+  });
 }
 
 }  // namespace
@@ -99,40 +111,14 @@ TEST(VolumeGeneratedLesions, LargeLesionsNextToTheGallbladder) {
   }
 }
 
-namespace {
-
-// segment-lesion (MAX, the coverage mask) on a lesion at `at`, its frames from `poses_of`.
-template <typename Poses>
-Measured measure_at(const Case& c, const test::LesionPlacement& at, const char* label, Poses&& poses_of) {
-  Eigen::Vector3d centre;
-  const sim::Phantom ph = test::phantom_with_lesion(c.kind, c.diameter_m, at, &centre);
-  const double R_mm = 500.0 * c.diameter_m;
-  io::ImageFile coverage;
-  const auto v = test::compound_sweep(ph, poses_of(ph), centre, volume::Compounding::kMaximum, R_mm + 9.0, 7, &coverage);
-  volume::LesionSegmentationOptions o;
-  o.seed_mm = 1000.0 * centre + Eigen::Vector3d(1.5, -1.0, 1.0) * (c.diameter_m / 0.015);
-  o.roi_half_size_mm = R_mm + 8.0;
-  o.coverage = &coverage;
-  const auto s = volume::segment_lesion(v, o);
-  const double truth = M_PI / 6.0 * std::pow(100.0 * c.diameter_m, 3);
-  Measured m;
-  m.volume_error = s.mask_volume_cm3 / truth - 1.0;
-  m.diameter_mm = s.equivalent_diameter_mm;
-  std::printf("%-10s %2.0f mm %s: %.3f cm3 (truth %.3f, %+.1f %%), d_eq %.2f mm, border-echo rays %d/%d, limited %d\n", c.kind,
-              1000 * c.diameter_m, label, s.mask_volume_cm3, truth, 100 * m.volume_error, s.equivalent_diameter_mm,
-              s.boundary.rays_border_echo, s.boundary.rays, s.boundary.rays_limited);
-  return m;
-}
-
-}  // namespace
-
 // A freehand-like pass (irregular steps, the probe wandering and tilted up to 12 degrees, fixed
 // seed) over 12 mm lesions of every kind, MAX.
 TEST(VolumeGeneratedLesions, FreehandLikeSweep) {
   const test::LesionPlacement at;
   for (const char* kind : {"echogenic", "hypoechoic", "cyst"}) {
     const Case c{kind, 0.012};
-    const Measured m = measure_at(c, at, "freehand-like", [&](const sim::Phantom& ph) {
+    const Measured m = measure_at(c, at, volume::Compounding::kMaximum, Eigen::Vector3d(1.2, -0.8, 0.8), true,
+                                  " freehand-like", [&](const sim::Phantom& ph) {
       return test::freehand_sweep_poses(ph, at, c.diameter_m / 2 + 0.008, 11);
     });
     EXPECT_LT(std::abs(m.volume_error), 0.15) << kind;
