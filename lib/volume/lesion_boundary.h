@@ -25,17 +25,24 @@
 //     stays below for `below_mm`, searched beyond `min_radius_fraction` R (a dark speckle spot
 //     or a cut near the centre is not the edge); of several such falls within R + 6 mm, the
 //     strongest step (mean drop over `step_scale_mm` either side: a darker patch or a cut inside
-//     the lesion, with lesion behind it, is a weaker step). A crest within `crest_search_mm` inside that
-//     crossing, at least `border_echo_fraction` of the contrast above the interior, is a
-//     border echo: a specular echo is centred on the interface that causes it (half a pulse
-//     inside at the near wall, half a pulse outside at the far wall), so the edge is the crest;
-//     otherwise the half-level crossing, where a symmetric blur puts a plain edge. A dark
-//     lesion's border echo (a cyst's wall) is brighter than the surroundings and lies just
-//     beyond the crossing: the brightest local maximum within `crest_search_mm` outside it, at
-//     least `border_echo_fraction` of the contrast above the surroundings, is the edge (the
-//     half-level of a dark lesion lies 1-1.8 mm inside it: log compression of the blurred edge);
-//  4. the radii are median-filtered over the pooling cone and the mask is every voxel within
-//     the interpolated radius of its direction; then once more (`passes`) from its centroid.
+//     the lesion, with lesion behind it, is a weaker step). A crest within `echo_search_mm`
+//     inside that crossing, at least `border_echo_fraction` of the contrast above the interior,
+//     is a border echo: a specular echo is centred on the interface that causes it, but the
+//     slope of the step it rides on pulls its crest into the bright interior, so the edge is the
+//     crest moved back by that pull (`correct_crest_pull_bright`); otherwise the half-level
+//     crossing less the half-level's bias measured on the rays with an echo
+//     (`calibrate_half_level_bright`, when at least `calibrate_min_echo_share` of them have
+//     one). A dark lesion's border echo (a cyst's wall) is brighter than the surroundings and
+//     lies just beyond the crossing: the brightest local maximum within `crest_search_mm`
+//     outside it, at least `border_echo_fraction` of the contrast above the surroundings, is
+//     the edge (the half-level of a dark lesion lies 1-1.8 mm inside it: log compression of the
+//     blurred edge);
+//  4. shape prior: a ray whose edge lies beyond `leak_ratio` times the median radius ran
+//     through a gap in the wall into a neighbour of the same polarity (the gallbladder next to
+//     a dark lesion) and ends at its outermost dip below the half-level short of that;
+//  5. the radii are median-filtered over the pooling cone (for a bright lesion over the rays on
+//     a border echo, where the cone has any) and the mask is every voxel within the
+//     interpolated radius of its direction; then once more (`passes`) from its centroid.
 // Rays on which no edge is found take their neighbours' radius; when more than half have none
 // the grown region is kept (`applied` false).
 #include <Eigen/Core>
