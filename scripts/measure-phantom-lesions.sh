@@ -2,8 +2,9 @@
 # The phantom's lesions measured as a new user would (issue 19's table): each tracked session
 # compounded around each lesion exactly as the demo compounds the liver (compound --mask auto
 # --spacing 0.5 --interpolation linear --compounding max --fill-holes, the extent the truth
-# centre +-25 mm), segment-lesion seeded at the true centre; volume and equivalent diameter
-# against the truth (phantom-sim truth).
+# centre +-25 mm, and its coverage mask), segment-lesion seeded at the true centre with that
+# mask (a cyst's fluid at grey 0 is imaged); volume and equivalent diameter against the truth
+# (phantom-sim truth).
 # Usage: scripts/measure-phantom-lesions.sh OUTDIR TRACKED.h5 [TRACKED.h5 ...]   (BIN=build/bin)
 set -euo pipefail
 BIN=${BIN:-build/bin}
@@ -22,8 +23,8 @@ PY
   while read -r lesion seed extent; do
     vol="$out/$name-$lesion.mha"
     "$BIN/compound" "$tracked" -o "$vol" --mask auto --extent "$extent" --spacing 0.5 --interpolation linear \
-      --compounding max --fill-holes --threads 2 --force -q
-    "$BIN/segment-lesion" "$vol" --seed "$seed" --not-imaged-ok -o "$out/$name-$lesion-mask.mha" \
+      --compounding max --fill-holes --threads 2 --coverage "$out/$name-$lesion-coverage.mha" --force -q
+    "$BIN/segment-lesion" "$vol" --seed "$seed" --coverage "$out/$name-$lesion-coverage.mha" --not-imaged-ok -o "$out/$name-$lesion-mask.mha" \
       --report "$out/$name-$lesion.json" --force -q || echo "$name $lesion: segment-lesion failed ($?)" >&2
   done < "$out/$name-lesions.txt"
 done
