@@ -147,7 +147,7 @@ double refined_extremum(const double* p, int k, double sign) {
 // step's higher side (a bright lesion's interior, a dark lesion's surroundings) -- a pulse g of
 // height A and width sigma plus a slope s peaks where A g'(u) = -s, u = s sigma^2 / A. With the
 // step blurred by the same PSF, s = contrast / (sigma sqrt(2 pi)), so the pull is
-// contrast sigma / (A sqrt(2 pi)), sigma from the crest's curvature (A / sigma^2 = -p''). `p`,
+// contrast sigma / (A sqrt(2 pi)), sigma from the echo's shape around its crest. `p`,
 // the profile with the lesion on the bright side; `k`, the extremum's sample; `sign` +1 a crest
 // (bright lesion), -1 a trough (dark lesion's wall); `mid`, the step's level halfway; the result
 // in samples, >= 0, toward the lesion's centre for a bright lesion, away from it for a dark one.
@@ -181,7 +181,7 @@ double echo_inside(const double* p, int edge, int k_crest, double inside, double
 
 // A dark lesion's wall (the profile inverted: a trough): the lowest local minimum within
 // k_crest samples beyond the fall at `edge`, at least `margin` below the surroundings' level
-// `around`, moved in by its pull (above) when `pull`, at most to the fall. NaN: none.
+// `around`, moved in by its pull (above) when `pull`, not inside the fall. NaN: none.
 double wall_beyond(const double* p, int m, int edge, int k_crest, double inside, double around, double margin,
                    bool pull, double step_mm) {
   const int hi = std::min(m - 2, edge + k_crest);
@@ -190,7 +190,7 @@ double wall_beyond(const double* p, int m, int edge, int k_crest, double inside,
     if (std::isfinite(p[k]) && (trough < 0 || p[k] < p[trough])) trough = k;
   if (trough >= edge && trough < hi && std::isfinite(p[trough - 1]) && std::isfinite(p[trough + 1]) &&
       p[trough] <= p[trough - 1] && p[trough] <= p[trough + 1] && around - p[trough] >= margin) {
-    const double shift = pull && trough + 2 < m ? crest_pull_samples(p, trough, -1.0, 0.5 * (inside + around), inside - around, step_mm) : 0.0;
+    const double shift = pull && trough >= 2 && trough + 2 < m ? crest_pull_samples(p, trough, -1.0, 0.5 * (inside + around), inside - around, step_mm) : 0.0;
     return std::max(refined_extremum(p, trough, -1.0) - shift, static_cast<double>(edge));
   }
   return kNaN;
