@@ -125,3 +125,47 @@ TEST(VolumeGeneratedLesions, FreehandLikeSweep) {
     EXPECT_NEAR(m.diameter_mm, 12.0, 0.6) << kind;
   }
 }
+
+// A 12 mm dark lesion in the liver 2 mm beside the inferior vena cava's wall (anechoic, 24 mm
+// wide, at the lesion's depth), transverse sweep, MAX, coverage mask: it must not run into the
+// vessel. (An echogenic lesion there is not measured yet: the region growing finds no threshold
+// whose region stays inside the ROI, seed level 133 against the boundary's 132 -- probably the
+// vessel's posterior enhancement, not investigated; docs/volume.md.)
+TEST(VolumeGeneratedLesions, NextToAVessel) {
+  const sim::Phantom plain;
+  const sim::Vessel* ivc = nullptr;
+  for (const auto& vessel : plain.vessels())
+    if (vessel.name == "ivc") ivc = &vessel;
+  ASSERT_NE(ivc, nullptr);
+  const double d = 0.012;
+  const Eigen::Vector3d target(ivc->x + ivc->radius + 0.002 + d / 2, ivc->y, 0.025);
+  // The skin position whose centre beam reaches the target (the beam follows the skin normal).
+  test::LesionPlacement at;
+  at.x_m = target.x();
+  at.z_m = target.z();
+  Eigen::Vector3d centre;
+  for (int iteration = 0; iteration < 40; ++iteration) {  // damped: the skin normal turns with x and z
+    const Eigen::Isometry3d pose = test::probe_over(plain, at);
+    at.depth_m = (pose.translation().y() - target.y()) / pose.linear().col(2).y();
+    centre = pose * Eigen::Vector3d(0.0, 0.0, -at.depth_m);
+    at.x_m += 0.5 * (target.x() - centre.x());
+    at.z_m += 0.5 * (target.z() - centre.z());
+  }
+  std::string organ = "none";
+  for (const auto& o : plain.organs())
+    if (o.contains(centre)) organ = o.name;
+  const double gap_mm = 1000 * (std::hypot(centre.x() - ivc->x, centre.y() - ivc->y) - ivc->radius - d / 2);
+  std::printf("lesion centre (%.1f, %.1f, %.1f) mm in the %s, %.1f mm deep, %.1f mm from the IVC's wall\n", 1000 * centre.x(),
+              1000 * centre.y(), 1000 * centre.z(), organ.c_str(), 1000 * at.depth_m, gap_mm);
+  ASSERT_EQ(organ, "liver");
+  ASSERT_NEAR(gap_mm, 2.0, 0.5);
+  for (const char* kind : {"hypoechoic", "cyst"}) {
+    const Case c{kind, d};
+    const Measured m = measure_at(c, at, volume::Compounding::kMaximum, Eigen::Vector3d(1.2, -0.8, 0.8), true,
+                                  " next to the IVC", [&](const sim::Phantom& ph) {
+      return test::transverse_sweep_poses(ph, at, c.diameter_m / 2 + 0.008, 0.0005);
+    });
+    EXPECT_LT(std::abs(m.volume_error), 0.15) << kind;
+    EXPECT_NEAR(m.diameter_mm, 12.0, 0.6) << kind;
+  }
+}
