@@ -25,17 +25,24 @@
 //     stays below for `below_mm`, searched beyond `min_radius_fraction` R (a dark speckle spot
 //     or a cut near the centre is not the edge); of several such falls within R + 6 mm, the
 //     strongest step (mean drop over `step_scale_mm` either side: a darker patch or a cut inside
-//     the lesion, with lesion behind it, is a weaker step). A crest within `crest_search_mm` inside that
-//     crossing, at least `border_echo_fraction` of the contrast above the interior, is a
-//     border echo: a specular echo is centred on the interface that causes it (half a pulse
-//     inside at the near wall, half a pulse outside at the far wall), so the edge is the crest;
-//     otherwise the half-level crossing, where a symmetric blur puts a plain edge. A dark
-//     lesion's border echo (a cyst's wall) is brighter than the surroundings and lies just
-//     beyond the crossing: the brightest local maximum within `crest_search_mm` outside it, at
-//     least `border_echo_fraction` of the contrast above the surroundings, is the edge (the
-//     half-level of a dark lesion lies 1-1.8 mm inside it: log compression of the blurred edge);
-//  4. the radii are median-filtered over the pooling cone and the mask is every voxel within
-//     the interpolated radius of its direction; then once more (`passes`) from its centroid.
+//     the lesion, with lesion behind it, is a weaker step). A crest within `echo_search_mm`
+//     inside that crossing, at least `border_echo_fraction` of the contrast above the interior,
+//     is a border echo: a specular echo is centred on the interface that causes it, but the
+//     slope of the step it rides on pulls its crest into the bright interior, so the edge is the
+//     crest moved back by that pull (`correct_crest_pull_bright`); otherwise the half-level
+//     crossing less the half-level's bias measured on the rays with an echo
+//     (`calibrate_half_level_bright`, when at least `calibrate_min_echo_share` of them have
+//     one). A dark lesion's border echo (a cyst's wall) is brighter than the surroundings and
+//     lies just beyond the crossing: the brightest local maximum within `crest_search_mm`
+//     outside it, at least `border_echo_fraction` of the contrast above the surroundings, is
+//     the edge (the half-level of a dark lesion lies 1-1.8 mm inside it: log compression of the
+//     blurred edge);
+//  4. shape prior: a ray whose edge lies beyond `leak_ratio` times the median radius ran
+//     through a gap in the wall into a neighbour of the same polarity (the gallbladder next to
+//     a dark lesion) and ends at its outermost dip below the half-level short of that;
+//  5. the radii are median-filtered over the pooling cone (for a bright lesion over the rays on
+//     a border echo, where the cone has any) and the mask is every voxel within the
+//     interpolated radius of its direction; then once more (`passes`) from its centroid.
 // Rays on which no edge is found take their neighbours' radius; when more than half have none
 // the grown region is kept (`applied` false).
 #include <Eigen/Core>
@@ -57,9 +64,36 @@ struct RadialBoundaryOptions {
   double min_radius_fraction = 0.4;   // edges are searched beyond this share of R
   double below_mm = 2.0;              // the profile stays below the half-level this long past the edge
   double step_scale_mm = 2.0;         // candidate edges compared by the mean drop over this either side
-  double crest_search_mm = 3.0;       // border-echo crest searched this far inside the crossing
+  double crest_search_mm = 3.0;       // a dark lesion's wall searched this far beyond the crossing
+  // A bright lesion's border echo searched this far inside the crossing. The fall from a real
+  // echo's crest to the half-level is 0.75-1.75 mm on the demo's volumes; a "crest" farther
+  // inside is a bright speckle patch of the interior (docs/volume.md).
+  double echo_search_mm = 2.0;
   double border_echo_fraction = 0.15; // crest above the interior, as a share of the contrast
   double min_contrast_fraction = 0.25;  // a ray whose surroundings leave less contrast has no edge
+  // A border echo rides on the blurred step between interior and surroundings, whose slope pulls
+  // its crest toward the step's higher side by contrast * sigma / (height * sqrt(2 pi)) (sigma,
+  // the echo's width from its curvature; height above the step's midpoint): back to the interface.
+  bool correct_crest_pull_bright = true;  // an echogenic lesion's crest (pulled inward)
+  bool correct_crest_pull_dark = false;   // a dark lesion's wall (pulled outward)
+  // A ray's radius is the median over its pooling cone; of the rays there on a border echo
+  // only, when there are any (the half-level is the fallback of a cone without one).
+  bool border_echo_first_bright = true;
+  bool border_echo_first_dark = false;
+  // A ray without a border echo: its half-level crossing less the median distance from crossing
+  // to crest on the rays with one (the half-level's bias in this volume).
+  bool calibrate_half_level_bright = true;
+  bool calibrate_half_level_dark = false;
+  double calibrate_min_echo_share = 0.5;  // of the rays with an edge, on a border echo
+  // Shape prior: a ray whose edge lies beyond this times the median radius ran through a gap in
+  // the wall into a neighbour of the same polarity; it ends at its deepest dip short of that
+  // (or the median radius). <= 1: off.
+  double leak_ratio = 1.3;
+  // The shape prior on the scout's rays too: a dark lesion's first fall runs through a thin wall
+  // into an anechoic neighbour (without it the 25 mm cyst next to the gallbladder is +25 %); a
+  // bright lesion's scout is left as it is (on the demo's soft-tissue sweep it moved the start
+  // to a worse centre: -7.7 % against -3.7 %).
+  bool limit_scout_leaks_bright = false;
   int passes = 2;                     // after the scout: from its centre, then from the refined one
   double seed_radius_mm = 3.0;        // the scout's interior level: voxels this close to the seed
 };
@@ -70,6 +104,7 @@ struct RadialBoundary {
   Eigen::Vector3d centre_mm = Eigen::Vector3d::Zero();
   double inside_level = 0, outside_level = 0;
   int rays = 0, rays_border_echo = 0, rays_without_edge = 0;
+  int rays_limited = 0;  // edges beyond the shape prior (leak_ratio), ended short of it
   double mean_radius_mm = 0, min_radius_mm = 0, max_radius_mm = 0;
   nlohmann::json to_json() const;
 };
