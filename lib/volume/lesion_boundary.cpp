@@ -460,7 +460,9 @@ RadialBoundary refine_boundary_radially(const io::ImageFile& v, bool bright, con
     e.strongest_within_mm = R + 6.0;
     e.calibrate_half_level = bright ? o.calibrate_half_level_bright : o.calibrate_half_level_dark;
     Edges edges = find_edges(f, e, o);
-    const int leaks = limit_leaks(f, e, o.leak_ratio, o.step_mm, &edges);
+    const bool last = pass + 1 >= std::max(1, o.passes);
+    const bool limit = !bright || last || !o.limit_bright_leaks_last_pass_only;
+    const int leaks = limit ? limit_leaks(f, e, o.leak_ratio, o.step_mm, &edges) : 0;
     const std::vector<double> radius = regularise(g, edges, bright ? o.border_echo_first_bright : o.border_echo_first_dark);
     if (radius.empty()) break;
     std::vector<std::uint8_t> refined = rasterise(g, c, radius);

@@ -94,6 +94,12 @@ struct RadialBoundaryOptions {
   // bright lesion's scout is left as it is (on the demo's soft-tissue sweep it moved the start
   // to a worse centre: -7.7 % against -3.7 %).
   bool limit_scout_leaks_bright = false;
+  // A bright lesion's passes find its centre without the shape prior, and only the last pass
+  // applies it. From a centre a few mm off (a lesion imaged unevenly: the demo's stereo
+  // soft-tissue sweep, whose fans see its head side through the costal margin) the prior cuts
+  // the far side, and the refined centre stays off: -33 % there with the prior on every pass,
+  // +6.8 % with it on the last only (docs/volume.md).
+  bool limit_bright_leaks_last_pass_only = true;
   int passes = 2;                     // after the scout: from its centre, then from the refined one
   double seed_radius_mm = 3.0;        // the scout's interior level: voxels this close to the seed
 };
