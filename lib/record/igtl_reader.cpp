@@ -10,6 +10,11 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstring>
+
+#include <openigtlink/igtl_image.h>
+#include <openigtlink/igtl_tdata.h>
+#include <openigtlink/igtl_transform.h>
 
 namespace robus::record {
 namespace {
@@ -41,6 +46,20 @@ Io read_exact(int fd, void* data, std::size_t n, const std::atomic<bool>& stop) 
 }
 
 IgtlRead as_read(Io io) { return io == Io::kStopped ? IgtlRead::kStopped : IgtlRead::kClosed; }
+
+// Whether libopenigtlink 1.11 can unpack this body of `type` without leaving it: the library
+// trusts the header's body size, so a TRANSFORM shorter than its 48 bytes or an IMAGE shorter
+// than its 72-byte image header is byte-swapped in place past the end of the buffer (a heap
+// overflow the igtl fuzzer found), and a TDATA element name without a NUL within its 20 bytes is
+// read with strlen past the element (past the body for the last one).
+bool body_fits_library(const std::string& type, const std::uint8_t* body, std::uint64_t bytes) {
+  if (type == "TRANSFORM") return bytes >= IGTL_TRANSFORM_SIZE;
+  if (type == "IMAGE") return bytes >= IGTL_IMAGE_HEADER_SIZE;
+  // TDATA: elements of 70 bytes, each starting with its name.
+  for (std::uint64_t at = 0; at + IGTL_TDATA_ELEMENT_SIZE <= bytes; at += IGTL_TDATA_ELEMENT_SIZE)
+    if (!std::memchr(body + at, 0, IGTL_TDATA_LEN_NAME)) return false;
+  return true;
+}
 
 }  // namespace
 
@@ -136,6 +155,10 @@ IgtlRead IgtlStreamReader::next(const Want& want) {
   }
   const Io body_io = read_exact(fd_, message_->GetPackBodyPointer(), static_cast<std::size_t>(body_), stop_);
   if (body_io != Io::kOk) return as_read(body_io);
+  if (!body_fits_library(type_, static_cast<const std::uint8_t*>(message_->GetPackBodyPointer()), body_)) {
+    drop_message();
+    return IgtlRead::kBadBody;
+  }
   // Unpack(1) checks the CRC-64 of the body against the header's.
   if (!(message_->Unpack(1) & igtl::MessageHeader::UNPACK_BODY)) {
     drop_message();
