@@ -79,7 +79,13 @@ foreach(src ${ROBUS_FUZZ_HARNESS_SOURCES})
   add_test(NAME fuzz.smoke.${harness}
     COMMAND ${target} -max_total_time=${ROBUS_FUZZ_SMOKE_SECONDS} -seed=1 -rss_limit_mb=2048 -timeout=20
             -artifact_prefix=${CMAKE_BINARY_DIR}/fuzz-artifacts/${harness}- ${corpus} ${seeds})
-  set_tests_properties(fuzz.smoke.${harness} PROPERTIES TIMEOUT 300 LABELS fuzz)
+  # Third-party leaks suppressed as in the sanitized suite (scripts/sanitizers/lsan.supp); libhdf5
+  # has no frame pointers, so its frames are seen only with the slow unwinder (session_h5).
+  set(fuzz_env "LSAN_OPTIONS=suppressions=${CMAKE_SOURCE_DIR}/scripts/sanitizers/lsan.supp:print_suppressions=0")
+  if(harness STREQUAL "session_h5")
+    list(APPEND fuzz_env "ASAN_OPTIONS=fast_unwind_on_malloc=0")
+  endif()
+  set_tests_properties(fuzz.smoke.${harness} PROPERTIES TIMEOUT 300 LABELS fuzz ENVIRONMENT "${fuzz_env}")
 endforeach()
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/fuzz-artifacts)
 add_custom_target(fuzzers DEPENDS ${ROBUS_FUZZERS})

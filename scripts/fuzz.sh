@@ -29,6 +29,9 @@ else
 fi
 
 mkdir -p "$build/fuzz-logs" "$build/fuzz-artifacts"
+# Leaks inside third-party libraries are suppressed as in the sanitized suite
+# (scripts/sanitizers/lsan.supp says why for each line).
+export LSAN_OPTIONS="suppressions=$root/scripts/sanitizers/lsan.supp:print_suppressions=0"
 printf "%-14s %12s %8s %8s %8s %8s\n" harness executions corpus edges features crashes
 status=0
 for h in $harnesses; do
@@ -44,7 +47,11 @@ for h in $harnesses; do
   log=$build/fuzz-logs/$h.log
   before=$(ls "$build/fuzz-artifacts" | grep -c "^$h-" || true)
   rc=0
-  "$bin" -max_total_time="$seconds" -print_final_stats=1 -rss_limit_mb=2048 -timeout=20 \
+  # libhdf5 has no frame pointers: its leaks can be told apart (and suppressed by function) only
+  # with the slow unwinder at every malloc.
+  unwind=""
+  [ "$h" = session_h5 ] && unwind=fast_unwind_on_malloc=0
+  ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}$unwind" "$bin" -max_total_time="$seconds" -print_final_stats=1 -rss_limit_mb=2048 -timeout=20 \
     -artifact_prefix="$build/fuzz-artifacts/$h-" "$corpus" "$seeds" >"$log" 2>&1 || rc=$?
   after=$(ls "$build/fuzz-artifacts" | grep -c "^$h-" || true)
   execs=$(awk '/stat::number_of_executed_units/ {print $2}' "$log" | tail -1)

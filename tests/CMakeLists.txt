@@ -71,7 +71,11 @@ if(NOT ROBUS_TEST_SUITES OR "test_fuzz_regressions.cpp" MATCHES "${ROBUS_TEST_SU
   target_include_directories(robus_fuzz_regression_tests PRIVATE ${CMAKE_SOURCE_DIR}/fuzz)
   target_link_libraries(robus_fuzz_regression_tests PRIVATE robus ${OPENIGTLINK_LIBRARY} GTest::gtest GTest::gtest_main)
   target_compile_definitions(robus_fuzz_regression_tests PRIVATE ROBUS_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
-  gtest_discover_tests(robus_fuzz_regression_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  # Under ASan (scripts/sanitize.sh) the slow unwinder at every malloc: libhdf5 has no frame
+  # pointers, and its own leak on a corrupt object header (a session_h5 input) is suppressed by
+  # function name (scripts/sanitizers/lsan.supp), which only a full stack shows.
+  gtest_discover_tests(robus_fuzz_regression_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
+    ENVIRONMENT_MODIFICATION "ASAN_OPTIONS=string_append::fast_unwind_on_malloc=0")
 endif()
 if(NOT ROBUS_TEST_SUITES OR "test_io_pcd_pcl.cpp" MATCHES "${ROBUS_TEST_SUITES}")
   add_executable(robus_pcd_pcl_tests ${CMAKE_CURRENT_SOURCE_DIR}/test_io_pcd_pcl.cpp)
