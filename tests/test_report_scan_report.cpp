@@ -240,7 +240,9 @@ TEST(ScanReport, APartialSessionNamesWhatIsMissing) {
   fs::create_directories(lab);
   fs::copy_file(dir / "replay.h5", lab / "replay.h5", fs::copy_options::overwrite_existing);
   fs::copy_file(dir / "replay.json", lab / "replay.json", fs::copy_options::overwrite_existing);
-  for (const auto& m : build(lab).json["missing"]) {
+  // Named: a range-for over a member of build()'s temporary would outlive it (ASan: use after free).
+  const report::Report lab_report = build(lab);
+  for (const auto& m : lab_report.json["missing"]) {
     if (m["file"] == "trim.json") {
       EXPECT_EQ(m["make_command"], "trim-scan freehand.h5 --report");
     }
