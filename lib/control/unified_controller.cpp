@@ -30,7 +30,7 @@ Eigen::Vector3d contact_drag_feedforward(const Eigen::Vector3d& f_s, const Eigen
   const Eigen::Vector3d tangential = f_s - normal * n;
   const double limit = limit_ratio * std::max(0.0, normal);
   const double size = tangential.norm();
-  const double scale = size > limit ? (size > 0.0 ? limit / size : 0.0) : 1.0;
+  const double scale = size > limit ? limit / size : 1.0;  // limit >= 0, so size > 0 here
   return share * scale * tangential;
 }
 

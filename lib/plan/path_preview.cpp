@@ -70,6 +70,7 @@ cv::Mat render_path_preview(const mesh::MeshSurface& s, const std::vector<Leg>& 
     cv::polylines(img, poly, false, cv::Scalar(30, 30, 220), 2, cv::LINE_AA);
     for (const auto& q : poly) cv::circle(img, q, 4, cv::Scalar(30, 30, 220), cv::FILLED, cv::LINE_AA);
   }
+  bool fans = false;
   if (!path.waypoints.empty()) {
     cv::circle(img, P(path.waypoints.front().position), 6, cv::Scalar(40, 180, 40), cv::FILLED, cv::LINE_AA);
     // Fans (the probe rocking in place, plan/subcostal_fan.h): where the beam is 6 cm deep.
@@ -78,6 +79,7 @@ cv::Mat render_path_preview(const mesh::MeshSurface& s, const std::vector<Leg>& 
       if (wpt.position != path.waypoints[i - 1].position) continue;
       const Eigen::Vector3d beam = -(wpt.orientation * Eigen::Vector3d::UnitZ());
       cv::line(img, P(wpt.position), P(wpt.position + kFanPreviewDepthM * beam), cv::Scalar(200, 40, 200), 1, cv::LINE_AA);
+      fans = true;
     }
     // Transducer footprints every ~5 cm: the face's long axis t.
     double next = 0.0;
@@ -95,8 +97,7 @@ cv::Mat render_path_preview(const mesh::MeshSurface& s, const std::vector<Leg>& 
     cv::putText(img, "red: rib boundary", {10, h - 24}, cv::FONT_HERSHEY_SIMPLEX, 0.38, {30, 30, 220}, 1, cv::LINE_AA);
   cv::putText(img, "blue: lateral legs, orange: connecting legs, green: start, grey: probe face",
               {10, h - 8}, cv::FONT_HERSHEY_SIMPLEX, 0.38, {0, 0, 0}, 1, cv::LINE_AA);
-  if (std::any_of(path.waypoints.begin() + (path.waypoints.empty() ? 0 : 1), path.waypoints.end(),
-                  [&](const Waypoint& wpt) { return wpt.position == (&wpt - 1)->position; }))
+  if (fans)
     cv::putText(img, "magenta: fans, the beam 6 cm deep", {w - 230, h - 24}, cv::FONT_HERSHEY_SIMPLEX, 0.38,
                 {200, 40, 200}, 1, cv::LINE_AA);
   return img;

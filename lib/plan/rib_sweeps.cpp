@@ -230,6 +230,13 @@ double lateral_reach(const mesh::SurfaceMesh& m) {
   return r + 0.05;
 }
 
+double face_signed_distance(const Waypoint& w, const RibRegion& region, double h) {
+  const Eigen::Vector3d t = w.orientation * Eigen::Vector3d::UnitX();
+  double d = std::numeric_limits<double>::infinity();
+  for (double k : {-1.0, -0.5, 0.0, 0.5, 1.0}) d = std::min(d, region.signed_distance(w.position + k * h * t));
+  return d;
+}
+
 Clearance path_clearance(const TransducerPath& path, const RibRegion& region, double h) {
   Clearance c;
   if (path.waypoints.empty()) return c;
@@ -240,8 +247,7 @@ Clearance path_clearance(const TransducerPath& path, const RibRegion& region, do
     sum += d;
     c.min_centre_m = std::min(c.min_centre_m, d);
     if (d < 0) ++c.waypoints_inside;
-    const Eigen::Vector3d t = w.orientation * Eigen::Vector3d::UnitX();
-    for (double k : {-1.0, -0.5, 0.0, 0.5, 1.0}) c.min_face_m = std::min(c.min_face_m, region.signed_distance(w.position + k * h * t));
+    c.min_face_m = std::min(c.min_face_m, face_signed_distance(w, region, h));
   }
   c.mean_centre_m = sum / static_cast<double>(path.waypoints.size());
   return c;

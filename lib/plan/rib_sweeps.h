@@ -148,6 +148,10 @@ struct SoftTissueSweep {
 SoftTissueSweep plan_soft_tissue(const mesh::SurfaceMesh& mesh, const mesh::MeshSurface& surface,
                                  const RibBoundary& ribs, const SoftTissueOptions& options);
 
+// The smallest signed distance to `region` of the probe face at waypoint `w`: its ends
+// (+-face_half_length_m along t), its centre and the points halfway.
+double face_signed_distance(const Waypoint& w, const RibRegion& region, double face_half_length_m);
+
 // Signed distances of a path's waypoints and probe faces (+-face_half_length_m along t) to a
 // rib region, e.g. the phantom's true one.
 Clearance path_clearance(const TransducerPath& path, const RibRegion& region, double face_half_length_m);

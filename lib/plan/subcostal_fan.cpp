@@ -1,7 +1,6 @@
 #include "plan/subcostal_fan.h"
 
 #include <cmath>
-#include <limits>
 #include <stdexcept>
 
 #include "plan/rib_sweeps.h"
@@ -9,14 +8,6 @@
 namespace robus::plan {
 
 namespace {
-
-// The probe face's smallest signed distance to the region (its ends and 3 inner points).
-double face_distance(const Waypoint& w, const RibRegion& region, double h) {
-  const Eigen::Vector3d t = w.orientation * Eigen::Vector3d::UnitX();
-  double d = std::numeric_limits<double>::infinity();
-  for (double k : {-1.0, -0.5, 0.0, 0.5, 1.0}) d = std::min(d, region.signed_distance(w.position + k * h * t));
-  return d;
-}
 
 // The probe frame rotated by `angle` about its own t (x): n turns toward b for a negative angle.
 Eigen::Quaterniond tilted(const Eigen::Quaterniond& q, double angle) {
@@ -49,8 +40,8 @@ std::vector<Pivot> find_pivots(const TransducerPath& path, const std::vector<Leg
     if (leg < 0 || leg >= static_cast<int>(legs.size()) || legs[leg].kind != Leg::Kind::kLateral) continue;
     // build_path leaves out a leg's first sample (the previous leg's last): that is its start.
     const std::size_t start = first > 0 ? first - 1 : first;
-    const double d_start = face_distance(path.waypoints[start], region, o.face_half_length_m);
-    const double d_end = face_distance(path.waypoints[last], region, o.face_half_length_m);
+    const double d_start = face_signed_distance(path.waypoints[start], region, o.face_half_length_m);
+    const double d_end = face_signed_distance(path.waypoints[last], region, o.face_half_length_m);
     const bool use_start = d_start < d_end;
     const double d = use_start ? d_start : d_end;
     if (d < o.trigger_distance_m) pivots.push_back({use_start ? start : last, leg, use_start && first > 0, d});
