@@ -73,6 +73,13 @@ if(ROBUS_SANITIZE)
   if("undefined" IN_LIST robus_sanitizers)
     add_compile_options(-fno-sanitize-recover=undefined)
   endif()
+  # Eigen 3.4 stops trusting glibc's 16-byte malloc alignment when __SANITIZE_ADDRESS__ is defined
+  # and then frees dynamic objects with its own offset-header free; memory that the uninstrumented
+  # libraries (PCL, KDL) allocated with plain malloc would be freed through that path (a false
+  # heap-buffer-overflow). Give the sanitized code the libraries' view of Eigen's allocator.
+  if("address" IN_LIST robus_sanitizers)
+    add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
+  endif()
   message(STATUS "robus: sanitizers ${ROBUS_SANITIZE}")
 endif()
 

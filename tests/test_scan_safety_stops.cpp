@@ -190,11 +190,16 @@ Outcome provoke(const Provocation& s, const std::string& name) {
   r.read_back = io::read_session(path, req);
   const scan::SafetyEvent* last = r.result.events.empty() ? nullptr : &r.result.events.back();
   std::printf("%s: %s %s at %.3f s (value %.4g, limit %.4g); peak force recorded %.2f N, true %.2f N, at the end "
-              "%.2f N (cap %.1f, stop %.1f); %ld cycles after the stop, lifted %.1f mm\n",
+              "%.2f N (cap %.1f, stop %.1f); %ld cycles (%.0f ms) after the stop to %.3f rad/s, lifted %.1f mm; "
+              "read back: %zu poses, %zu wrenches to %.3f s\n",
               name.c_str(), r.result.completed ? "completed," : (r.result.safety_stop ? "safety stop," : "failure,"),
               last ? scan::to_string(last->kind) : "no event", last ? last->t_s : 0.0, last ? last->value : 0.0,
               last ? last->limit : 0.0, r.peak_recorded_force_N, r.peak_true_force_N, r.final_true_force_N,
-              r.limits.force_cap_N, r.limits.force_stop_N, r.cycles_after_stop, 1e3 * r.result.retracted_m);
+              r.limits.force_cap_N, r.limits.force_stop_N, r.cycles_after_stop,
+              1e3 * static_cast<double>(r.cycles_after_stop) * sim_arm.cycle_s(), r.final_speed_rad_per_s,
+              1e3 * r.result.retracted_m, r.read_back.probe_pose ? r.read_back.probe_pose->size() : std::size_t{0},
+              r.read_back.wrench ? r.read_back.wrench->t.size() : std::size_t{0},
+              r.read_back.wrench && !r.read_back.wrench->t.empty() ? r.read_back.wrench->t.back() : 0.0);
   return r;
 }
 

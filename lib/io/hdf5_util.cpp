@@ -272,6 +272,22 @@ std::vector<std::string> read_strings(const H5::Group& g, const std::string& nam
   if (shape.size() != 1) throw InputError(file, where + ": expected a 1-D list of strings");
   H5::StrType type(H5::PredType::C_S1, H5T_VARIABLE);
   std::vector<char*> ptrs(shape[0], nullptr);
+  // HDF5 allocates each variable-length string; they are reclaimed on every way out, also when
+  // the read fails partway (the strings read so far) or a copy below throws.
+  struct Reclaim {
+    const H5::StrType& type;
+    const H5::DataSet& ds;
+    std::vector<char*>& ptrs;
+    ~Reclaim() {
+      if (ptrs.empty()) return;
+      try {
+        H5::DataSpace space = ds.getSpace();
+        H5Dvlen_reclaim(type.getId(), space.getId(), H5P_DEFAULT, ptrs.data());
+      } catch (const H5::Exception&) {
+        // Nothing more can be done from here; the data set opened a moment ago.
+      }
+    }
+  } reclaim{type, ds, ptrs};
   try {
     if (!ptrs.empty()) ds.read(ptrs.data(), type);
   } catch (const H5::Exception&) {
@@ -280,10 +296,6 @@ std::vector<std::string> read_strings(const H5::Group& g, const std::string& nam
   std::vector<std::string> out;
   out.reserve(ptrs.size());
   for (char* p : ptrs) out.emplace_back(p ? p : "");
-  if (!ptrs.empty()) {
-    H5::DataSpace space = ds.getSpace();
-    H5Dvlen_reclaim(type.getId(), space.getId(), H5P_DEFAULT, ptrs.data());
-  }
   return out;
 }
 
