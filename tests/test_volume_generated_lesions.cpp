@@ -126,11 +126,11 @@ TEST(VolumeGeneratedLesions, FreehandLikeSweep) {
   }
 }
 
-// A 12 mm dark lesion in the liver 2 mm beside the inferior vena cava's wall (anechoic, 24 mm
-// wide, at the lesion's depth), transverse sweep, MAX, coverage mask: it must not run into the
-// vessel. (An echogenic lesion there is not measured yet: the region growing finds no threshold
-// whose region stays inside the ROI, seed level 133 against the boundary's 132 -- probably the
-// vessel's posterior enhancement, not investigated; docs/volume.md.)
+// A 12 mm lesion of every kind in the liver 2 mm beside the inferior vena cava's wall (anechoic,
+// 24 mm wide, at the lesion's depth), transverse sweep, MAX, coverage mask: it must not run into
+// the vessel. An echogenic lesion there touches the vessel's wall echo, as bright as itself, so
+// every threshold's region leaks out of the ROI (seed level 133, the ROI boundary's 132): the
+// radial boundary starts from the seed's ball, with the shape prior on every pass.
 TEST(VolumeGeneratedLesions, NextToAVessel) {
   const sim::Phantom plain;
   const sim::Vessel* ivc = nullptr;
@@ -159,13 +159,19 @@ TEST(VolumeGeneratedLesions, NextToAVessel) {
               1000 * centre.y(), 1000 * centre.z(), organ.c_str(), 1000 * at.depth_m, gap_mm);
   ASSERT_EQ(organ, "liver");
   ASSERT_NEAR(gap_mm, 2.0, 0.5);
-  for (const char* kind : {"hypoechoic", "cyst"}) {
+  for (const char* kind : {"echogenic", "hypoechoic", "cyst"}) {
     const Case c{kind, d};
     const Measured m = measure_at(c, at, volume::Compounding::kMaximum, Eigen::Vector3d(1.2, -0.8, 0.8), true,
                                   " next to the IVC", [&](const sim::Phantom& ph) {
       return test::transverse_sweep_poses(ph, at, c.diameter_m / 2 + 0.008, 0.0005);
     });
-    EXPECT_LT(std::abs(m.volume_error), 0.15) << kind;
-    EXPECT_NEAR(m.diameter_mm, 12.0, 0.6) << kind;
+    // The echogenic lesion: +19.4 % (d_eq 12.7 mm) -- short of the 15 % goal; its fall is
+    // broad along x and y at 86 mm depth, the border echo lies more than echo_search_mm inside
+    // the half-level there, and those rays take the half-level less the bias measured on the
+    // sharp elevation side (docs/volume.md). Asserted within 25 % / 1 mm so that it cannot
+    // get worse unnoticed.
+    const bool echogenic = std::string(kind) == "echogenic";
+    EXPECT_LT(std::abs(m.volume_error), echogenic ? 0.25 : 0.15) << kind;
+    EXPECT_NEAR(m.diameter_mm, 12.0, echogenic ? 1.0 : 0.6) << kind;
   }
 }

@@ -144,6 +144,7 @@ nlohmann::json LesionSegmentation::to_json() const {
           {"polarity", bright ? "bright" : "dark"},
           {"stability", stability},
           {"grown_volume_cm3", grown_volume_cm3},
+          {"grown_region", grown_region},
           {"boundary", boundary.to_json()},
           {"touches_roi_boundary", touches_roi_boundary}};
 }
@@ -287,17 +288,30 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
   }
   if (best_bin >= 0) break;
   }
-  if (best_bin < 0)
-    throw RuntimeFailure("no region around the seed stays inside the ROI (every threshold from the seed's " +
-                         std::to_string(level[start_voxel]) + " down to the boundary's " + std::to_string(boundary_level) +
-                         " leaks): move the seed, enlarge --roi or smooth more (--smoothing)");
+  const std::string every_threshold_leaks = "no region around the seed stays inside the ROI (every threshold from the seed's " +
+                                           std::to_string(level[start_voxel]) + " down to the boundary's " +
+                                           std::to_string(boundary_level) + " leaks)";
+  const bool radial = o.boundary == LesionSegmentationOptions::Boundary::kRadial;
+  if (best_bin < 0 && !radial) throw RuntimeFailure(every_threshold_leaks + ": move the seed, enlarge --roi or smooth more (--smoothing)");
   s.touches_roi_boundary = false;
-  const float threshold = best_bin / 4.0f;
+  // Every threshold leaks when the lesion touches a structure as bright (or as dark) as itself
+  // that reaches the ROI's side: an echogenic lesion beside a vessel, whose wall echo and
+  // posterior enhancement are as bright as the lesion. The radial boundary does not need the
+  // grown region (its scout casts rays from the seed, and a ray that runs on into the
+  // neighbour is cut by the shape prior), so it starts from the seed's ball instead; without
+  // a radial boundary the segmentation fails (below).
+  s.grown_region = best_bin < 0 ? "seed ball" : "threshold";
+  const float threshold = best_bin < 0 ? level[start_voxel] : best_bin / 4.0f;
   std::vector<std::uint8_t> mask(v.voxel_count(), 0);
   double in_sum = 0;
   std::size_t in_n = 0;
-  for (std::size_t j = 0; j < mask.size(); ++j)
-    if (level[j] >= threshold) { mask[j] = 1; in_sum += sm[j]; ++in_n; }
+  for (int z = box[4]; z <= box[5]; ++z)
+    for (int y = box[2]; y <= box[3]; ++y)
+      for (int x = box[0]; x <= box[1]; ++x) {
+        const std::size_t j = g.idx(x, y, z);
+        const bool in = best_bin < 0 ? sm[j] >= 0 && (point_of(v, x, y, z) - seed_p).norm() <= o.seed_radius_mm : level[j] >= threshold;
+        if (in) { mask[j] = 1; in_sum += sm[j]; ++in_n; }
+      }
   const double mean = in_sum / std::max<std::size_t>(in_n, 1);
   double ssd = 0;
   for (std::size_t j = 0; j < mask.size(); ++j) if (mask[j]) ssd += (sm[j] - mean) * (sm[j] - mean);
@@ -305,7 +319,7 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
   s.threshold = brighter ? threshold : 255.0 - threshold;
   s.lower = brighter ? s.threshold : 0;
   s.upper = brighter ? 255 : s.threshold;
-  s.stability = best_q;
+  s.stability = best_bin < 0 ? 0.0 : best_q;
   s.bright = brighter;
   // Surroundings: a 2-6 mm shell outside the region, for the contrast in the report.
   {
@@ -390,10 +404,19 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
     for (auto m : mask) grown += m;
     s.grown_volume_cm3 = grown * voxel_mm3 / 1000.0;
   }
-  if (o.boundary == LesionSegmentationOptions::Boundary::kRadial) {
-    RadialBoundaryOptions radial = o.radial;
-    radial.seed_radius_mm = o.seed_radius_mm;
-    s.boundary = refine_boundary_radially(v, brighter, box, o.seed_mm, &mask, radial);
+  if (radial) {
+    RadialBoundaryOptions radial_options = o.radial;
+    radial_options.seed_radius_mm = o.seed_radius_mm;
+    if (best_bin < 0) {
+      // The lesion touches a neighbour of its own polarity: the shape prior on the scout and on
+      // every pass, or the first fall on the neighbour's side lies beyond it.
+      radial_options.limit_scout_leaks_bright = true;
+      radial_options.limit_bright_leaks_last_pass_only = false;
+    }
+    s.boundary = refine_boundary_radially(v, brighter, box, o.seed_mm, &mask, radial_options);
+    if (best_bin < 0 && !s.boundary.applied)
+      throw RuntimeFailure(every_threshold_leaks + " and the radial boundary found no edge on most rays from the seed: move the "
+                           "seed, enlarge --roi or smooth more (--smoothing)");
   }
   // Measurements. = v.spacing[0] * v.spacing[1] * v.spacing[2] * std::abs(v.direction.determinant());
   std::vector<Eigen::Vector3d> pts;

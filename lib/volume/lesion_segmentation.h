@@ -72,6 +72,11 @@ struct LesionSegmentation {
   bool bright = true;
   bool touches_roi_boundary = false;
   double grown_volume_cm3 = 0;       // the region as grown (before the boundary refinement)
+  // "threshold": the most stable region inside the ROI; "seed ball": every threshold's region
+  // leaked out of the ROI (a lesion touching a neighbour as bright as itself), and the radial
+  // boundary started from the voxels within seed_radius_mm of the seed (threshold: the seed's
+  // level, stability 0).
+  std::string grown_region = "threshold";
   RadialBoundary boundary;
   nlohmann::json to_json() const;
 };
