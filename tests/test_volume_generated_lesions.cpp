@@ -165,13 +165,7 @@ TEST(VolumeGeneratedLesions, NextToAVessel) {
                                   " next to the IVC", [&](const sim::Phantom& ph) {
       return test::transverse_sweep_poses(ph, at, c.diameter_m / 2 + 0.008, 0.0005);
     });
-    // The echogenic lesion: +19.4 % (d_eq 12.7 mm) -- short of the 15 % goal; its fall is
-    // broad along x and y at 86 mm depth, the border echo lies more than echo_search_mm inside
-    // the half-level there, and those rays take the half-level less the bias measured on the
-    // sharp elevation side (docs/volume.md). Asserted within 25 % / 1 mm so that it cannot
-    // get worse unnoticed.
-    const bool echogenic = std::string(kind) == "echogenic";
-    EXPECT_LT(std::abs(m.volume_error), echogenic ? 0.25 : 0.15) << kind;
-    EXPECT_NEAR(m.diameter_mm, 12.0, echogenic ? 1.0 : 0.6) << kind;
+    EXPECT_LT(std::abs(m.volume_error), 0.15) << kind;
+    EXPECT_NEAR(m.diameter_mm, 12.0, 0.6) << kind;
   }
 }

@@ -127,6 +127,7 @@ struct EdgeSearch {
   // the surroundings, so it lies beyond the fall, a trough below the surroundings' level.
   bool dark = false;
   bool calibrate_half_level = false;  // see calibrate_half_level
+  bool pull_from_mean_echo = false;   // the crests moved back by pull_crests_by_mean_echo, not each by its own
 };
 
 struct Edges {
@@ -196,6 +197,47 @@ double wall_beyond(const double* p, int m, int edge, int k_crest, double inside,
   return kNaN;
 }
 
+// The pull of a bright lesion's border echo (crest_pull_samples) is a property of the imaging --
+// the PSF and the echo's height against the step, the same all round the lesion, like the
+// half-level's bias -- but one ray's profile measures it badly: its crest is the highest sample
+// of a pooled profile that still holds speckle, too high and too narrow by as much as the volume
+// is noisy, and the pull (1/height) comes out 0.05-0.1 mm too large: every generated echogenic
+// lesion +3..+8 % once its rays without an echo follow the echo rays (regularise). The echo
+// rays' profiles aligned on their crests and averaged are the lesion's echo with the speckle
+// averaged out; its pull, from the mean contrast, moves every crest back, at most to its ray's
+// half-level crossing. `half_level`: each ray's crossing (mm); `edges`: the crests (mm, as
+// found), moved.
+void pull_crests_by_mean_echo(const Fan& f, const EdgeSearch& e, const std::vector<double>& half_level, double step_mm,
+                              Edges* edges) {
+  const int half_width = 6;  // samples either side of the crest; crest_pull_samples reads 2
+  std::vector<double> mean(2 * half_width + 1, 0.0), y(mean.size());
+  double contrast = 0;
+  int used = 0;
+  for (std::size_t i = 0; i < edges->radius.size(); ++i) {
+    if (!edges->echo[i]) continue;
+    const double* p = f.ray(static_cast<int>(i));
+    const double crest = edges->radius[i] / step_mm, mid = 0.5 * (e.inside + e.outside[i]);
+    const int k0 = static_cast<int>(std::floor(crest));
+    if (k0 - half_width < 0 || k0 + half_width + 1 >= f.samples) continue;
+    const double frac = crest - k0;
+    bool finite = true;
+    for (int k = -half_width; k <= half_width && finite; ++k) {
+      const double a = p[k0 + k], b = p[k0 + k + 1];
+      finite = std::isfinite(a) && std::isfinite(b);
+      y[static_cast<std::size_t>(k + half_width)] = (1 - frac) * a + frac * b - mid;  // height above the step's midpoint
+    }
+    if (!finite) continue;
+    for (std::size_t k = 0; k < y.size(); ++k) mean[k] += y[k];
+    contrast += e.inside - e.outside[i];
+    ++used;
+  }
+  if (used == 0) return;
+  for (double& v : mean) v /= used;
+  const double pull_mm = crest_pull_samples(mean.data(), half_width, 1.0, 0.0, contrast / used, step_mm) * step_mm;
+  for (std::size_t i = 0; i < edges->radius.size(); ++i)
+    if (edges->echo[i]) edges->radius[i] = std::min(edges->radius[i] + pull_mm, half_level[i]);
+}
+
 // The half-level crossing lies off the interface by the same distance on every ray of a lesion
 // (the blur and the levels are the same; outside a bright lesion, inside a dark one: log
 // compression and the border echo's own fall). The rays on a border echo measure that distance
@@ -251,8 +293,9 @@ Edges find_edges(const Fan& f, const EdgeSearch& e, const RadialBoundaryOptions&
     if (std::isfinite(p[edge - 1]) && p[edge - 1] > p[edge])
       t_edge = (edge - 1 + std::clamp((p[edge - 1] - half) / (p[edge - 1] - p[edge]), 0.0, 1.0)) * o.step_mm;
     const double margin = o.border_echo_fraction * (e.inside - around);
+    const bool pull_per_ray = o.correct_crest_pull_bright && !e.pull_from_mean_echo;
     const double crest = e.dark ? wall_beyond(p, m, edge, k_crest, e.inside, around, margin, o.correct_crest_pull_dark, o.step_mm)
-                                : echo_inside(p, edge, k_crest, e.inside, around, margin, o.correct_crest_pull_bright, o.step_mm);
+                                : echo_inside(p, edge, k_crest, e.inside, around, margin, pull_per_ray, o.step_mm);
     if (std::isfinite(crest)) {
       r.radius[static_cast<std::size_t>(i)] = crest * o.step_mm;
       r.echo[static_cast<std::size_t>(i)] = 1;
@@ -262,6 +305,7 @@ Edges find_edges(const Fan& f, const EdgeSearch& e, const RadialBoundaryOptions&
     }
     half_level[static_cast<std::size_t>(i)] = t_edge;
   }
+  if (e.pull_from_mean_echo) pull_crests_by_mean_echo(f, e, half_level, o.step_mm, &r);
   if (e.calibrate_half_level) calibrate_half_level(half_level, o.calibrate_min_echo_share, &r);
   return r;
 }
@@ -294,13 +338,34 @@ int limit_leaks(const Fan& f, const EdgeSearch& e, double leak_ratio, double ste
   return limited;
 }
 
+// The median radius of the border-echo rays nearest to ray `i`, as many as its pooling cone
+// holds (NaN when there are none).
+double nearest_echo_median(const Geometry& g, const Edges& e, int i) {
+  std::vector<std::pair<double, double>> by_angle;  // (-cos, radius)
+  for (int j = 0; j < g.rays(); ++j)
+    if (e.echo[static_cast<std::size_t>(j)])
+      by_angle.push_back({-g.u[static_cast<std::size_t>(i)].dot(g.u[static_cast<std::size_t>(j)]), e.radius[static_cast<std::size_t>(j)]});
+  const std::size_t k = std::min(by_angle.size(), g.pool[static_cast<std::size_t>(i)].size());
+  std::partial_sort(by_angle.begin(), by_angle.begin() + static_cast<std::ptrdiff_t>(k), by_angle.end());
+  std::vector<double> radii;
+  for (std::size_t q = 0; q < k; ++q) radii.push_back(by_angle[q].second);
+  return median_of(radii);
+}
+
 // Median over each pooling cone (rays without an edge take their neighbours'; a cone without
 // any, the nearest ray's). With `echo_first`, a cone holding border echoes takes the median of
 // those only: the half-level is biased (outside a bright lesion, inside a dark one), the echo
-// marks the interface. Empty when more than half the rays have no edge.
-std::vector<double> regularise(const Geometry& g, const Edges& e, bool echo_first) {
+// marks the interface. With `nearest_echoes` too, a cone without an echo takes the median of
+// the echo rays nearest to it (when they fill at least a cone and are at least `min_share` of
+// the rays with an edge -- else they are speckle crests on a plain edge): on a small echogenic lesion the
+// half-level's bias depends on the side -- -0.6 to +1.6 mm on the generated 8-15 mm lesions, the
+// PSF being wider across the beam than along it -- where the echo rays are within 0.3 mm, and a
+// lesion is compact (docs/volume.md). Empty when more than half the rays have no edge.
+std::vector<double> regularise(const Geometry& g, const Edges& e, bool echo_first, bool nearest_echoes, double min_share) {
   const int n = g.rays();
   if (2 * e.none > n) return {};
+  const bool from_nearest_echoes = echo_first && nearest_echoes && e.border_echo >= min_share * (n - e.none) &&
+                                   static_cast<std::size_t>(e.border_echo) >= g.pool.front().size();
   std::vector<double> r(static_cast<std::size_t>(n)), nb, on_echo;
   for (int i = 0; i < n; ++i) {
     nb.clear();
@@ -309,7 +374,12 @@ std::vector<double> regularise(const Geometry& g, const Edges& e, bool echo_firs
       nb.push_back(e.radius[static_cast<std::size_t>(j)]);
       if (e.echo[static_cast<std::size_t>(j)]) on_echo.push_back(e.radius[static_cast<std::size_t>(j)]);
     }
-    r[static_cast<std::size_t>(i)] = median_of(echo_first && !on_echo.empty() ? on_echo : nb);
+    if (echo_first && !on_echo.empty())
+      r[static_cast<std::size_t>(i)] = median_of(on_echo);
+    else if (from_nearest_echoes)
+      r[static_cast<std::size_t>(i)] = nearest_echo_median(g, e, i);
+    else
+      r[static_cast<std::size_t>(i)] = median_of(nb);
   }
   for (int i = 0; i < n; ++i) {
     if (std::isfinite(r[static_cast<std::size_t>(i)])) continue;
@@ -411,7 +481,7 @@ RadialBoundary refine_boundary_radially(const io::ImageFile& v, bool bright, con
       const Fan f = cast_rays(g, sampler, seed, reach, o.step_mm);
       Edges edges = find_edges(f, e, o);
       if (!bright || o.limit_scout_leaks_bright) limit_leaks(f, e, o.leak_ratio, o.step_mm, &edges);
-      const std::vector<double> radius = regularise(g, edges, bright ? o.border_echo_first_bright : o.border_echo_first_dark);
+      const std::vector<double> radius = regularise(g, edges, bright ? o.border_echo_first_bright : o.border_echo_first_dark, bright && o.nearest_echoes_bright, o.nearest_echoes_min_share);
       if (!radius.empty()) {
         std::vector<std::uint8_t> scout = rasterise(g, seed, radius);
         Eigen::Vector3d sc;
@@ -459,11 +529,12 @@ RadialBoundary refine_boundary_radially(const io::ImageFile& v, bool bright, con
     e.start_mm = o.min_radius_fraction * R;
     e.strongest_within_mm = R + 6.0;
     e.calibrate_half_level = bright ? o.calibrate_half_level_bright : o.calibrate_half_level_dark;
+    e.pull_from_mean_echo = bright && o.correct_crest_pull_bright && o.pull_by_mean_echo_bright;
     Edges edges = find_edges(f, e, o);
     const bool last = pass + 1 >= std::max(1, o.passes);
     const bool limit = !bright || last || !o.limit_bright_leaks_last_pass_only;
     const int leaks = limit ? limit_leaks(f, e, o.leak_ratio, o.step_mm, &edges) : 0;
-    const std::vector<double> radius = regularise(g, edges, bright ? o.border_echo_first_bright : o.border_echo_first_dark);
+    const std::vector<double> radius = regularise(g, edges, bright ? o.border_echo_first_bright : o.border_echo_first_dark, bright && o.nearest_echoes_bright, o.nearest_echoes_min_share);
     if (radius.empty()) break;
     std::vector<std::uint8_t> refined = rasterise(g, c, radius);
     Eigen::Vector3d nc;

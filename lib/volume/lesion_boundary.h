@@ -29,7 +29,8 @@
 //     inside that crossing, at least `border_echo_fraction` of the contrast above the interior,
 //     is a border echo: a specular echo is centred on the interface that causes it, but the
 //     slope of the step it rides on pulls its crest into the bright interior, so the edge is the
-//     crest moved back by that pull (`correct_crest_pull_bright`); otherwise the half-level
+//     crest moved back by that pull (`correct_crest_pull_bright`; on the passes the pull of the
+//     lesion's mean echo, `pull_by_mean_echo_bright`); otherwise the half-level
 //     crossing less the half-level's bias measured on the rays with an echo
 //     (`calibrate_half_level_bright`, when at least `calibrate_min_echo_share` of them have
 //     one). A dark lesion's border echo (a cyst's wall) is brighter than the surroundings and
@@ -41,7 +42,8 @@
 //     through a gap in the wall into a neighbour of the same polarity (the gallbladder next to
 //     a dark lesion) and ends at its outermost dip below the half-level short of that;
 //  5. the radii are median-filtered over the pooling cone (for a bright lesion over the rays on
-//     a border echo, where the cone has any) and the mask is every voxel within the
+//     a border echo, where the cone has any, else over the nearest echo rays,
+//     `nearest_echoes_bright`) and the mask is every voxel within the
 //     interpolated radius of its direction; then once more (`passes`) from its centroid.
 // Rays on which no edge is found take their neighbours' radius; when more than half have none
 // the grown region is kept (`applied` false).
@@ -76,10 +78,22 @@ struct RadialBoundaryOptions {
   // the echo's width from its curvature; height above the step's midpoint): back to the interface.
   bool correct_crest_pull_bright = true;  // an echogenic lesion's crest (pulled inward)
   bool correct_crest_pull_dark = false;   // a dark lesion's wall (pulled outward)
+  // On the passes, a bright lesion's crests are moved back by the pull of its mean border echo
+  // (the echo rays' profiles aligned on their crests and averaged), not each by its own: one
+  // ray's crest holds speckle, which makes its pull 0.05-0.1 mm too large (docs/volume.md).
+  bool pull_by_mean_echo_bright = true;
   // A ray's radius is the median over its pooling cone; of the rays there on a border echo
   // only, when there are any (the half-level is the fallback of a cone without one).
   bool border_echo_first_bright = true;
   bool border_echo_first_dark = false;
+  // A bright lesion's cone without a border echo takes the median of the nearest echo rays (as
+  // many as a cone holds, when there are that many) instead of its half-level, whose bias
+  // depends on the side of the lesion (the PSF is wider across the beam than along it).
+  bool nearest_echoes_bright = true;
+  // ... when at least this share of the rays with an edge are on an echo: 30-40 % on the
+  // generated 8-15 mm echogenic lesions, 55-70 % on the demo's 20 mm metastasis, a few percent
+  // of speckle "crests" on a plain step edge (4.5 % on ThinDarkCutInsideTheLesionIsBridged).
+  double nearest_echoes_min_share = 0.2;
   // A ray without a border echo: its half-level crossing less the median distance from crossing
   // to crest on the rays with one (the half-level's bias in this volume).
   bool calibrate_half_level_bright = true;
