@@ -212,3 +212,33 @@ TEST(VolumeLesionSegmentation, BorderEchoCrestPulledByTheStepIsMovedBack) {
   EXPECT_NEAR(corrected.mask_volume_cm3, truth, 0.03 * truth);
   EXPECT_NEAR(corrected.equivalent_diameter_mm, 20.0, 0.2);
 }
+
+// An echogenic sphere (r 8 mm, grey 150 without speckle) merged with a wall as bright as itself
+// (a vessel's wall echo: 7 mm thick, cutting 1 mm into the sphere) that runs to the ROI's sides:
+// the seed's level is the ROI boundary's, so every threshold's region leaks out of the ROI. The
+// grown boundary refuses (exit 1 in the tool); the radial one starts from the seed's ball and
+// the shape prior ends the rays that run into the wall.
+TEST(VolumeLesionSegmentation, LesionTouchingAWallAsBrightAsItself) {
+  Eigen::Vector3d c;
+  auto v = sphere_volume(8.0, 0.5, 5, &c);
+  for (int z = 0; z < v.size[2]; ++z)
+    for (int y = 0; y < v.size[1]; ++y)
+      for (int x = 0; x < v.size[0]; ++x) {
+        const Eigen::Vector3d p = v.origin + v.spacing.x() * Eigen::Vector3d(x, y, z);
+        if ((p - c).norm() <= 8.0 || (p.x() >= c.x() + 7.0 && p.x() <= c.x() + 14.0))
+          v.voxels[x + v.size[0] * (y + static_cast<std::size_t>(v.size[1]) * z)] = 150;
+      }
+  LesionSegmentationOptions o;
+  o.seed_mm = c + Eigen::Vector3d(-1.0, 0.5, -0.5);
+  o.roi_half_size_mm = 16.0;
+  o.boundary = LesionSegmentationOptions::Boundary::kGrown;
+  EXPECT_THROW(segment_lesion(v, o), robus::RuntimeFailure);
+  o.boundary = LesionSegmentationOptions::Boundary::kRadial;
+  const auto s = segment_lesion(v, o);
+  const double truth = 4.0 / 3.0 * M_PI * 0.512;  // cm3, the sphere
+  std::printf("sphere against a bright wall: mask %.3f cm3 (truth %.3f), grown region %s, %d rays limited\n", s.mask_volume_cm3,
+              truth, s.grown_region.c_str(), s.boundary.rays_limited);
+  EXPECT_EQ(s.grown_region, "seed ball");
+  EXPECT_TRUE(s.boundary.applied);
+  EXPECT_NEAR(s.mask_volume_cm3, truth, 0.15 * truth);
+}
