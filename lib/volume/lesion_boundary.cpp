@@ -198,20 +198,23 @@ double wall_beyond(const double* p, int m, int edge, int k_crest, double inside,
 }
 
 // The pull of a bright lesion's border echo (crest_pull_samples) is a property of the imaging --
-// the PSF and the echo's height against the step, the same all round the lesion, like the
-// half-level's bias -- but one ray's profile measures it badly: its crest is the highest sample
-// of a pooled profile that still holds speckle, too high and too narrow by as much as the volume
-// is noisy, and the pull (1/height) comes out 0.05-0.1 mm too large: every generated echogenic
-// lesion +3..+8 % once its rays without an echo follow the echo rays (regularise). The echo
-// rays' profiles aligned on their crests and averaged are the lesion's echo with the speckle
-// averaged out; its pull, from the mean contrast, moves every crest back, at most to its ray's
-// half-level crossing. `half_level`: each ray's crossing (mm); `edges`: the crests (mm, as
-// found), moved.
-void pull_crests_by_mean_echo(const Fan& f, const EdgeSearch& e, const std::vector<double>& half_level, double step_mm,
-                              Edges* edges) {
-  const int half_width = 6;  // samples either side of the crest; crest_pull_samples reads 2
+// the PSF and the echo's height against the step under it, the same all round the lesion, like
+// the half-level's bias -- but one ray's profile measures it badly: its crest is the highest
+// sample of a pooled profile that still holds speckle, too high and too narrow, and the pull
+// (1/height) comes out 0.05-0.1 mm too large: every generated echogenic lesion +3..+8 % once its
+// rays without an echo follow the echo rays (regularise). The echo rays' profiles aligned on
+// their crests and averaged are the lesion's echo with the speckle averaged out, and the step
+// under it is read off the same mean profile, `levels_mm` either side of the crest: the levels
+// deep inside and far outside are not that step's -- MAX compounding raises an echogenic
+// interior more than the liver around it (the freehand exam: 30.5 grey levels between them,
+// 19.2 across the echo; with MEAN 20.6 and 16.8), which made the pull 0.31 mm there against
+// 0.23 mm from the same frames compounded with MEAN. Every crest is moved back by the mean
+// echo's pull, at most to its ray's half-level crossing. `half_level`: each ray's crossing (mm);
+// `edges`: the crests (mm, as found), moved.
+void pull_crests_by_mean_echo(const Fan& f, const EdgeSearch& e, const std::vector<double>& half_level, double levels_mm,
+                              double step_mm, Edges* edges) {
+  const int half_width = std::max(3, static_cast<int>(std::lround(levels_mm / step_mm)));  // crest_pull_samples reads 2
   std::vector<double> mean(2 * half_width + 1, 0.0), y(mean.size());
-  double contrast = 0;
   int used = 0;
   for (std::size_t i = 0; i < edges->radius.size(); ++i) {
     if (!edges->echo[i]) continue;
@@ -228,12 +231,13 @@ void pull_crests_by_mean_echo(const Fan& f, const EdgeSearch& e, const std::vect
     }
     if (!finite) continue;
     for (std::size_t k = 0; k < y.size(); ++k) mean[k] += y[k];
-    contrast += e.inside - e.outside[i];
     ++used;
   }
   if (used == 0) return;
   for (double& v : mean) v /= used;
-  const double pull_mm = crest_pull_samples(mean.data(), half_width, 1.0, 0.0, contrast / used, step_mm) * step_mm;
+  const double step_contrast = mean.front() - mean.back();
+  if (!(step_contrast > 0)) return;
+  const double pull_mm = crest_pull_samples(mean.data(), half_width, 1.0, 0.0, step_contrast, step_mm) * step_mm;
   for (std::size_t i = 0; i < edges->radius.size(); ++i)
     if (edges->echo[i]) edges->radius[i] = std::min(edges->radius[i] + pull_mm, half_level[i]);
 }
@@ -305,7 +309,7 @@ Edges find_edges(const Fan& f, const EdgeSearch& e, const RadialBoundaryOptions&
     }
     half_level[static_cast<std::size_t>(i)] = t_edge;
   }
-  if (e.pull_from_mean_echo) pull_crests_by_mean_echo(f, e, half_level, o.step_mm, &r);
+  if (e.pull_from_mean_echo) pull_crests_by_mean_echo(f, e, half_level, o.echo_search_mm, o.step_mm, &r);
   if (e.calibrate_half_level) calibrate_half_level(half_level, o.calibrate_min_echo_share, &r);
   return r;
 }

@@ -80,7 +80,9 @@ struct RadialBoundaryOptions {
   bool correct_crest_pull_dark = false;   // a dark lesion's wall (pulled outward)
   // On the passes, a bright lesion's crests are moved back by the pull of its mean border echo
   // (the echo rays' profiles aligned on their crests and averaged), not each by its own: one
-  // ray's crest holds speckle, which makes its pull 0.05-0.1 mm too large (docs/volume.md).
+  // ray's crest holds speckle, which makes its pull 0.05-0.1 mm too large. The step under the
+  // mean echo is read echo_search_mm either side of its crest, not between the interior and the
+  // surroundings' levels, which MAX compounding raises unequally (docs/volume.md).
   bool pull_by_mean_echo_bright = true;
   // A ray's radius is the median over its pooling cone; of the rays there on a border echo
   // only, when there are any (the half-level is the fallback of a cone without one).
