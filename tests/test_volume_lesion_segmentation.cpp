@@ -33,6 +33,17 @@ robus::io::ImageFile sphere_volume(double radius_mm, double spacing, unsigned se
   return v;
 }
 
+// Calls paint(p, &voxel) on every voxel of `v` (z, y, x order), p its centre in mm (isotropic
+// spacing, as sphere_volume makes).
+template <typename Paint>
+void paint_voxels(robus::io::ImageFile* v, Paint&& paint) {
+  for (int z = 0; z < v->size[2]; ++z)
+    for (int y = 0; y < v->size[1]; ++y)
+      for (int x = 0; x < v->size[0]; ++x)
+        paint(Eigen::Vector3d(v->origin + v->spacing.x() * Eigen::Vector3d(x, y, z)),
+              &v->voxels[x + v->size[0] * (y + static_cast<std::size_t>(v->size[1]) * z)]);
+}
+
 }  // namespace
 
 TEST(VolumeLesionSegmentation, TwentyMillimetreSphereInSpeckle) {
@@ -83,13 +94,9 @@ TEST(VolumeLesionSegmentation, SeedOnAShadowLineInsideTheLesion) {
   Eigen::Vector3d c;
   auto v = sphere_volume(10.0, 0.5, 13, &c);
   // A 1.5 mm dark slab through the centre, across the whole volume (x = const).
-  for (int z = 0; z < v.size[2]; ++z)
-    for (int y = 0; y < v.size[1]; ++y)
-      for (int x = 0; x < v.size[0]; ++x) {
-        const double px = v.origin.x() + v.spacing.x() * x;
-        if (std::abs(px - c.x()) <= 0.75)
-          v.voxels[x + v.size[0] * (y + static_cast<std::size_t>(v.size[1]) * z)] = 20;
-      }
+  paint_voxels(&v, [&](const Eigen::Vector3d& p, std::uint8_t* voxel) {
+    if (std::abs(p.x() - c.x()) <= 0.75) *voxel = 20;
+  });
   LesionSegmentationOptions o;
   o.seed_mm = c;
   const auto s = segment_lesion(v, o);
@@ -107,12 +114,9 @@ TEST(VolumeLesionSegmentation, SeedOnAShadowLineInsideTheLesion) {
 TEST(VolumeLesionSegmentation, EmptySlabThroughTheLesionIsBridged) {
   Eigen::Vector3d c;
   auto v = sphere_volume(10.0, 0.5, 17, &c);
-  for (int z = 0; z < v.size[2]; ++z)
-    for (int y = 0; y < v.size[1]; ++y)
-      for (int x = 0; x < v.size[0]; ++x) {
-        const double px = v.origin.x() + v.spacing.x() * x;
-        if (std::abs(px - (c.x() + 3.0)) <= 1.0) v.voxels[x + v.size[0] * (y + static_cast<std::size_t>(v.size[1]) * z)] = 0;
-      }
+  paint_voxels(&v, [&](const Eigen::Vector3d& p, std::uint8_t* voxel) {
+    if (std::abs(p.x() - (c.x() + 3.0)) <= 1.0) *voxel = 0;
+  });
   LesionSegmentationOptions o;
   o.seed_mm = c;
   const auto s = segment_lesion(v, o);
@@ -129,13 +133,10 @@ TEST(VolumeLesionSegmentation, ThinDarkCutInsideTheLesionIsBridged) {
   auto v = sphere_volume(10.0, 0.5, 19, &c);
   std::mt19937 rng(3);
   std::normal_distribution<double> tissue(80, 18);
-  for (int z = 0; z < v.size[2]; ++z)
-    for (int y = 0; y < v.size[1]; ++y)
-      for (int x = 0; x < v.size[0]; ++x) {
-        const Eigen::Vector3d p = v.origin + v.spacing.x() * Eigen::Vector3d(x, y, z);
-        if (std::abs(p.x() - (c.x() + 4.0)) <= 0.75 && (p - c).norm() <= 10.0)
-          v.voxels[x + v.size[0] * (y + static_cast<std::size_t>(v.size[1]) * z)] = static_cast<std::uint8_t>(std::clamp(tissue(rng), 1.0, 255.0));
-      }
+  paint_voxels(&v, [&](const Eigen::Vector3d& p, std::uint8_t* voxel) {
+    if (std::abs(p.x() - (c.x() + 4.0)) <= 0.75 && (p - c).norm() <= 10.0)
+      *voxel = static_cast<std::uint8_t>(std::clamp(tissue(rng), 1.0, 255.0));
+  });
   LesionSegmentationOptions o;
   o.seed_mm = c;
   const auto s = segment_lesion(v, o);
@@ -221,13 +222,9 @@ TEST(VolumeLesionSegmentation, BorderEchoCrestPulledByTheStepIsMovedBack) {
 TEST(VolumeLesionSegmentation, LesionTouchingAWallAsBrightAsItself) {
   Eigen::Vector3d c;
   auto v = sphere_volume(8.0, 0.5, 5, &c);
-  for (int z = 0; z < v.size[2]; ++z)
-    for (int y = 0; y < v.size[1]; ++y)
-      for (int x = 0; x < v.size[0]; ++x) {
-        const Eigen::Vector3d p = v.origin + v.spacing.x() * Eigen::Vector3d(x, y, z);
-        if ((p - c).norm() <= 8.0 || (p.x() >= c.x() + 7.0 && p.x() <= c.x() + 14.0))
-          v.voxels[x + v.size[0] * (y + static_cast<std::size_t>(v.size[1]) * z)] = 150;
-      }
+  paint_voxels(&v, [&](const Eigen::Vector3d& p, std::uint8_t* voxel) {
+    if ((p - c).norm() <= 8.0 || (p.x() >= c.x() + 7.0 && p.x() <= c.x() + 14.0)) *voxel = 150;
+  });
   LesionSegmentationOptions o;
   o.seed_mm = c + Eigen::Vector3d(-1.0, 0.5, -0.5);
   o.roi_half_size_mm = 16.0;
