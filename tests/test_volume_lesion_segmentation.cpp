@@ -233,8 +233,8 @@ TEST(VolumeLesionSegmentation, LesionTouchingAWallAsBrightAsItself) {
   o.boundary = LesionSegmentationOptions::Boundary::kRadial;
   const auto s = segment_lesion(v, o);
   const double truth = 4.0 / 3.0 * M_PI * 0.512;  // cm3, the sphere
-  std::printf("sphere against a bright wall: mask %.3f cm3 (truth %.3f), grown region %s, %d rays limited\n", s.mask_volume_cm3,
-              truth, s.grown_region.c_str(), s.boundary.rays_limited);
+  std::printf("sphere against a bright wall: mask %.3f cm3 (truth %.3f), grown region %s, %d rays limited\n",
+              s.mask_volume_cm3, truth, s.grown_region.c_str(), s.boundary.rays_limited);
   EXPECT_EQ(s.grown_region, "seed ball");
   EXPECT_TRUE(s.boundary.applied);
   EXPECT_NEAR(s.mask_volume_cm3, truth, 0.15 * truth);

@@ -96,8 +96,9 @@ int main(int argc, char** argv) {
     robus::io::write_image_file(cmd.output(), mask, cmd.force());
     if (!mpr.empty()) robus::volume::write_mpr_png(mpr, volume, seg, options, cmd.force());
     if (seg.grown_region == "seed ball")
-      robus::log::warn("every threshold's region leaked out of the ROI (the lesion touches something as bright or as dark "
-                       "as itself): the boundary was found along rays from the seed; the report says grown_region \"seed ball\"");
+      robus::log::warn(
+          "every threshold's region leaked out of the ROI (the lesion touches something as bright or as dark "
+          "as itself): the boundary was found along rays from the seed; the report says grown_region \"seed ball\"");
     if (!seg.imaged)
       robus::log::warn("the volume holds no ultrasound at the seed (", s[0], ", ", s[1], ", ", s[2],
                        ") mm: the lesion was not imaged; the report says so");

@@ -211,8 +211,8 @@ double wall_beyond(const double* p, int m, int edge, int k_crest, double inside,
 // 0.23 mm from the same frames compounded with MEAN. Every crest is moved back by the mean
 // echo's pull, at most to its ray's half-level crossing. `half_level`: each ray's crossing (mm);
 // `edges`: the crests (mm, as found), moved.
-void pull_crests_by_mean_echo(const Fan& f, const EdgeSearch& e, const std::vector<double>& half_level, double levels_mm,
-                              double step_mm, Edges* edges) {
+void pull_crests_by_mean_echo(const Fan& f, const EdgeSearch& e, const std::vector<double>& half_level,
+                              double levels_mm, double step_mm, Edges* edges) {
   const int half_width = std::max(3, static_cast<int>(std::lround(levels_mm / step_mm)));  // crest_pull_samples reads 2
   std::vector<double> mean(2 * half_width + 1, 0.0), y(mean.size());
   int used = 0;
@@ -227,7 +227,8 @@ void pull_crests_by_mean_echo(const Fan& f, const EdgeSearch& e, const std::vect
     for (int k = -half_width; k <= half_width && finite; ++k) {
       const double a = p[k0 + k], b = p[k0 + k + 1];
       finite = std::isfinite(a) && std::isfinite(b);
-      y[static_cast<std::size_t>(k + half_width)] = (1 - frac) * a + frac * b - mid;  // height above the step's midpoint
+      // The height above the step's midpoint, interpolated at the crest's offset.
+      y[static_cast<std::size_t>(k + half_width)] = (1 - frac) * a + frac * b - mid;
     }
     if (!finite) continue;
     for (std::size_t k = 0; k < y.size(); ++k) mean[k] += y[k];
@@ -298,8 +299,9 @@ Edges find_edges(const Fan& f, const EdgeSearch& e, const RadialBoundaryOptions&
       t_edge = (edge - 1 + std::clamp((p[edge - 1] - half) / (p[edge - 1] - p[edge]), 0.0, 1.0)) * o.step_mm;
     const double margin = o.border_echo_fraction * (e.inside - around);
     const bool pull_per_ray = o.correct_crest_pull_bright && !e.pull_from_mean_echo;
-    const double crest = e.dark ? wall_beyond(p, m, edge, k_crest, e.inside, around, margin, o.correct_crest_pull_dark, o.step_mm)
-                                : echo_inside(p, edge, k_crest, e.inside, around, margin, pull_per_ray, o.step_mm);
+    const double crest =
+        e.dark ? wall_beyond(p, m, edge, k_crest, e.inside, around, margin, o.correct_crest_pull_dark, o.step_mm)
+               : echo_inside(p, edge, k_crest, e.inside, around, margin, pull_per_ray, o.step_mm);
     if (std::isfinite(crest)) {
       r.radius[static_cast<std::size_t>(i)] = crest * o.step_mm;
       r.echo[static_cast<std::size_t>(i)] = 1;
@@ -348,7 +350,8 @@ double nearest_echo_median(const Geometry& g, const Edges& e, int i) {
   std::vector<std::pair<double, double>> by_angle;  // (-cos, radius)
   for (int j = 0; j < g.rays(); ++j)
     if (e.echo[static_cast<std::size_t>(j)])
-      by_angle.push_back({-g.u[static_cast<std::size_t>(i)].dot(g.u[static_cast<std::size_t>(j)]), e.radius[static_cast<std::size_t>(j)]});
+      by_angle.push_back({-g.u[static_cast<std::size_t>(i)].dot(g.u[static_cast<std::size_t>(j)]),
+                          e.radius[static_cast<std::size_t>(j)]});
   const std::size_t k = std::min(by_angle.size(), g.pool[static_cast<std::size_t>(i)].size());
   std::partial_sort(by_angle.begin(), by_angle.begin() + static_cast<std::ptrdiff_t>(k), by_angle.end());
   std::vector<double> radii;
@@ -365,7 +368,8 @@ double nearest_echo_median(const Geometry& g, const Edges& e, int i) {
 // half-level's bias depends on the side -- -0.6 to +1.6 mm on the generated 8-15 mm lesions, the
 // PSF being wider across the beam than along it -- where the echo rays are within 0.3 mm, and a
 // lesion is compact (docs/volume.md). Empty when more than half the rays have no edge.
-std::vector<double> regularise(const Geometry& g, const Edges& e, bool echo_first, bool nearest_echoes, double min_share) {
+std::vector<double> regularise(const Geometry& g, const Edges& e, bool echo_first, bool nearest_echoes,
+                               double min_share) {
   const int n = g.rays();
   if (2 * e.none > n) return {};
   const bool from_nearest_echoes = echo_first && nearest_echoes && e.border_echo >= min_share * (n - e.none) &&
@@ -378,12 +382,9 @@ std::vector<double> regularise(const Geometry& g, const Edges& e, bool echo_firs
       nb.push_back(e.radius[static_cast<std::size_t>(j)]);
       if (e.echo[static_cast<std::size_t>(j)]) on_echo.push_back(e.radius[static_cast<std::size_t>(j)]);
     }
-    if (echo_first && !on_echo.empty())
-      r[static_cast<std::size_t>(i)] = median_of(on_echo);
-    else if (from_nearest_echoes)
-      r[static_cast<std::size_t>(i)] = nearest_echo_median(g, e, i);
-    else
-      r[static_cast<std::size_t>(i)] = median_of(nb);
+    if (echo_first && !on_echo.empty()) r[static_cast<std::size_t>(i)] = median_of(on_echo);
+    else if (from_nearest_echoes) r[static_cast<std::size_t>(i)] = nearest_echo_median(g, e, i);
+    else r[static_cast<std::size_t>(i)] = median_of(nb);
   }
   for (int i = 0; i < n; ++i) {
     if (std::isfinite(r[static_cast<std::size_t>(i)])) continue;
@@ -485,7 +486,9 @@ RadialBoundary refine_boundary_radially(const io::ImageFile& v, bool bright, con
       const Fan f = cast_rays(g, sampler, seed, reach, o.step_mm);
       Edges edges = find_edges(f, e, o);
       if (!bright || o.limit_scout_leaks_bright) limit_leaks(f, e, o.leak_ratio, o.step_mm, &edges);
-      const std::vector<double> radius = regularise(g, edges, bright ? o.border_echo_first_bright : o.border_echo_first_dark, bright && o.nearest_echoes_bright, o.nearest_echoes_min_share);
+      const std::vector<double> radius =
+          regularise(g, edges, bright ? o.border_echo_first_bright : o.border_echo_first_dark,
+                     bright && o.nearest_echoes_bright, o.nearest_echoes_min_share);
       if (!radius.empty()) {
         std::vector<std::uint8_t> scout = rasterise(g, seed, radius);
         Eigen::Vector3d sc;
@@ -538,7 +541,9 @@ RadialBoundary refine_boundary_radially(const io::ImageFile& v, bool bright, con
     const bool last = pass + 1 >= std::max(1, o.passes);
     const bool limit = !bright || last || !o.limit_bright_leaks_last_pass_only;
     const int leaks = limit ? limit_leaks(f, e, o.leak_ratio, o.step_mm, &edges) : 0;
-    const std::vector<double> radius = regularise(g, edges, bright ? o.border_echo_first_bright : o.border_echo_first_dark, bright && o.nearest_echoes_bright, o.nearest_echoes_min_share);
+    const std::vector<double> radius =
+        regularise(g, edges, bright ? o.border_echo_first_bright : o.border_echo_first_dark,
+                   bright && o.nearest_echoes_bright, o.nearest_echoes_min_share);
     if (radius.empty()) break;
     std::vector<std::uint8_t> refined = rasterise(g, c, radius);
     Eigen::Vector3d nc;

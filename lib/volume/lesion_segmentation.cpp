@@ -139,8 +139,13 @@ nlohmann::json LesionSegmentation::to_json() const {
           {"obb_volume_cm3", obb_volume_cm3},
           {"equivalent_diameter_mm", equivalent_diameter_mm},
           {"centroid_mm", {centroid_mm[0], centroid_mm[1], centroid_mm[2]}},
-          {"intensity", {{"mean", mean_intensity}, {"sd", sd_intensity}, {"lower", lower}, {"upper", upper},
-                         {"surrounding", surrounding_intensity}, {"threshold", threshold}}},
+          {"intensity",
+           {{"mean", mean_intensity},
+            {"sd", sd_intensity},
+            {"lower", lower},
+            {"upper", upper},
+            {"surrounding", surrounding_intensity},
+            {"threshold", threshold}}},
           {"polarity", bright ? "bright" : "dark"},
           {"stability", stability},
           {"grown_volume_cm3", grown_volume_cm3},
@@ -288,11 +293,12 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
   }
   if (best_bin >= 0) break;
   }
-  const std::string every_threshold_leaks = "no region around the seed stays inside the ROI (every threshold from the seed's " +
-                                           std::to_string(level[start_voxel]) + " down to the boundary's " +
-                                           std::to_string(boundary_level) + " leaks)";
+  const std::string every_threshold_leaks =
+      "no region around the seed stays inside the ROI (every threshold from the seed's " +
+      std::to_string(level[start_voxel]) + " down to the boundary's " + std::to_string(boundary_level) + " leaks)";
   const bool radial = o.boundary == LesionSegmentationOptions::Boundary::kRadial;
-  if (best_bin < 0 && !radial) throw RuntimeFailure(every_threshold_leaks + ": move the seed, enlarge --roi or smooth more (--smoothing)");
+  if (best_bin < 0 && !radial)
+    throw RuntimeFailure(every_threshold_leaks + ": move the seed, enlarge --roi or smooth more (--smoothing)");
   s.touches_roi_boundary = false;
   // Every threshold leaks when the lesion touches a structure as bright (or as dark) as itself
   // that reaches the ROI's side: an echogenic lesion beside a vessel, whose wall echo and
@@ -309,8 +315,13 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
     for (int y = box[2]; y <= box[3]; ++y)
       for (int x = box[0]; x <= box[1]; ++x) {
         const std::size_t j = g.idx(x, y, z);
-        const bool in = best_bin < 0 ? sm[j] >= 0 && (point_of(v, x, y, z) - seed_p).norm() <= o.seed_radius_mm : level[j] >= threshold;
-        if (in) { mask[j] = 1; in_sum += sm[j]; ++in_n; }
+        const bool in = best_bin < 0 ? sm[j] >= 0 && (point_of(v, x, y, z) - seed_p).norm() <= o.seed_radius_mm
+                                     : level[j] >= threshold;
+        if (in) {
+          mask[j] = 1;
+          in_sum += sm[j];
+          ++in_n;
+        }
       }
   const double mean = in_sum / std::max<std::size_t>(in_n, 1);
   double ssd = 0;
@@ -415,7 +426,8 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
     }
     s.boundary = refine_boundary_radially(v, brighter, box, o.seed_mm, &mask, radial_options);
     if (best_bin < 0 && !s.boundary.applied)
-      throw RuntimeFailure(every_threshold_leaks + " and the radial boundary found no edge on most rays from the seed: move the "
+      throw RuntimeFailure(every_threshold_leaks +
+                           " and the radial boundary found no edge on most rays from the seed: move the "
                            "seed, enlarge --roi or smooth more (--smoothing)");
   }
   // Measurements. = v.spacing[0] * v.spacing[1] * v.spacing[2] * std::abs(v.direction.determinant());
