@@ -33,6 +33,17 @@ robus::io::ImageFile sphere_volume(double radius_mm, double spacing, unsigned se
   return v;
 }
 
+// Calls paint(p, &voxel) on every voxel of `v` (z, y, x order), p its centre in mm (isotropic
+// spacing, as sphere_volume makes).
+template <typename Paint>
+void paint_voxels(robus::io::ImageFile* v, Paint&& paint) {
+  for (int z = 0; z < v->size[2]; ++z)
+    for (int y = 0; y < v->size[1]; ++y)
+      for (int x = 0; x < v->size[0]; ++x)
+        paint(Eigen::Vector3d(v->origin + v->spacing.x() * Eigen::Vector3d(x, y, z)),
+              &v->voxels[x + v->size[0] * (y + static_cast<std::size_t>(v->size[1]) * z)]);
+}
+
 }  // namespace
 
 TEST(VolumeLesionSegmentation, TwentyMillimetreSphereInSpeckle) {
@@ -83,13 +94,9 @@ TEST(VolumeLesionSegmentation, SeedOnAShadowLineInsideTheLesion) {
   Eigen::Vector3d c;
   auto v = sphere_volume(10.0, 0.5, 13, &c);
   // A 1.5 mm dark slab through the centre, across the whole volume (x = const).
-  for (int z = 0; z < v.size[2]; ++z)
-    for (int y = 0; y < v.size[1]; ++y)
-      for (int x = 0; x < v.size[0]; ++x) {
-        const double px = v.origin.x() + v.spacing.x() * x;
-        if (std::abs(px - c.x()) <= 0.75)
-          v.voxels[x + v.size[0] * (y + static_cast<std::size_t>(v.size[1]) * z)] = 20;
-      }
+  paint_voxels(&v, [&](const Eigen::Vector3d& p, std::uint8_t* voxel) {
+    if (std::abs(p.x() - c.x()) <= 0.75) *voxel = 20;
+  });
   LesionSegmentationOptions o;
   o.seed_mm = c;
   const auto s = segment_lesion(v, o);
@@ -107,12 +114,9 @@ TEST(VolumeLesionSegmentation, SeedOnAShadowLineInsideTheLesion) {
 TEST(VolumeLesionSegmentation, EmptySlabThroughTheLesionIsBridged) {
   Eigen::Vector3d c;
   auto v = sphere_volume(10.0, 0.5, 17, &c);
-  for (int z = 0; z < v.size[2]; ++z)
-    for (int y = 0; y < v.size[1]; ++y)
-      for (int x = 0; x < v.size[0]; ++x) {
-        const double px = v.origin.x() + v.spacing.x() * x;
-        if (std::abs(px - (c.x() + 3.0)) <= 1.0) v.voxels[x + v.size[0] * (y + static_cast<std::size_t>(v.size[1]) * z)] = 0;
-      }
+  paint_voxels(&v, [&](const Eigen::Vector3d& p, std::uint8_t* voxel) {
+    if (std::abs(p.x() - (c.x() + 3.0)) <= 1.0) *voxel = 0;
+  });
   LesionSegmentationOptions o;
   o.seed_mm = c;
   const auto s = segment_lesion(v, o);
@@ -129,13 +133,10 @@ TEST(VolumeLesionSegmentation, ThinDarkCutInsideTheLesionIsBridged) {
   auto v = sphere_volume(10.0, 0.5, 19, &c);
   std::mt19937 rng(3);
   std::normal_distribution<double> tissue(80, 18);
-  for (int z = 0; z < v.size[2]; ++z)
-    for (int y = 0; y < v.size[1]; ++y)
-      for (int x = 0; x < v.size[0]; ++x) {
-        const Eigen::Vector3d p = v.origin + v.spacing.x() * Eigen::Vector3d(x, y, z);
-        if (std::abs(p.x() - (c.x() + 4.0)) <= 0.75 && (p - c).norm() <= 10.0)
-          v.voxels[x + v.size[0] * (y + static_cast<std::size_t>(v.size[1]) * z)] = static_cast<std::uint8_t>(std::clamp(tissue(rng), 1.0, 255.0));
-      }
+  paint_voxels(&v, [&](const Eigen::Vector3d& p, std::uint8_t* voxel) {
+    if (std::abs(p.x() - (c.x() + 4.0)) <= 0.75 && (p - c).norm() <= 10.0)
+      *voxel = static_cast<std::uint8_t>(std::clamp(tissue(rng), 1.0, 255.0));
+  });
   LesionSegmentationOptions o;
   o.seed_mm = c;
   const auto s = segment_lesion(v, o);
@@ -211,4 +212,30 @@ TEST(VolumeLesionSegmentation, BorderEchoCrestPulledByTheStepIsMovedBack) {
   EXPECT_LT(as_found.mask_volume_cm3, 0.97 * truth);
   EXPECT_NEAR(corrected.mask_volume_cm3, truth, 0.03 * truth);
   EXPECT_NEAR(corrected.equivalent_diameter_mm, 20.0, 0.2);
+}
+
+// An echogenic sphere (r 8 mm, grey 150 without speckle) merged with a wall as bright as itself
+// (a vessel's wall echo: 7 mm thick, cutting 1 mm into the sphere) that runs to the ROI's sides:
+// the seed's level is the ROI boundary's, so every threshold's region leaks out of the ROI. The
+// grown boundary refuses (exit 1 in the tool); the radial one starts from the seed's ball and
+// the shape prior ends the rays that run into the wall.
+TEST(VolumeLesionSegmentation, LesionTouchingAWallAsBrightAsItself) {
+  Eigen::Vector3d c;
+  auto v = sphere_volume(8.0, 0.5, 5, &c);
+  paint_voxels(&v, [&](const Eigen::Vector3d& p, std::uint8_t* voxel) {
+    if ((p - c).norm() <= 8.0 || (p.x() >= c.x() + 7.0 && p.x() <= c.x() + 14.0)) *voxel = 150;
+  });
+  LesionSegmentationOptions o;
+  o.seed_mm = c + Eigen::Vector3d(-1.0, 0.5, -0.5);
+  o.roi_half_size_mm = 16.0;
+  o.boundary = LesionSegmentationOptions::Boundary::kGrown;
+  EXPECT_THROW(segment_lesion(v, o), robus::RuntimeFailure);
+  o.boundary = LesionSegmentationOptions::Boundary::kRadial;
+  const auto s = segment_lesion(v, o);
+  const double truth = 4.0 / 3.0 * M_PI * 0.512;  // cm3, the sphere
+  std::printf("sphere against a bright wall: mask %.3f cm3 (truth %.3f), grown region %s, %d rays limited\n",
+              s.mask_volume_cm3, truth, s.grown_region.c_str(), s.boundary.rays_limited);
+  EXPECT_EQ(s.grown_region, "seed ball");
+  EXPECT_TRUE(s.boundary.applied);
+  EXPECT_NEAR(s.mask_volume_cm3, truth, 0.15 * truth);
 }
