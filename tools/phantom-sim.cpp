@@ -309,12 +309,18 @@ int main(int argc, char** argv) {
   bool no_images = false;
   int img_w = 256, img_h = 256;
   double image_rate = 7.0;
+  double tracker_noise_scale = 1.0;
   freehand->add_option("--time-scale", time_scale, "Scale every move's duration (1 = about six minutes)")
       ->capture_default_str()->check(CLI::Range(0.01, 10.0));
   freehand->add_flag("--no-images", no_images, "Leave out the ultrasound stream");
   freehand->add_option("--image-width", img_w, "B-mode width (px)")->capture_default_str()->check(CLI::Range(32, 2048));
   freehand->add_option("--image-height", img_h, "B-mode height (px)")->capture_default_str()->check(CLI::Range(32, 2048));
   freehand->add_option("--image-rate", image_rate, "Images per second")->capture_default_str()->check(CLI::Range(0.5, 60.0));
+  freehand
+      ->add_option("--tracker-noise-scale", tracker_noise_scale,
+                   "Scale the tracker's position and orientation noise (0 = exact poses; the dropouts stay)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 10.0));
 
   // image
   auto* image = cli.add_subcommand("image", "One B-mode frame (.png) for a probe pose");
@@ -539,6 +545,8 @@ int main(int argc, char** argv) {
       eo.seed = seed;
       eo.ft.seed = seed * 1000003ULL + 1;
       eo.tracker.seed = seed * 1000003ULL + 2;
+      eo.tracker.position_noise_m *= tracker_noise_scale;
+      eo.tracker.orientation_noise_rad *= tracker_noise_scale;
       eo.time_scale = time_scale;
       eo.image_rate_hz = image_rate;
       sim::BModeSimulator bmode(phantom, probe_geometry(img_w, img_h), seed);

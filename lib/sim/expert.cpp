@@ -327,10 +327,16 @@ ExamResult simulate_freehand_exam(const Phantom& ph, const ExpertOptions& o, con
                     {"tilt_b_rad", m.tilt_b_rad}, {"lift", m.lift}, {"dwell", m.dwell}});
   }
   s.metadata["exam_plan"] = plan;
-  s.metadata["configuration"] = {{"generator", "phantom-sim freehand"}, {"seed", o.seed},
-                                 {"control_rate_hz", o.control_rate_hz}, {"image_rate_hz", o.image_rate_hz},
-                                 {"pose_rate_hz", o.tracker.rate_hz}, {"time_scale", o.time_scale},
-                                 {"true_path_length_m", r.path_length_m}, {"duration_s", r.duration_s}};
+  s.metadata["configuration"] = {{"generator", "phantom-sim freehand"},
+                                 {"seed", o.seed},
+                                 {"control_rate_hz", o.control_rate_hz},
+                                 {"image_rate_hz", o.image_rate_hz},
+                                 {"pose_rate_hz", o.tracker.rate_hz},
+                                 {"pose_noise_m", o.tracker.position_noise_m},
+                                 {"pose_noise_rad", o.tracker.orientation_noise_rad},
+                                 {"time_scale", o.time_scale},
+                                 {"true_path_length_m", r.path_length_m},
+                                 {"duration_s", r.duration_s}};
   if (renderer) {
     std::vector<double> m(16);
     for (int i = 0; i < 4; ++i)

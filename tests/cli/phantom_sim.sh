@@ -41,6 +41,23 @@ with h5py.File(sys.argv[2], "r") as h:
     assert f.shape[1] == 3 and np.isfinite(f).all()
     assert len(h["annotations/organ"]) == 7
 PY
+# --tracker-noise-scale scales the tracker's pose noise only: the same dropouts, the poses off
+# the exact ones (scale 0) by 0.2 mm per axis at scale 1 (MotionCapture's default), 0.4 mm at 2.
+run_in "$WORK/c" freehand -o exact.h5 --time-scale 0.04 --no-images --seed 3 --tracker-noise-scale 0 && pass || fail "freehand noise 0"
+run_in "$WORK/c" freehand -o noise2.h5 --time-scale 0.04 --no-images --seed 3 --tracker-noise-scale 2 && pass || fail "freehand noise 2"
+/usr/bin/python3 - "$WORK/c/exact.h5" "$WORK/a/exam.h5" "$WORK/c/noise2.h5" <<'PY' && pass || fail "tracker noise scale"
+import json, sys, h5py, numpy as np
+h = [h5py.File(f, "r") for f in sys.argv[1:]]
+st = [x["streams/probe_pose/status"][:] for x in h]
+assert (st[0] == st[1]).all() and (st[0] == st[2]).all()
+ok = st[0] == 1
+p = [x["streams/probe_pose/position"][:][ok] for x in h]
+for k, sd in ((1, 0.0002), (2, 0.0004)):
+    d = (p[k] - p[0]).std(0)
+    assert (abs(d - sd) < 0.15 * sd).all(), (k, d)
+cfg = [json.loads(x["metadata/configuration"][()]) for x in h]
+assert cfg[0]["pose_noise_m"] == 0 and abs(cfg[1]["pose_noise_m"] - 0.0002) < 1e-12, cfg[0]
+PY
 # The session feeds pod-extract.
 "$BIN/pod-extract" "$WORK/a/exam.h5" -o "$WORK/pod.csv" --summary "$WORK/pod.json" -q && pass || fail "pod-extract on the exam"
 
@@ -58,6 +75,7 @@ run_in "$WORK/c" preview -o preview.png && file "$WORK/c/preview.png" | grep -q 
 expect_exit 2 "$WORK/x.txt" "must be .pcd or .ply" -- "$S" cloud -o "$WORK/x.txt"
 expect_exit 2 "$WORK/y.png" "not on the phantom" -- "$S" image --at 1,1 -o "$WORK/y.png"
 expect_exit 2 "" "give -o SESSION.h5" -- "$S" freehand -o -
+expect_exit 2 "$WORK/n.h5" "tracker-noise-scale" -- "$S" freehand -o "$WORK/n.h5" --tracker-noise-scale -1
 expect_exit 2 "" "subcommand" -- "$S" -o "$WORK/z.json"
 expect_exit 2 "$WORK/q.png" "--pose needs" -- "$S" image --pose 1,2,3 -o "$WORK/q.png"
 finish
