@@ -54,10 +54,14 @@ endif()
 
 # ROBUS_SANITIZE: a comma-separated list of GCC/Clang sanitizers ("address,undefined", "thread",
 # ...) applied to every target of the build, libraries, tools, tests and benchmarks alike
-# (docs/testing.md). -O1 -g keeps the reports' stacks readable at a bearable speed (it comes after
+# (docs/testing.md). -O1 with line tables keeps the reports' stacks readable at a bearable speed (it comes after
 # the build type's -O3, so it wins); UBSan does not recover, so that a finding fails its test
 # instead of only printing. Third-party libraries stay uninstrumented (Debian's builds).
 set(ROBUS_SANITIZE "" CACHE STRING "Sanitizers for every target, e.g. address,undefined or thread (empty: none)")
+# Line tables (-g1) are all a report's stack needs (function, file, line); full debug info (-g)
+# makes the sanitized build 1.7x slower to compile and its objects 3.5x larger (measured on
+# lib/volume/lesion_segmentation.cpp: 42 s / 16 MB against 25 s / 4.6 MB), for a debugger only.
+set(ROBUS_SANITIZE_DEBUG_INFO "-g1" CACHE STRING "Debug-info flag of a sanitized build (-g1 line tables, -g for a debugger)")
 if(ROBUS_SANITIZE)
   string(REPLACE "," ";" robus_sanitizers "${ROBUS_SANITIZE}")
   foreach(sanitizer ${robus_sanitizers})
@@ -68,7 +72,7 @@ if(ROBUS_SANITIZE)
   if("thread" IN_LIST robus_sanitizers AND ("address" IN_LIST robus_sanitizers OR "leak" IN_LIST robus_sanitizers))
     message(FATAL_ERROR "ROBUS_SANITIZE: thread cannot be combined with address or leak")
   endif()
-  add_compile_options(-fsanitize=${ROBUS_SANITIZE} -fno-omit-frame-pointer -O1 -g)
+  add_compile_options(-fsanitize=${ROBUS_SANITIZE} -fno-omit-frame-pointer -O1 ${ROBUS_SANITIZE_DEBUG_INFO})
   add_link_options(-fsanitize=${ROBUS_SANITIZE})
   if("undefined" IN_LIST robus_sanitizers)
     add_compile_options(-fno-sanitize-recover=undefined)

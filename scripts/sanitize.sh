@@ -10,8 +10,8 @@
 #     tsan        ThreadSanitizer, build-tsan/; with no ctest arguments it runs the tests of
 #                 robus's threads (recorder, journal, loopback peers, live server, compounding,
 #                 parallel_for, dHash/Hamming index, stereo)
-#     --unit      only the GoogleTest suites (robus_tests and robus_pcd_pcl_tests), no CLI tests:
-#                 what .ci/run runs
+#     --unit      only the GoogleTest suites (robus_tests, robus_pcd_pcl_tests and
+#                 robus_fuzz_regression_tests), no CLI tests: what .ci/run runs
 #     --no-build  run the suite of an existing build directory
 #   SANITIZE_JOBS (default 2) is the -j of the build and of ctest.
 #   Exit: 0 clean, 1 a test failed or a sanitizer reported, 2 bad usage.
@@ -37,7 +37,7 @@ if [ "$kind" = asan ]; then
   dir=build-asan
   sanitizers=address,undefined
   targets=(all)
-  [ $unit = 1 ] && targets=(robus_tests robus_pcd_pcl_tests)
+  [ $unit = 1 ] && targets=(robus_tests robus_pcd_pcl_tests robus_fuzz_regression_tests)
 else
   dir=build-tsan
   sanitizers=thread
