@@ -35,7 +35,7 @@ near = np.array([np.min(np.linalg.norm(ep - p, axis=1)) for p in sp])
 assert np.median(near) < 1e-5 and np.percentile(near, 90) < 1e-4, (np.median(near), np.percentile(near, 90))
 # Forces: the peer sends exam sample (sequence - 1 + K) as RDT record `sequence`, for one integer
 # K; align on it (host stamps bunch on a busy machine, sequences do not). The magnitude survives
-# exactly (1 uN counts); the direction goes through the tracked rotation at the host stamp.
+# exactly (1 uN counts).
 sf, seq = s["streams/wrench/force"][:], s["streams/wrench/sequence"][:].astype(int)
 ef = e["streams/wrench/force"][:]
 def pair(K):
@@ -47,14 +47,36 @@ def magnitude_error(K):
     return np.abs(np.linalg.norm(a, axis=1) - np.linalg.norm(b, axis=1))
 K = min(range(-800, 1), key=lambda k: np.median(magnitude_error(k)))
 assert magnitude_error(K).max() < 1e-5, (K, magnitude_error(K).max())
-a, b = pair(K)
-m = np.linalg.norm(b, axis=1) > 2.0
-cos = np.sum(a[m] * b[m], 1) / np.linalg.norm(a[m], axis=1) / np.linalg.norm(b[m], axis=1)
+# The direction: the recorder turns each reading with the tracked rotation at its host stamp,
+# interpolated between the recorded poses around it (journal_to_session.cpp). The expected force
+# is rebuilt from the data, not from a clock: the exam's force turned back into the probe frame
+# with the exam's tracked rotation at that sample, then with the recorded rotation at the
+# reading's host stamp. However late the peers ran (the sanitized suite at load 4-5), the two
+# turn alike; a wrong calibration or frame does not. The residual is the exam's own: its force
+# uses the true rotation, the poses are 120 Hz samples of an exam run 50x fast.
+def rotation(q):  # unit quaternions (w, x, y, z) -> rotation matrices
+    w, x, y, z = q.T
+    return np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+                     np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+                     np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], -2)
+def rotation_at(stream, at):  # between the valid samples around each time (nlerp; ~slerp at these steps)
+    ok = stream["status"][:] == 1
+    t, q = stream["t"][:][ok], stream["orientation"][:][ok]
+    j = np.clip(np.searchsorted(t, at, side="right"), 1, len(t) - 1)
+    a = np.clip((at - t[j - 1]) / np.maximum(t[j] - t[j - 1], 1e-12), 0, 1)[:, None]
+    q1 = q[j] * np.where(np.sum(q[j - 1] * q[j], 1) < 0, -1.0, 1.0)[:, None]
+    r = (1 - a) * q[j - 1] + a * q1
+    return rotation(r / np.linalg.norm(r, axis=1)[:, None])
+i = seq - 1 + K
+m = (i >= 1) & (i < len(ef))
+R_rec = rotation_at(s["streams/probe_pose"], s["streams/wrench/t"][:][m])
+R_exam = rotation_at(e["streams/probe_pose"], e["streams/wrench/t"][:][i[m]])
+expect = np.einsum("nij,nj->ni", R_rec, np.einsum("nkj,nk->nj", R_exam, ef[i[m]]))
+a, b = sf[m], ef[i[m]]
+big = np.linalg.norm(b, axis=1) > 2.0
+cos = np.sum(a[big] * expect[big], 1) / np.linalg.norm(a[big], axis=1) / np.linalg.norm(expect[big], axis=1)
 ang = np.degrees(np.arccos(np.clip(cos, -1, 1)))
-# The tail is timing, not the calibration: the exam runs 50x fast, so the host stamps' lag behind
-# the peers turns the probe by degrees (p95 2.4 deg in the plain build, 9.4 deg under ASan at
-# load 3); a wrong rotation or frame puts the median tens of degrees off.
-assert np.median(ang) < 0.5 and np.percentile(ang, 75) < 2.5, (np.median(ang), np.percentile(ang, 75))
+assert np.median(ang) < 0.5 and np.percentile(ang, 95) < 5.0, (np.median(ang), np.percentile(ang, 95))
 # Narration became the expert's labelled ranges.
 organs = [o.decode() if isinstance(o, bytes) else o for o in s["annotations/organ"][:]]
 assert organs[:3] == ["liver", "gallbladder", "pancreas"], organs
