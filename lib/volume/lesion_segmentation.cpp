@@ -192,6 +192,8 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
   // Seed statistics: the mean within seed_radius_mm, against the ROI's median, decides whether
   // the lesion is brighter or darker than its surroundings.
   const Eigen::Vector3d seed_p = point_of(v, sx, sy, sz);
+  // The seed's ball: the voxels within seed_radius_mm of the seed.
+  const auto in_seed_ball = [&](int x, int y, int z) { return (point_of(v, x, y, z) - seed_p).norm() <= o.seed_radius_mm; };
   double seed_sum = 0;
   std::size_t seed_n = 0;
   std::vector<float> known_values;
@@ -201,7 +203,7 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
         const float val = sm[g.idx(x, y, z)];
         if (val < 0) continue;
         known_values.push_back(val);
-        if ((point_of(v, x, y, z) - seed_p).norm() <= o.seed_radius_mm) { seed_sum += val; ++seed_n; }
+        if (in_seed_ball(x, y, z)) { seed_sum += val; ++seed_n; }
       }
   const double seed_mean = seed_sum / std::max<std::size_t>(seed_n, 1);
   std::nth_element(known_values.begin(), known_values.begin() + static_cast<std::ptrdiff_t>(known_values.size() / 2), known_values.end());
@@ -242,7 +244,7 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
     for (int y = box[2]; y <= box[3]; ++y)
       for (int x = box[0]; x <= box[1]; ++x) {
         const std::size_t j = g.idx(x, y, z);
-        if (sm[j] < 0 || (point_of(v, x, y, z) - seed_p).norm() > o.seed_radius_mm) continue;
+        if (sm[j] < 0 || !in_seed_ball(x, y, z)) continue;
         if (enclosure[j] > enclosure[best_enclosed]) best_enclosed = j;
       }
   std::vector<float> level;
@@ -315,7 +317,7 @@ LesionSegmentation segment_in_roi(const io::ImageFile& v, const LesionSegmentati
     for (int y = box[2]; y <= box[3]; ++y)
       for (int x = box[0]; x <= box[1]; ++x) {
         const std::size_t j = g.idx(x, y, z);
-        const bool in = best_bin < 0 ? sm[j] >= 0 && (point_of(v, x, y, z) - seed_p).norm() <= o.seed_radius_mm
+        const bool in = best_bin < 0 ? sm[j] >= 0 && in_seed_ball(x, y, z)
                                      : level[j] >= threshold;
         if (in) {
           mask[j] = 1;
